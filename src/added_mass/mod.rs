@@ -1,0 +1,136 @@
+//! Added-mass models: the Cartesian `2n × 2n` matrix `M_add(X)` of n circular cylinders in an
+//! ideal fluid (units ρπa², MODEL.md §3) and its exact derivatives with respect to the centre
+//! coordinates `X = (x_1, y_1, …, x_n, y_n)`.
+//!
+//! Models work for arbitrary non-overlapping centres, not only rings. The registry
+//! ([`by_name`], [`NAMES`]) is how the CLI and the harness find them.
+
+mod decoupled;
+mod far_field;
+
+pub use decoupled::Decoupled;
+pub use far_field::FarField;
+
+use crate::error::{Error, Result};
+use nalgebra::DMatrix;
+use std::sync::Arc;
+
+/// Truncation order of a series model (ignored by models without one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Order {
+    /// Picked per configuration from the closest pair (target: 1e-12 relative truncation error).
+    #[default]
+    Auto,
+    /// A fixed number of terms.
+    Fixed(usize),
+}
+
+/// An added-mass model. Implementations must be cheap to call repeatedly: the right-hand side
+/// calls [`AddedMass::kinetic_gradient`] once per evaluation.
+pub trait AddedMass: Send + Sync + std::fmt::Debug {
+    /// Registry name (`"far-field"`, `"decoupled"`, …).
+    fn name(&self) -> &'static str;
+
+    /// `M_add(X)` into `m` (resized to `2n × 2n`). Symmetric; units ρπa².
+    fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()>;
+
+    /// `M_add(X)` into `m` and `∂M_add/∂X_c` into `dm[c]` for `c = 2i` (x_i) and `2i + 1` (y_i).
+    fn matrix_and_derivatives(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        m: &mut DMatrix<f64>,
+        dm: &mut Vec<DMatrix<f64>>,
+    ) -> Result<()>;
+
+    /// The gradient `g_c = ½ Vᵀ (∂M_add/∂X_c) V` (length 2n) at Cartesian velocity `V`: the
+    /// configuration force of the fluid kinetic energy. The default goes through
+    /// [`AddedMass::matrix_and_derivatives`]; models override it when a direct formula is cheaper.
+    fn kinetic_gradient(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        v: &[f64],
+        g: &mut [f64],
+    ) -> Result<()> {
+        let (mut m, mut dm) = (DMatrix::zeros(0, 0), Vec::new());
+        self.matrix_and_derivatives(centres, radii, &mut m, &mut dm)?;
+        let v = nalgebra::DVectorView::from_slice(v, v.len());
+        for (gc, d) in g.iter_mut().zip(&dm) {
+            *gc = 0.5 * v.dot(&(d * v));
+        }
+        Ok(())
+    }
+
+    /// Truncation order used at this configuration, for series models.
+    fn order_used(&self, _centres: &[[f64; 2]], _radii: &[f64]) -> Option<usize> {
+        None
+    }
+}
+
+/// Names accepted by [`by_name`], in the order the harness reports them.
+pub const NAMES: &[&str] = &["far-field", "decoupled"];
+
+/// The added-mass model registered under `name`.
+pub fn by_name(name: &str, order: Order) -> Result<Arc<dyn AddedMass>> {
+    let _ = order;
+    match name {
+        "far-field" => Ok(Arc::new(FarField)),
+        "decoupled" => Ok(Arc::new(Decoupled)),
+        _ => Err(Error::input(
+            "added-mass",
+            name,
+            format!("unknown added-mass model (known: {})", NAMES.join(", ")),
+        )),
+    }
+}
+
+/// Reject touching or overlapping circles: `|r_i − r_j| ≤ a_i + a_j` (indices in the error are
+/// 1-based, as in the paper).
+pub fn check_overlap(centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
+    for i in 0..centres.len() {
+        for j in i + 1..centres.len() {
+            let d = ((centres[j][0] - centres[i][0]).powi(2)
+                + (centres[j][1] - centres[i][1]).powi(2))
+            .sqrt();
+            let s = radii[i] + radii[j];
+            if d <= s || d.is_nan() {
+                return Err(Error::Overlap {
+                    t: None,
+                    i: i + 1,
+                    j: j + 1,
+                    distance: d,
+                    sum_radii: s,
+                    centres: centres.to_vec(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Resize `dm` to `count` zero matrices of size `dim × dim`, reusing storage.
+pub(crate) fn zeroed(dm: &mut Vec<DMatrix<f64>>, count: usize, dim: usize) {
+    dm.resize_with(count, || DMatrix::zeros(dim, dim));
+    for d in dm.iter_mut() {
+        if d.nrows() != dim || d.ncols() != dim {
+            *d = DMatrix::zeros(dim, dim);
+        } else {
+            d.fill(0.0);
+        }
+    }
+}
+
+/// Self blocks `a_i² I₂` (the isolated-cylinder added mass), everything else zero.
+pub(crate) fn fill_self_blocks(radii: &[f64], m: &mut DMatrix<f64>) {
+    let dim = 2 * radii.len();
+    if m.nrows() != dim || m.ncols() != dim {
+        *m = DMatrix::zeros(dim, dim);
+    } else {
+        m.fill(0.0);
+    }
+    for (i, a) in radii.iter().enumerate() {
+        m[(2 * i, 2 * i)] = a * a;
+        m[(2 * i + 1, 2 * i + 1)] = a * a;
+    }
+}

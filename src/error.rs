@@ -1,0 +1,134 @@
+//! One error type for the whole crate. Variants carry the numbers that explain them; the CLI
+//! maps [`Error::exit_code`] to the process status (2 = bad input, 1 = a run that failed).
+
+use thiserror::Error;
+
+/// Everything that can go wrong in hydroring.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum Error {
+    /// A scenario, method or layout file (or a command-line value) is not acceptable.
+    #[error("{file}: {key}: {reason}")]
+    Input {
+        file: String,
+        key: String,
+        reason: String,
+    },
+    /// Two cylinders overlap or touch (at `t`, if during a run).
+    #[error("{}cylinders {i} and {j} overlap: centre distance {distance:.6} <= a_{i} + a_{j} = {sum_radii:.6}{}",
+        when(*t), config_note(centres))]
+    Overlap {
+        t: Option<f64>,
+        i: usize,
+        j: usize,
+        distance: f64,
+        sum_radii: f64,
+        centres: Vec<[f64; 2]>,
+    },
+    /// A mass matrix is not symmetric positive definite (Cholesky failed).
+    #[error("{}the {which} matrix is not positive definite (model {model}, smallest eigenvalue {min_eigenvalue:.3e}){}",
+        when(*t), config_note(centres))]
+    NotPositiveDefinite {
+        t: Option<f64>,
+        which: &'static str,
+        model: String,
+        min_eigenvalue: f64,
+        centres: Vec<[f64; 2]>,
+    },
+    /// A state or derivative became NaN or infinite.
+    #[error("{}non-finite value in {what}", when(Some(*t)))]
+    NonFinite { t: f64, what: String },
+    /// The time integrator gave up.
+    #[error("{}integrator {method} failed: {reason}", when(Some(*t)))]
+    Integrator {
+        t: f64,
+        method: String,
+        reason: String,
+    },
+    /// A Newton (or fixed-point) solve inside an implicit step did not converge.
+    #[error("{}nonlinear solve of {method} did not converge after {iterations} iterations (residual {residual:.3e}, tolerance {tolerance:.3e})", when(Some(*t)))]
+    Newton {
+        t: f64,
+        method: String,
+        iterations: usize,
+        residual: f64,
+        tolerance: f64,
+    },
+    /// Reading or writing a file failed.
+    #[error("{path}: {reason}")]
+    Io { path: String, reason: String },
+}
+
+fn when(t: Option<f64>) -> String {
+    match t {
+        Some(t) => format!("at t = {t:.6}: "),
+        None => String::new(),
+    }
+}
+
+fn config_note(centres: &[[f64; 2]]) -> String {
+    if centres.is_empty() {
+        return String::new();
+    }
+    let c: Vec<String> = centres
+        .iter()
+        .map(|c| format!("({:.4}, {:.4})", c[0], c[1]))
+        .collect();
+    format!("; centres {}", c.join(" "))
+}
+
+impl Error {
+    /// Process exit status for this error: 2 for bad input, 1 for a run that failed.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Input { .. } | Error::Io { .. } => 2,
+            Error::Overlap { t: None, .. } | Error::NotPositiveDefinite { t: None, .. } => 2,
+            _ => 1,
+        }
+    }
+
+    /// Attach the simulation time to an error raised by a time-less computation.
+    pub fn at_time(self, time: f64) -> Self {
+        match self {
+            Error::Overlap {
+                i,
+                j,
+                distance,
+                sum_radii,
+                centres,
+                ..
+            } => Error::Overlap {
+                t: Some(time),
+                i,
+                j,
+                distance,
+                sum_radii,
+                centres,
+            },
+            Error::NotPositiveDefinite {
+                which,
+                model,
+                min_eigenvalue,
+                centres,
+                ..
+            } => Error::NotPositiveDefinite {
+                t: Some(time),
+                which,
+                model,
+                min_eigenvalue,
+                centres,
+            },
+            e => e,
+        }
+    }
+
+    /// Shorthand for an [`Error::Input`].
+    pub fn input(file: impl Into<String>, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Input {
+            file: file.into(),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

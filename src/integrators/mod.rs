@@ -1,0 +1,99 @@
+//! Time integrators behind one trait, sharing one driver loop ([`driver::drive`]).
+//!
+//! A method implements [`Stepper`] (advance one step, dense output inside the last step, its own
+//! counters); the driver owns the loop, the output grid, the invariant monitoring and the
+//! statistics. [`Integrator`] is the configured method (a [`MethodConfig`]) that builds a stepper
+//! for a run. The registry [`KINDS`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
+
+pub mod driver;
+pub mod rk45;
+
+pub use driver::{drive, RunConfig, RunOutput, Sample, Stats};
+
+use crate::error::{Error, Result};
+use crate::model::System;
+use serde::{Deserialize, Serialize};
+
+/// One step at a time. `y = (q, p)` in the system's coordinates.
+pub trait Stepper {
+    /// Advance by one accepted step, never past the end time given at construction.
+    fn step(&mut self, sys: &System) -> Result<()>;
+    /// Current time.
+    fn time(&self) -> f64;
+    /// Current state.
+    fn state(&self) -> &[f64];
+    /// The state at `t` in `[t_previous, t_now]` (dense output of the last step).
+    fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()>;
+    /// Rejected steps so far (adaptive methods).
+    fn rejected(&self) -> usize {
+        0
+    }
+    /// Newton (or fixed-point) iterations so far (implicit methods).
+    fn newton_iterations(&self) -> usize {
+        0
+    }
+}
+
+/// A configured time-integration method.
+pub trait Integrator: Send + Sync {
+    /// Integrate `y0` from `t = 0` to `cfg.t_end` through the shared driver.
+    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput>;
+}
+
+/// Integrator kinds known to [`MethodConfig::integrator`].
+pub const KINDS: &[&str] = &["rk45"];
+
+/// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodConfig {
+    /// Name of the method file (or of the integrator when none was given).
+    pub name: String,
+    /// Integrator kind, one of [`KINDS`].
+    pub integrator: String,
+    /// Relative tolerance of adaptive methods (default 1e-10).
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of adaptive methods (default 1e-12).
+    pub atol: Option<f64>,
+    /// Step of fixed-step methods.
+    pub dt: Option<f64>,
+}
+
+impl Default for MethodConfig {
+    fn default() -> Self {
+        MethodConfig {
+            name: "rk45".into(),
+            integrator: "rk45".into(),
+            rtol: Some(1e-10),
+            atol: Some(1e-12),
+            dt: None,
+        }
+    }
+}
+
+impl MethodConfig {
+    /// Build the integrator this configuration describes, checking its parameters.
+    pub fn integrator(&self) -> Result<Box<dyn Integrator>> {
+        let bad = |key: &str, reason: String| Error::input(&self.name, key, reason);
+        let positive = |key: &str, v: Option<f64>| -> Result<()> {
+            match v {
+                Some(x) if !(x.is_finite() && x > 0.0) => {
+                    Err(bad(key, format!("must be finite and > 0, got {x}")))
+                }
+                _ => Ok(()),
+            }
+        };
+        positive("rtol", self.rtol)?;
+        positive("atol", self.atol)?;
+        positive("dt", self.dt)?;
+        match self.integrator.as_str() {
+            "rk45" => Ok(Box::new(rk45::Rk45 {
+                rtol: self.rtol.unwrap_or(1e-10),
+                atol: self.atol.unwrap_or(1e-12),
+            })),
+            other => Err(bad(
+                "integrator",
+                format!("unknown integrator {other:?} (known: {})", KINDS.join(", ")),
+            )),
+        }
+    }
+}

@@ -1,0 +1,11 @@
+//! The physical model (MODEL.md): ring kinematics and springs ([`ring`]), the mechanical system
+//! with its mass matrix, Hamiltonian right-hand side and invariants ([`system`]), and the three
+//! variants the paper compares ([`variant`]).
+
+pub mod ring;
+pub mod system;
+pub mod variant;
+
+pub use ring::{Ring, RingKind};
+pub use system::{Invariants, Observation, System};
+pub use variant::{InitialCondition, LockedMomentum, Variant};

@@ -1,0 +1,570 @@
+//! The mechanical system: a [`Ring`], an added-mass model and an optional rigid lock
+//! (MODEL.md §3–6). Everything an integrator needs goes through here:
+//!
+//! ```text
+//! M(q) = Jᵀ (M_cyl + M_add(X)) J                  mass matrix (units ρπa²)
+//! L(q, q̇) = ½ q̇ᵀ M(q) q̇ − U(q)                     Lagrangian
+//! q̇ = M(q)⁻¹ p,   ṗ = ∂L/∂q (q, q̇)                 Hamilton's equations (MODEL.md §4)
+//! ∂L/∂Θ_m = (GẊ)_m·(−ε n_m Θ̇_m) + ½ Ẋᵀ (∂M_add/∂r_m · t_m) Ẋ − ∂U/∂Θ_m,   ∂L/∂x0 = ∂L/∂y0 = 0
+//! ```
+//!
+//! with `G = M_cyl + M_add`, `n_m = (cos φ_m, sin φ_m)`. The locked variant (k → ∞) uses the
+//! reduced coordinates `q_r = (x0, y0, Θ)` (or `Θ` for a fixed ring) and `Q = B q_r`; then
+//! `M_r = Bᵀ M(Bq) B` and `∂L_r/∂q_r = Bᵀ ∂L/∂Q`. The system's own coordinates are the reduced
+//! ones; observations ([`Observation`]) are always in the full coordinates of the ring.
+
+use super::ring::{Ring, RingKind};
+use crate::added_mass::{check_overlap, AddedMass};
+use crate::error::{Error, Result};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use std::cell::{Cell, RefCell};
+use std::sync::Arc;
+
+/// Scratch space reused by every evaluation (no allocation in the right-hand side).
+#[derive(Debug, Clone)]
+struct Workspace {
+    centres: Vec<[f64; 2]>,
+    tangents: Vec<[f64; 2]>,
+    madd: DMatrix<f64>,
+    mfull: DMatrix<f64>,
+    chol: Option<DMatrix<f64>>,
+    qfull: Vec<f64>,
+    qdot_full: Vec<f64>,
+    force_full: Vec<f64>,
+    xdot: Vec<f64>,
+    gxdot: Vec<f64>,
+    grad: Vec<f64>,
+    du: Vec<f64>,
+    rhs: DVector<f64>,
+}
+
+/// A ring with an added-mass model, deformable or locked.
+#[derive(Debug)]
+pub struct System {
+    ring: Ring,
+    added_mass: Arc<dyn AddedMass>,
+    /// `Q = B q` for the locked ring (`dof_full × dof`), `None` for the deformable ring.
+    lock: Option<DMatrix<f64>>,
+    ws: RefCell<Workspace>,
+    rhs_evals: Cell<usize>,
+}
+
+impl Clone for System {
+    fn clone(&self) -> Self {
+        System {
+            ring: self.ring.clone(),
+            added_mass: self.added_mass.clone(),
+            lock: self.lock.clone(),
+            ws: RefCell::new(self.ws.borrow().clone()),
+            rhs_evals: Cell::new(0),
+        }
+    }
+}
+
+/// Total, body-only parts of the invariants (MODEL.md §5). `px`, `py` are `None` for a fixed ring.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Invariants {
+    #[serde(rename = "E")]
+    pub energy: f64,
+    pub h: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub px: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub py: Option<f64>,
+}
+
+/// Everything recorded about one state, in the full coordinates of the ring.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Full generalised coordinates `(x0, y0, Θ…)` or `(Θ…)`.
+    pub q: Vec<f64>,
+    /// Their rates.
+    pub qdot: Vec<f64>,
+    /// Full canonical momenta `M(Q) Q̇`.
+    pub p: Vec<f64>,
+    /// Fluid + bodies.
+    pub total: Invariants,
+    /// Bodies only (`M_cyl`): `E_body = ½ẊᵀM_cylẊ + U`, `P_body = Σa_i²ṙ_i`, `h_body = Σa_i² r_i×ṙ_i`.
+    pub body: Invariants,
+    /// Centre of mass of the cylinders, `Σ a_i² r_i / Σ a_i²`.
+    pub centre_of_mass: [f64; 2],
+    /// Ring centre `r0`.
+    pub ring_centre: [f64; 2],
+}
+
+impl System {
+    /// The deformable ring with the given added-mass model (`coupled` or `decoupled` variant).
+    pub fn new(ring: Ring, added_mass: Arc<dyn AddedMass>) -> System {
+        let n = ring.n;
+        let dof = ring.dof();
+        let ws = Workspace {
+            centres: vec![[0.0; 2]; n],
+            tangents: vec![[0.0; 2]; n],
+            madd: DMatrix::zeros(2 * n, 2 * n),
+            mfull: DMatrix::zeros(dof, dof),
+            chol: Some(DMatrix::zeros(dof, dof)),
+            qfull: vec![0.0; dof],
+            qdot_full: vec![0.0; dof],
+            force_full: vec![0.0; dof],
+            xdot: vec![0.0; 2 * n],
+            gxdot: vec![0.0; 2 * n],
+            grad: vec![0.0; 2 * n],
+            du: vec![0.0; dof],
+            rhs: DVector::zeros(dof),
+        };
+        System {
+            ring,
+            added_mass,
+            lock: None,
+            ws: RefCell::new(ws),
+            rhs_evals: Cell::new(0),
+        }
+    }
+
+    /// The locked ring (all `Θ_i` equal, MODEL.md §6): coordinates `(x0, y0, Θ)` or `(Θ)`.
+    pub fn locked(ring: Ring, added_mass: Arc<dyn AddedMass>) -> System {
+        let o = ring.offset();
+        let mut b = DMatrix::zeros(ring.dof(), o + 1);
+        for k in 0..o {
+            b[(k, k)] = 1.0;
+        }
+        for i in 0..ring.n {
+            b[(o + i, o)] = 1.0;
+        }
+        let mut s = System::new(ring, added_mass);
+        s.ws.get_mut().chol = Some(DMatrix::zeros(o + 1, o + 1));
+        s.ws.get_mut().rhs = DVector::zeros(o + 1);
+        s.lock = Some(b);
+        s
+    }
+
+    pub fn ring(&self) -> &Ring {
+        &self.ring
+    }
+
+    pub fn added_mass(&self) -> &Arc<dyn AddedMass> {
+        &self.added_mass
+    }
+
+    /// Whether this is the locked (rigid) ring.
+    pub fn is_locked(&self) -> bool {
+        self.lock.is_some()
+    }
+
+    /// Number of the system's own coordinates (reduced when locked).
+    pub fn dof(&self) -> usize {
+        self.lock.as_ref().map_or(self.ring.dof(), |b| b.ncols())
+    }
+
+    /// Length of the state `y = (q, p)`.
+    pub fn state_len(&self) -> usize {
+        2 * self.dof()
+    }
+
+    /// Right-hand side evaluations so far (counted by [`System::rhs`]).
+    pub fn rhs_evals(&self) -> usize {
+        self.rhs_evals.get()
+    }
+
+    /// Reset the evaluation counter.
+    pub fn reset_rhs_evals(&self) {
+        self.rhs_evals.set(0);
+    }
+
+    /// Full coordinates `Q = B q` (a copy of `q` for the deformable ring).
+    pub fn expand(&self, q: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.ring.dof()];
+        self.expand_into(q, &mut out);
+        out
+    }
+
+    fn expand_into(&self, q: &[f64], out: &mut [f64]) {
+        match &self.lock {
+            None => out.copy_from_slice(q),
+            Some(b) => {
+                for (r, o) in out.iter_mut().enumerate() {
+                    *o = (0..b.ncols()).map(|c| b[(r, c)] * q[c]).sum();
+                }
+            }
+        }
+    }
+
+    /// `Bᵀ f` (a copy of `f` for the deformable ring).
+    fn reduce_into(&self, f: &[f64], out: &mut [f64]) {
+        match &self.lock {
+            None => out.copy_from_slice(f),
+            Some(b) => {
+                for (c, o) in out.iter_mut().enumerate() {
+                    *o = (0..b.nrows()).map(|r| b[(r, c)] * f[r]).sum();
+                }
+            }
+        }
+    }
+
+    /// Reduced coordinates of a full configuration: the locked ring takes `Θ = mean Θ_i`.
+    pub fn restrict(&self, qfull: &[f64]) -> Vec<f64> {
+        match &self.lock {
+            None => qfull.to_vec(),
+            Some(_) => {
+                let o = self.ring.offset();
+                let mut q = qfull[..o].to_vec();
+                q.push(qfull[o..].iter().sum::<f64>() / self.ring.n as f64);
+                q
+            }
+        }
+    }
+
+    fn reduce_matrix(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+        match &self.lock {
+            None => m.clone(),
+            Some(b) => b.transpose() * m * b,
+        }
+    }
+
+    /// `M_full = Jᵀ G J` with `G = M_cyl + madd` (pass `madd = None` for `M_cyl` alone), using
+    /// the block structure of `J` (MODEL.md §2).
+    fn assemble(
+        ring: &Ring,
+        tangents: &[[f64; 2]],
+        madd: Option<&DMatrix<f64>>,
+        m: &mut DMatrix<f64>,
+    ) {
+        let n = ring.n;
+        let o = ring.offset();
+        let g = |i: usize, j: usize, r: usize, c: usize| -> f64 {
+            let a = madd.map_or(0.0, |ma| ma[(2 * i + r, 2 * j + c)]);
+            if i == j && r == c {
+                a + ring.radii[i] * ring.radii[i]
+            } else {
+                a
+            }
+        };
+        m.fill(0.0);
+        for j in 0..n {
+            let tj = tangents[j];
+            let mut colsum = [[0.0; 2]; 2];
+            for i in 0..n {
+                let ti = tangents[i];
+                let b = [[g(i, j, 0, 0), g(i, j, 0, 1)], [g(i, j, 1, 0), g(i, j, 1, 1)]];
+                let btj = [
+                    b[0][0] * tj[0] + b[0][1] * tj[1],
+                    b[1][0] * tj[0] + b[1][1] * tj[1],
+                ];
+                m[(o + i, o + j)] = ti[0] * btj[0] + ti[1] * btj[1];
+                if o == 2 {
+                    for r in 0..2 {
+                        for c in 0..2 {
+                            colsum[r][c] += b[r][c];
+                        }
+                    }
+                }
+            }
+            if o == 2 {
+                for r in 0..2 {
+                    for c in 0..2 {
+                        m[(r, c)] += colsum[r][c];
+                    }
+                    let v = colsum[r][0] * tj[0] + colsum[r][1] * tj[1];
+                    m[(r, o + j)] = v;
+                    m[(o + j, r)] = v;
+                }
+            }
+        }
+    }
+
+    /// Cartesian centres at the system coordinates `q`.
+    pub fn centres(&self, q: &[f64]) -> Vec<[f64; 2]> {
+        self.ring.centres(&self.expand(q))
+    }
+
+    /// Cartesian added-mass matrix `M_add(X(q))` (2n × 2n).
+    pub fn added_mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        let mut m = DMatrix::zeros(0, 0);
+        self.added_mass
+            .matrix(&self.centres(q), &self.ring.radii, &mut m)?;
+        Ok(m)
+    }
+
+    /// The mass matrix `M(q)` in the system's coordinates.
+    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        let qf = self.expand(q);
+        let dof = self.ring.dof();
+        let (mut c, mut t) = (vec![[0.0; 2]; self.ring.n], vec![[0.0; 2]; self.ring.n]);
+        self.ring.kinematics(&qf, &mut c, &mut t);
+        let mut madd = DMatrix::zeros(0, 0);
+        self.added_mass.matrix(&c, &self.ring.radii, &mut madd)?;
+        let mut m = DMatrix::zeros(dof, dof);
+        Self::assemble(&self.ring, &t, Some(&madd), &mut m);
+        Ok(self.reduce_matrix(&m))
+    }
+
+    /// The body-only mass matrix `Jᵀ M_cyl J` in the system's coordinates.
+    pub fn body_mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
+        let qf = self.expand(q);
+        let dof = self.ring.dof();
+        let (mut c, mut t) = (vec![[0.0; 2]; self.ring.n], vec![[0.0; 2]; self.ring.n]);
+        self.ring.kinematics(&qf, &mut c, &mut t);
+        let mut m = DMatrix::zeros(dof, dof);
+        Self::assemble(&self.ring, &t, None, &mut m);
+        self.reduce_matrix(&m)
+    }
+
+    /// Exact `∂M/∂q_k` for every system coordinate k (MODEL.md §4):
+    /// `∂M/∂Θ_m = ∂Jᵀ G J + Jᵀ G ∂J + Jᵀ (∂G/∂Θ_m) J`, `∂J/∂Θ_m` = `−ε n_m` in block row m,
+    /// `∂G/∂Θ_m = t_m · ∂M_add/∂r_m`; `∂M/∂x0 = ∂M/∂y0 = 0`. Locked: `Σ_l B_lk Bᵀ ∂M/∂Q_l B`.
+    pub fn mass_matrix_derivatives(&self, q: &[f64]) -> Result<Vec<DMatrix<f64>>> {
+        let ring = &self.ring;
+        let (n, o, dof) = (ring.n, ring.offset(), ring.dof());
+        let qf = self.expand(q);
+        let (mut c, mut t) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
+        ring.kinematics(&qf, &mut c, &mut t);
+        let (mut madd, mut dadd) = (DMatrix::zeros(0, 0), Vec::new());
+        self.added_mass
+            .matrix_and_derivatives(&c, &ring.radii, &mut madd, &mut dadd)?;
+        let mut g = madd.clone();
+        for i in 0..n {
+            let a2 = ring.radii[i] * ring.radii[i];
+            g[(2 * i, 2 * i)] += a2;
+            g[(2 * i + 1, 2 * i + 1)] += a2;
+        }
+        let mut jac = DMatrix::zeros(2 * n, dof);
+        for i in 0..n {
+            if o == 2 {
+                jac[(2 * i, 0)] = 1.0;
+                jac[(2 * i + 1, 1)] = 1.0;
+            }
+            jac[(2 * i, o + i)] = t[i][0];
+            jac[(2 * i + 1, o + i)] = t[i][1];
+        }
+        let mut full = vec![DMatrix::zeros(dof, dof); dof];
+        for m in 0..n {
+            let mut dj = DMatrix::zeros(2 * n, dof);
+            // n_m = (cos φ, sin φ) = (t_y, −t_x)
+            dj[(2 * m, o + m)] = -ring.epsilon * t[m][1];
+            dj[(2 * m + 1, o + m)] = ring.epsilon * t[m][0];
+            let dg = &dadd[2 * m] * t[m][0] + &dadd[2 * m + 1] * t[m][1];
+            let gj = &g * &jac;
+            let term = dj.transpose() * &gj;
+            full[o + m] = &term + term.transpose() + jac.transpose() * dg * &jac;
+        }
+        Ok(match &self.lock {
+            None => full,
+            Some(b) => (0..b.ncols())
+                .map(|k| {
+                    let mut acc = DMatrix::zeros(dof, dof);
+                    for (l, dm) in full.iter().enumerate() {
+                        if b[(l, k)] != 0.0 {
+                            acc += dm * b[(l, k)];
+                        }
+                    }
+                    b.transpose() * acc * b
+                })
+                .collect(),
+        })
+    }
+
+    /// Spring energy `U(q)`.
+    pub fn potential(&self, q: &[f64]) -> f64 {
+        self.ring.potential(&self.expand(q))
+    }
+
+    /// Lagrangian `L = ½ q̇ᵀ M q̇ − U`.
+    pub fn lagrangian(&self, q: &[f64], qdot: &[f64]) -> Result<f64> {
+        let m = self.mass_matrix(q)?;
+        let v = DVector::from_column_slice(qdot);
+        Ok(0.5 * v.dot(&(&m * &v)) - self.potential(q))
+    }
+
+    /// Fill `ws.centres`, `ws.tangents`, `ws.madd` and the full mass matrix at `q`.
+    fn prepare(&self, ws: &mut Workspace, q: &[f64]) -> Result<()> {
+        self.expand_into(q, &mut ws.qfull);
+        self.ring
+            .kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+        self.added_mass
+            .matrix(&ws.centres, &self.ring.radii, &mut ws.madd)?;
+        Self::assemble(&self.ring, &ws.tangents, Some(&ws.madd), &mut ws.mfull);
+        Ok(())
+    }
+
+    /// Factor the (reduced) mass matrix held in the workspace and solve `M x = ws.rhs` in place.
+    fn solve_mass(&self, ws: &mut Workspace) -> Result<()> {
+        let mut buf = ws.chol.take().unwrap_or_else(|| DMatrix::zeros(0, 0));
+        match &self.lock {
+            None => buf.copy_from(&ws.mfull),
+            Some(b) => buf = b.transpose() * &ws.mfull * b,
+        }
+        match Cholesky::<f64, Dyn>::new(buf) {
+            Some(ch) => {
+                ch.solve_mut(&mut ws.rhs);
+                ws.chol = Some(ch.unpack_dirty());
+                Ok(())
+            }
+            None => {
+                let m = self.reduce_matrix(&ws.mfull);
+                Err(Error::NotPositiveDefinite {
+                    t: None,
+                    which: "mass",
+                    model: self.added_mass.name().to_string(),
+                    min_eigenvalue: m.symmetric_eigenvalues().min(),
+                    centres: ws.centres.clone(),
+                })
+            }
+        }
+    }
+
+    /// `∂L/∂Q` in full coordinates into `ws.force_full`, given `ws.qfull`, kinematics, `ws.madd`
+    /// and `ws.qdot_full`.
+    fn force_full(&self, ws: &mut Workspace) -> Result<()> {
+        let ring = &self.ring;
+        let (n, o, eps) = (ring.n, ring.offset(), ring.epsilon);
+        ring.cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
+        for r in 0..2 * n {
+            let i = r / 2;
+            let mut s = ring.radii[i] * ring.radii[i] * ws.xdot[r];
+            for c in 0..2 * n {
+                s += ws.madd[(r, c)] * ws.xdot[c];
+            }
+            ws.gxdot[r] = s;
+        }
+        self.added_mass
+            .kinetic_gradient(&ws.centres, &ring.radii, &ws.xdot, &mut ws.grad)?;
+        ring.potential_gradient(&ws.qfull, &mut ws.du);
+        ws.force_full[..o].fill(0.0);
+        for m in 0..n {
+            let t = ws.tangents[m];
+            let nm = [t[1], -t[0]];
+            let th_dot = ws.qdot_full[o + m];
+            let centripetal =
+                -eps * th_dot * (ws.gxdot[2 * m] * nm[0] + ws.gxdot[2 * m + 1] * nm[1]);
+            let fluid = ws.grad[2 * m] * t[0] + ws.grad[2 * m + 1] * t[1];
+            ws.force_full[o + m] = centripetal + fluid - ws.du[o + m];
+        }
+        Ok(())
+    }
+
+    /// `q̇ = M(q)⁻¹ p`.
+    pub fn velocity(&self, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Result<()> {
+        let ws = &mut *self.ws.borrow_mut();
+        self.prepare(ws, q)?;
+        ws.rhs.copy_from_slice(p);
+        self.solve_mass(ws)?;
+        qdot.copy_from_slice(ws.rhs.as_slice());
+        Ok(())
+    }
+
+    /// `p = M(q) q̇`.
+    pub fn momentum(&self, q: &[f64], qdot: &[f64]) -> Result<Vec<f64>> {
+        let m = self.mass_matrix(q)?;
+        Ok((m * DVector::from_column_slice(qdot)).as_slice().to_vec())
+    }
+
+    /// `∂L/∂q (q, q̇)` in the system's coordinates (the generalised force, MODEL.md §4).
+    pub fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Result<()> {
+        let ws = &mut *self.ws.borrow_mut();
+        self.prepare(ws, q)?;
+        let mut qd = std::mem::take(&mut ws.qdot_full);
+        self.expand_into(qdot, &mut qd);
+        ws.qdot_full = qd;
+        self.force_full(ws)?;
+        self.reduce_into(&ws.force_full, f);
+        Ok(())
+    }
+
+    /// Hamilton's equations: `y = (q, p)`, `dy = (M⁻¹p, ∂L/∂q)`. Counts one evaluation.
+    pub fn rhs(&self, y: &[f64], dy: &mut [f64]) -> Result<()> {
+        self.rhs_evals.set(self.rhs_evals.get() + 1);
+        let d = self.dof();
+        let (q, p) = y.split_at(d);
+        let ws = &mut *self.ws.borrow_mut();
+        self.prepare(ws, q)?;
+        ws.rhs.copy_from_slice(p);
+        self.solve_mass(ws)?;
+        let (dq, dp) = dy.split_at_mut(d);
+        dq.copy_from_slice(ws.rhs.as_slice());
+        let mut qd = std::mem::take(&mut ws.qdot_full);
+        self.expand_into(dq, &mut qd);
+        ws.qdot_full = qd;
+        self.force_full(ws)?;
+        self.reduce_into(&ws.force_full, dp);
+        Ok(())
+    }
+
+    /// Configuration checks done at every accepted step: no overlap, and the Cartesian added-mass
+    /// matrix positive definite (the fluid kinetic energy ½ẊᵀM_addẊ must be positive; the
+    /// far-field formula can violate this before the cylinders touch).
+    pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
+        let c = self.centres(q);
+        check_overlap(&c, &self.ring.radii)?;
+        let mut madd = DMatrix::zeros(0, 0);
+        self.added_mass.matrix(&c, &self.ring.radii, &mut madd)?;
+        if Cholesky::new(madd.clone()).is_none() {
+            return Err(Error::NotPositiveDefinite {
+                t: None,
+                which: "added-mass",
+                model: self.added_mass.name().to_string(),
+                min_eigenvalue: madd.symmetric_eigenvalues().min(),
+                centres: c,
+            });
+        }
+        Ok(())
+    }
+
+    /// Invariants and diagnostics of the state `(q, p)` (system coordinates), MODEL.md §5.
+    pub fn observe(&self, q: &[f64], p: &[f64]) -> Result<Observation> {
+        let mut qdot = vec![0.0; self.dof()];
+        self.velocity(q, p, &mut qdot)?;
+        let ring = &self.ring;
+        let (n, o) = (ring.n, ring.offset());
+        let qf = self.expand(q);
+        let qdf = self.expand(&qdot);
+        let m = {
+            let ws = self.ws.borrow();
+            ws.mfull.clone()
+        };
+        let pf = (&m * DVector::from_column_slice(&qdf)).as_slice().to_vec();
+        let (mut c, mut t) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
+        ring.kinematics(&qf, &mut c, &mut t);
+        let mut v = vec![0.0; 2 * n];
+        ring.cartesian_velocity(&qdf, &t, &mut v);
+        let u = ring.potential(&qf);
+        let r0 = ring.centre(&qf);
+        let free = ring.kind == RingKind::Free;
+        let energy = 0.5 * qdf.iter().zip(&pf).map(|(a, b)| a * b).sum::<f64>() + u;
+        let sum_ptheta: f64 = pf[o..].iter().sum();
+        let (px, py) = if free { (pf[0], pf[1]) } else { (0.0, 0.0) };
+        let h = sum_ptheta / ring.epsilon + r0[0] * py - r0[1] * px;
+        let (mut eb, mut pbx, mut pby, mut hb, mut mass, mut cx, mut cy) =
+            (u, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            let a2 = ring.radii[i] * ring.radii[i];
+            let (vx, vy) = (v[2 * i], v[2 * i + 1]);
+            eb += 0.5 * a2 * (vx * vx + vy * vy);
+            pbx += a2 * vx;
+            pby += a2 * vy;
+            hb += a2 * (c[i][0] * vy - c[i][1] * vx);
+            mass += a2;
+            cx += a2 * c[i][0];
+            cy += a2 * c[i][1];
+        }
+        let opt = |x: f64| if free { Some(x) } else { None };
+        Ok(Observation {
+            q: qf,
+            qdot: qdf,
+            p: pf,
+            total: Invariants {
+                energy,
+                h,
+                px: opt(px),
+                py: opt(py),
+            },
+            body: Invariants {
+                energy: eb,
+                h: hb,
+                px: opt(pbx),
+                py: opt(pby),
+            },
+            centre_of_mass: [cx / mass, cy / mass],
+            ring_centre: r0,
+        })
+    }
+}
