@@ -122,7 +122,11 @@ impl Error {
     }
 
     /// Shorthand for an [`Error::Input`].
-    pub fn input(file: impl Into<String>, key: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub fn input(
+        file: impl Into<String>,
+        key: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
         Error::Input {
             file: file.into(),
             key: key.into(),

@@ -1,1 +1,309 @@
-fn main(){}
+//! The `hydroring` command line (INTERFACE.md). Exit status: 0 success, 1 a run that failed,
+//! 2 bad input or usage.
+
+use clap::{Args, Parser, Subcommand};
+use hydroring::added_mass::{self, Order};
+use hydroring::error::{Error, Result};
+use hydroring::harness::{self, method::find_method, RunSpec, Scenario};
+use hydroring::integrators::MethodConfig;
+use hydroring::model::{LockedMomentum, System, Variant};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "hydroring",
+    version,
+    about = "Hydrodynamically coupled oscillators (Tiron, Kanso & Newton, JFM 2011): runs, \
+             added-mass matrices, validation report",
+    long_about = "Simulates n circular cylinders on a ring joined by springs in an ideal fluid \
+                  (scaled variables of the paper's §4: lengths in cylinder radii, masses in ρπa², \
+                  time in 1/ω_n).\n\nExit status: 0 success, 1 a run that failed (collision, \
+                  failed nonlinear solve, …), 2 bad input or usage."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Integrate one scenario and write DIR/trajectory.csv and DIR/summary.json.
+    Run(RunArgs),
+    /// Print the added-mass and mass matrices at the scenario's initial configuration.
+    Mass(MassArgs),
+}
+
+#[derive(Args, Clone)]
+struct ModelArgs {
+    /// Added-mass model of the coupled and locked variants (default: the scenario's, else
+    /// far-field). One of: far-field, decoupled, and any other registered model.
+    #[arg(long, value_name = "MODEL")]
+    added_mass: Option<String>,
+    /// Truncation order of series models: a positive integer or "auto".
+    #[arg(long, value_name = "N|auto")]
+    order: Option<String>,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Scenario file (TOML, see validation/figures/).
+    scenario: PathBuf,
+    /// Load methods/NAME.toml; the flags below override its fields.
+    #[arg(long, value_name = "NAME")]
+    method: Option<String>,
+    /// Directory holding the method files.
+    #[arg(long, value_name = "DIR", default_value = "methods")]
+    methods_dir: PathBuf,
+    /// Integrator kind (rk45, …).
+    #[arg(long, value_name = "KIND")]
+    integrator: Option<String>,
+    /// Relative tolerance (adaptive methods).
+    #[arg(long, value_name = "X")]
+    rtol: Option<f64>,
+    /// Absolute tolerance (adaptive methods).
+    #[arg(long, value_name = "X")]
+    atol: Option<f64>,
+    /// Step size (fixed-step methods).
+    #[arg(long, value_name = "X")]
+    dt: Option<f64>,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// coupled | decoupled | locked.
+    #[arg(long, default_value = "coupled")]
+    variant: String,
+    /// Locked initial velocity: match the momenta of fluid + bodies (total) or of the bodies.
+    #[arg(long, value_name = "total|bodies", default_value = "total")]
+    locked_momentum: String,
+    /// Final time (overrides the scenario's run.t_end).
+    #[arg(long, value_name = "T")]
+    t_end: Option<f64>,
+    /// Number of output samples, 0 and t_end included (overrides run.samples).
+    #[arg(long, value_name = "N")]
+    samples: Option<usize>,
+    /// Output directory [default: runs/SCENARIO-VARIANT].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print summary.json on standard output (and nothing else there).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct MassArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Print JSON {"centres", "added_mass", "mass"}.
+    #[arg(long)]
+    json: bool,
+}
+
+fn usage(key: &str, reason: impl Into<String>) -> Error {
+    Error::input("command line", key, reason)
+}
+
+fn parse_order(s: &Option<String>) -> Result<Option<Order>> {
+    match s.as_deref() {
+        None => Ok(None),
+        Some("auto") => Ok(Some(Order::Auto)),
+        Some(v) => match v.parse::<usize>() {
+            Ok(n) if n >= 1 => Ok(Some(Order::Fixed(n))),
+            _ => Err(usage(
+                "--order",
+                format!("expected a positive integer or \"auto\", got {v:?}"),
+            )),
+        },
+    }
+}
+
+fn model_of(sc: &Scenario, m: &ModelArgs) -> Result<(String, Order)> {
+    let name = m
+        .added_mass
+        .clone()
+        .unwrap_or_else(|| sc.added_mass.clone());
+    if !added_mass::NAMES.contains(&name.as_str()) {
+        return Err(usage(
+            "--added-mass",
+            format!(
+                "unknown model {name:?} (known: {})",
+                added_mass::NAMES.join(", ")
+            ),
+        ));
+    }
+    Ok((name, parse_order(&m.order)?.unwrap_or(sc.order)))
+}
+
+fn method_of(a: &RunArgs) -> Result<MethodConfig> {
+    let mut m = match &a.method {
+        Some(name) => find_method(&a.methods_dir, name)?,
+        None => match &a.integrator {
+            Some(kind) => MethodConfig {
+                name: kind.clone(),
+                integrator: kind.clone(),
+                ..MethodConfig::default()
+            },
+            None => MethodConfig::default(),
+        },
+    };
+    if let Some(k) = &a.integrator {
+        m.integrator = k.clone();
+    }
+    if a.rtol.is_some() {
+        m.rtol = a.rtol;
+    }
+    if a.atol.is_some() {
+        m.atol = a.atol;
+    }
+    if a.dt.is_some() {
+        m.dt = a.dt;
+    }
+    m.integrator().map_err(|e| match e {
+        Error::Input { key, reason, .. } => usage(&format!("--{key}"), reason),
+        e => e,
+    })?;
+    Ok(m)
+}
+
+/// A progress bar on standard error that appears only after about a second, and only when
+/// standard error is a terminal.
+fn delayed_progress(label: String) -> Option<indicatif::ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = indicatif::ProgressBar::with_draw_target(
+        Some(1000),
+        indicatif::ProgressDrawTarget::hidden(),
+    );
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_message(label);
+    let shown = pb.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(1000));
+        if !shown.is_finished() {
+            shown.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+    });
+    Some(pb)
+}
+
+fn cmd_run(a: &RunArgs) -> Result<()> {
+    let sc = Scenario::load(&a.scenario)?;
+    let method = method_of(a)?;
+    let (model, order) = model_of(&sc, &a.model)?;
+    let variant = Variant::parse(&a.variant).ok_or_else(|| {
+        usage(
+            "--variant",
+            format!("expected coupled, decoupled or locked, got {:?}", a.variant),
+        )
+    })?;
+    let locked_momentum = LockedMomentum::parse(&a.locked_momentum).ok_or_else(|| {
+        usage(
+            "--locked-momentum",
+            format!("expected total or bodies, got {:?}", a.locked_momentum),
+        )
+    })?;
+    let mut spec = RunSpec::new(sc, method, variant);
+    spec.added_mass = model;
+    spec.order = order;
+    spec.locked_momentum = locked_momentum;
+    if let Some(t) = a.t_end {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(usage("--t-end", format!("must be finite and > 0, got {t}")));
+        }
+        spec.t_end = t;
+    }
+    if let Some(s) = a.samples {
+        if s < 2 {
+            return Err(usage("--samples", format!("need at least 2, got {s}")));
+        }
+        spec.samples = s;
+    }
+    let out = a.out.clone().unwrap_or_else(|| {
+        Path::new("runs").join(format!("{}-{}", spec.scenario.name, variant.name()))
+    });
+    let pb = delayed_progress(format!("{} {}", spec.scenario.name, variant.name()));
+    let result = harness::execute(&spec, pb.clone());
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    let result = result?;
+    harness::run::write_outputs(&out, &result)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&result.summary).expect("summary serialises")
+        );
+    } else {
+        let s = &result.summary;
+        eprintln!(
+            "{}: {} / {} / {} to t = {}: {} steps, {} RHS, max |ΔE|/E0 = {:.3e}, max |Δh| = {:.3e} -> {}",
+            s.scenario,
+            s.variant,
+            s.added_mass,
+            s.method.name,
+            s.t_end,
+            s.stats.steps,
+            s.stats.rhs_evals,
+            s.invariants.max_rel_drift.energy,
+            s.invariants.max_abs_drift.h,
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+fn matrix_json(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+fn cmd_mass(a: &MassArgs) -> Result<()> {
+    let sc = Scenario::load(&a.scenario)?;
+    let (name, order) = model_of(&sc, &a.model)?;
+    let model = added_mass::by_name(&name, order)?;
+    let sys = System::new(sc.ring.clone(), model);
+    let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
+    let q = &init.q;
+    let centres = sys.centres(q);
+    let madd = sys.added_mass_matrix(q)?;
+    let m = sys.mass_matrix(q)?;
+    if a.json {
+        let v = serde_json::json!({
+            "centres": centres,
+            "added_mass": matrix_json(&madd),
+            "mass": matrix_json(&m),
+        });
+        println!("{}", serde_json::to_string_pretty(&v).expect("serialises"));
+    } else {
+        println!("{} ({} model), centres:", sc.name, name);
+        for (i, c) in centres.iter().enumerate() {
+            println!("  {}: ({:.6}, {:.6})", i + 1, c[0], c[1]);
+        }
+        println!("added mass (2n x 2n, units rho*pi*a^2):{madd:.6}");
+        println!("mass matrix (dof x dof):{m:.6}");
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match &cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Mass(a) => cmd_mass(a),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}

@@ -89,8 +89,11 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
     let d = sys.dof();
     let t_end = cfg.t_end;
     let y0 = stepper.state().to_vec();
-    sys.check_configuration(&y0[..d]).map_err(|e| e.at_time(0.0))?;
-    let initial = sys.observe(&y0[..d], &y0[d..]).map_err(|e| e.at_time(0.0))?;
+    sys.check_configuration(&y0[..d])
+        .map_err(|e| e.at_time(0.0))?;
+    let initial = sys
+        .observe(&y0[..d], &y0[d..])
+        .map_err(|e| e.at_time(0.0))?;
     let n_samples = cfg.samples.max(2);
     let grid = |k: usize| t_end * k as f64 / (n_samples - 1) as f64;
     let mut samples = Vec::with_capacity(n_samples);

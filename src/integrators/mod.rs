@@ -8,7 +8,7 @@
 pub mod driver;
 pub mod rk45;
 
-pub use driver::{drive, RunConfig, RunOutput, Sample, Stats};
+pub use driver::{drive, Drift, RunConfig, RunOutput, Sample, Stats};
 
 use crate::error::{Error, Result};
 use crate::model::System;
@@ -45,16 +45,21 @@ pub const KINDS: &[&str] = &["rk45"];
 
 /// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MethodConfig {
-    /// Name of the method file (or of the integrator when none was given).
+    /// Name of the method file (or of the integrator when none was given); default the file stem.
+    #[serde(default)]
     pub name: String,
     /// Integrator kind, one of [`KINDS`].
     pub integrator: String,
     /// Relative tolerance of adaptive methods (default 1e-10).
+    #[serde(default)]
     pub rtol: Option<f64>,
     /// Absolute tolerance of adaptive methods (default 1e-12).
+    #[serde(default)]
     pub atol: Option<f64>,
     /// Step of fixed-step methods.
+    #[serde(default)]
     pub dt: Option<f64>,
 }
 

@@ -7,7 +7,9 @@
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::error::{Error, Result};
 use crate::model::System;
-use diffsol::{NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorCommon};
+use diffsol::{
+    NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorCommon,
+};
 use std::cell::RefCell;
 
 /// Tsit45 with a relative and an absolute tolerance.
@@ -98,7 +100,10 @@ impl Integrator for Rk45 {
                     dy.fill(0.0);
                 }
             })
-            .init(|_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(y0), y0.len())
+            .init(
+                |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(y0),
+                y0.len(),
+            )
             .build()
             .map_err(|e| fail(e.to_string()))?;
         problem.ode_options.max_number_timesteps = usize::MAX;

@@ -69,10 +69,16 @@ impl Ring {
             }
         }
         if let Some(i) = radii.iter().position(|&a| a <= 0.0) {
-            return bad("radii", format!("entry {} must be > 0, got {}", i + 1, radii[i]));
+            return bad(
+                "radii",
+                format!("entry {} must be > 0, got {}", i + 1, radii[i]),
+            );
         }
         if let Some(i) = springs.iter().position(|&k| k < 0.0) {
-            return bad("springs", format!("entry {} must be >= 0, got {}", i + 1, springs[i]));
+            return bad(
+                "springs",
+                format!("entry {} must be >= 0, got {}", i + 1, springs[i]),
+            );
         }
         Ok(Ring {
             n,

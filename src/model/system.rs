@@ -245,7 +245,10 @@ impl System {
             let mut colsum = [[0.0; 2]; 2];
             for i in 0..n {
                 let ti = tangents[i];
-                let b = [[g(i, j, 0, 0), g(i, j, 0, 1)], [g(i, j, 1, 0), g(i, j, 1, 1)]];
+                let b = [
+                    [g(i, j, 0, 0), g(i, j, 0, 1)],
+                    [g(i, j, 1, 0), g(i, j, 1, 1)],
+                ];
                 let btj = [
                     b[0][0] * tj[0] + b[0][1] * tj[1],
                     b[1][0] * tj[0] + b[1][1] * tj[1],

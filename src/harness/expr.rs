@@ -1,0 +1,216 @@
+//! Arithmetic expressions in scenario files (INTERFACE.md): numbers, `pi`, `+ - * / ^`,
+//! parentheses and the functions `sin cos tan sec csc cot asin acos atan sqrt exp ln abs`.
+//! `^` binds tighter than unary minus and is right-associative (`-2^2 = -4`, `2^3^2 = 512`).
+
+/// Evaluate `src`. The error says what is wrong and at which character.
+pub fn eval(src: &str) -> Result<f64, String> {
+    let mut p = Parser {
+        s: src.as_bytes(),
+        i: 0,
+    };
+    let v = p.sum()?;
+    p.ws();
+    if p.i < p.s.len() {
+        return Err(p.err("unexpected character"));
+    }
+    if !v.is_finite() {
+        return Err(format!("expression {src:?} is not finite ({v})"));
+    }
+    Ok(v)
+}
+
+struct Parser<'a> {
+    s: &'a [u8],
+    i: usize,
+}
+
+impl Parser<'_> {
+    fn err(&self, what: &str) -> String {
+        let src = String::from_utf8_lossy(self.s);
+        match self.s.get(self.i) {
+            Some(&c) => format!(
+                "{what} {:?} at position {} in {src:?}",
+                c as char,
+                self.i + 1
+            ),
+            None => format!("{what}: unexpected end of {src:?}"),
+        }
+    }
+
+    fn ws(&mut self) {
+        while self.i < self.s.len() && self.s[self.i].is_ascii_whitespace() {
+            self.i += 1;
+        }
+    }
+
+    fn eat(&mut self, c: u8) -> bool {
+        self.ws();
+        if self.s.get(self.i) == Some(&c) {
+            self.i += 1;
+            true
+        } else {
+            false
+        }
+    }
+
+    fn sum(&mut self) -> Result<f64, String> {
+        let mut v = self.product()?;
+        loop {
+            if self.eat(b'+') {
+                v += self.product()?;
+            } else if self.eat(b'-') {
+                v -= self.product()?;
+            } else {
+                return Ok(v);
+            }
+        }
+    }
+
+    fn product(&mut self) -> Result<f64, String> {
+        let mut v = self.unary()?;
+        loop {
+            if self.eat(b'*') {
+                v *= self.unary()?;
+            } else if self.eat(b'/') {
+                v /= self.unary()?;
+            } else {
+                return Ok(v);
+            }
+        }
+    }
+
+    fn unary(&mut self) -> Result<f64, String> {
+        if self.eat(b'-') {
+            Ok(-self.unary()?)
+        } else if self.eat(b'+') {
+            self.unary()
+        } else {
+            self.power()
+        }
+    }
+
+    fn power(&mut self) -> Result<f64, String> {
+        let base = self.atom()?;
+        if self.eat(b'^') {
+            let exp = self.unary()?;
+            Ok(base.powf(exp))
+        } else {
+            Ok(base)
+        }
+    }
+
+    fn atom(&mut self) -> Result<f64, String> {
+        self.ws();
+        let start = self.i;
+        match self.s.get(self.i) {
+            Some(b'(') => {
+                self.i += 1;
+                let v = self.sum()?;
+                if !self.eat(b')') {
+                    return Err(self.err("expected ')'"));
+                }
+                Ok(v)
+            }
+            Some(c) if c.is_ascii_digit() || *c == b'.' => {
+                while self.i < self.s.len()
+                    && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.')
+                {
+                    self.i += 1;
+                }
+                if self.i < self.s.len() && (self.s[self.i] == b'e' || self.s[self.i] == b'E') {
+                    let save = self.i;
+                    self.i += 1;
+                    if self.i < self.s.len() && (self.s[self.i] == b'+' || self.s[self.i] == b'-') {
+                        self.i += 1;
+                    }
+                    if self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
+                        while self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
+                            self.i += 1;
+                        }
+                    } else {
+                        self.i = save;
+                    }
+                }
+                let text = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
+                text.parse::<f64>().map_err(|_| {
+                    self.i = start;
+                    self.err("bad number")
+                })
+            }
+            Some(c) if c.is_ascii_alphabetic() => {
+                while self.i < self.s.len() && self.s[self.i].is_ascii_alphanumeric() {
+                    self.i += 1;
+                }
+                let name = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
+                if name == "pi" {
+                    return Ok(std::f64::consts::PI);
+                }
+                let f: fn(f64) -> f64 = match name {
+                    "sin" => f64::sin,
+                    "cos" => f64::cos,
+                    "tan" => f64::tan,
+                    "sec" => |x| 1.0 / x.cos(),
+                    "csc" => |x| 1.0 / x.sin(),
+                    "cot" => |x| 1.0 / x.tan(),
+                    "asin" => f64::asin,
+                    "acos" => f64::acos,
+                    "atan" => f64::atan,
+                    "sqrt" => f64::sqrt,
+                    "exp" => f64::exp,
+                    "ln" => f64::ln,
+                    "abs" => f64::abs,
+                    _ => {
+                        self.i = start;
+                        return Err(format!(
+                            "unknown name {name:?} at position {} in {:?} (known: pi, sin, cos, tan, sec, csc, cot, asin, acos, atan, sqrt, exp, ln, abs)",
+                            start + 1,
+                            String::from_utf8_lossy(self.s)
+                        ));
+                    }
+                };
+                if !self.eat(b'(') {
+                    return Err(self.err(&format!("expected '(' after {name}")));
+                }
+                let v = self.sum()?;
+                if !self.eat(b')') {
+                    return Err(self.err("expected ')'"));
+                }
+                Ok(f(v))
+            }
+            _ => Err(self.err("expected a number, a name or '('")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::eval;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn arithmetic_and_functions() {
+        assert_eq!(eval("1 + 2 * 3").unwrap(), 7.0);
+        assert_eq!(eval("-2^2").unwrap(), -4.0);
+        assert_eq!(eval("2^3^2").unwrap(), 512.0);
+        assert_eq!(eval("(1+2)*3").unwrap(), 9.0);
+        assert_eq!(eval("1e-3").unwrap(), 0.001);
+        assert!((eval("19*pi/24").unwrap() - 19.0 * PI / 24.0).abs() < 1e-15);
+        assert!((eval("sec(5*pi/24)/2").unwrap() - 0.5 / (5.0 * PI / 24.0).cos()).abs() < 1e-15);
+        assert!(
+            (eval("(sin(19*pi/24) - sin(29*pi/24))/3").unwrap()
+                - ((19.0 * PI / 24.0).sin() - (29.0 * PI / 24.0).sin()) / 3.0)
+                .abs()
+                < 1e-15
+        );
+        assert_eq!(eval("sqrt(16)").unwrap(), 4.0);
+    }
+
+    #[test]
+    fn errors_say_where() {
+        assert!(eval("1 +").unwrap_err().contains("end"));
+        assert!(eval("foo(1)").unwrap_err().contains("unknown name \"foo\""));
+        assert!(eval("2 * (3").unwrap_err().contains("')'"));
+        assert!(eval("1/0").unwrap_err().contains("not finite"));
+        assert!(eval("3 4").unwrap_err().contains("position 3"));
+    }
+}
