@@ -30,7 +30,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Integrate one scenario and write DIR/trajectory.csv and DIR/summary.json.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Print the added-mass and mass matrices at the scenario's initial configuration.
     Mass(MassArgs),
 }

@@ -442,7 +442,9 @@ impl Scenario {
         let d = sys_src.dof();
         let target = sys_src.observe(&y[..d], &y[d..])?.total.energy;
         let u0 = self.ring.potential(&self.initial.q);
-        if !(u0 > 0.0) || !(target > 0.0) {
+        if u0.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+            || target.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
             return Err(Error::input(
                 &file,
                 "initial.energy_from",

@@ -1,0 +1,102 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use hydroring::added_mass::{self, Order};
+use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
+use hydroring::integrators::MethodConfig;
+use hydroring::model::{LockedMomentum, Ring, RingKind, Variant};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::PathBuf;
+
+pub fn figure(name: &str) -> Scenario {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("validation/figures")
+        .join(format!("{name}.toml"));
+    Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn rk45(rtol: f64, atol: f64) -> MethodConfig {
+    MethodConfig {
+        name: "rk45".into(),
+        integrator: "rk45".into(),
+        rtol: Some(rtol),
+        atol: Some(atol),
+        dt: None,
+    }
+}
+
+pub fn run(
+    sc: &Scenario,
+    method: MethodConfig,
+    variant: Variant,
+    mapping: LockedMomentum,
+    model: &str,
+) -> RunResult {
+    let mut spec = RunSpec::new(sc.clone(), method, variant);
+    spec.locked_momentum = mapping;
+    spec.added_mass = model.into();
+    execute(&spec, None).unwrap_or_else(|e| panic!("{} {:?}: {e}", sc.name, variant))
+}
+
+/// Every sampled configuration of a run has a symmetric positive-definite mass matrix.
+pub fn assert_mass_spd_along(r: &RunResult) {
+    let sc = &r.spec.scenario;
+    let model = added_mass::by_name(&r.spec.added_mass, Order::Auto).unwrap();
+    let sys = hydroring::model::System::new(sc.ring.clone(), model);
+    for s in &r.output.samples {
+        let m = sys.mass_matrix(&s.obs.q).unwrap();
+        let asym = (&m - m.transpose()).amax();
+        assert!(
+            asym <= 1e-13 * m.amax(),
+            "M not symmetric at t = {}: {asym:e}",
+            s.t
+        );
+        let lmin = m.clone().symmetric_eigenvalues().min();
+        assert!(
+            lmin > 0.0,
+            "M not positive definite at t = {}: λ_min = {lmin:e}",
+            s.t
+        );
+    }
+}
+
+/// A random non-overlapping ring: n cylinders, unequal radii, jittered angles.
+pub fn random_ring(rng: &mut ChaCha8Rng, n: usize, kind: RingKind) -> (Ring, Vec<f64>) {
+    loop {
+        let epsilon = rng.random_range(0.1..0.35);
+        let radii: Vec<f64> = (0..n).map(|_| rng.random_range(0.5..1.0)).collect();
+        let alpha: Vec<f64> = (0..n)
+            .map(|i| {
+                2.0 * std::f64::consts::PI * (i as f64 + rng.random_range(-0.15..0.15)) / n as f64
+            })
+            .collect();
+        let springs: Vec<f64> = (0..n).map(|_| rng.random_range(0.5..5.0)).collect();
+        let ring = Ring::new(epsilon, radii, alpha, springs, kind).unwrap();
+        let mut q: Vec<f64> = (0..ring.dof())
+            .map(|_| rng.random_range(-0.5..0.5))
+            .collect();
+        if kind == RingKind::Free {
+            q[0] = rng.random_range(-3.0..3.0);
+            q[1] = rng.random_range(-3.0..3.0);
+        }
+        let c = ring.centres(&q);
+        let ok = (0..n).all(|i| {
+            (i + 1..n).all(|j| {
+                let d = ((c[i][0] - c[j][0]).powi(2) + (c[i][1] - c[j][1]).powi(2)).sqrt();
+                d > 1.3 * (ring.radii[i] + ring.radii[j])
+            })
+        });
+        if ok {
+            return (ring, q);
+        }
+    }
+}
+
+pub fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+pub fn bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_hydroring"))
+}

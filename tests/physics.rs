@@ -1,0 +1,207 @@
+//! The model against theory: closed-form normal modes, conservation, the paper's convention
+//! check, and the variants' qualitative claims that follow from symmetry.
+
+mod common;
+
+use common::{assert_mass_spd_along, figure, rk45, run};
+use hydroring::model::{LockedMomentum, Variant};
+
+/// Decoupled fixed ring, equal radii (MODEL.md §6): M = 2I, Γ̈_i + λ_i Γ_i = 0.
+#[test]
+fn decoupled_fixed_ring_matches_closed_form_normal_modes() {
+    let dir = tempdir();
+    // All three modes excited, displacement and velocity.
+    let path = dir.join("modes.toml");
+    std::fs::write(
+        &path,
+        r#"
+[system]
+n = 3
+epsilon = 0.1
+springs = 1
+ring = "fixed"
+[initial]
+gamma = [0.3, 0.5, -0.2]
+gamma_dot = [0.1, 10, 1.5]
+[run]
+t_end = 100
+samples = 501
+[compare]
+variants = ["decoupled"]
+"#,
+    )
+    .unwrap();
+    let sc = hydroring::harness::Scenario::load(&path).unwrap();
+    let r = run(
+        &sc,
+        rk45(1e-13, 1e-15),
+        Variant::Decoupled,
+        LockedMomentum::Total,
+        "far-field",
+    );
+    let v = sc.ring.modes();
+    let lam = sc.ring.mode_frequencies_squared();
+    assert!((lam[1] - 1.5).abs() < 1e-15 && (lam[2] - 1.5).abs() < 1e-15);
+    let g0 = [0.3, 0.5, -0.2];
+    let gd0 = [0.1, 10.0, 1.5];
+    let mut worst: f64 = 0.0;
+    for s in &r.output.samples {
+        let th = nalgebra::DVector::from_column_slice(&s.obs.q);
+        let g = v.transpose() * th;
+        for i in 0..3 {
+            let exact = if lam[i] == 0.0 {
+                g0[i] + gd0[i] * s.t
+            } else {
+                let w = lam[i].sqrt();
+                g0[i] * (w * s.t).cos() + gd0[i] / w * (w * s.t).sin()
+            };
+            worst = worst.max((g[i] - exact).abs());
+        }
+    }
+    println!("max |Γ − Γ_exact| over t ≤ 100: {worst:e}");
+    assert!(worst < 1e-8, "decoupled normal modes: max error {worst:e}");
+    assert_mass_spd_along(&r);
+}
+
+/// Coupled free ring (figs. 5 and 7), rtol = 1e-12: E, h, p conserved to 1e-9 over t = 100.
+#[test]
+fn coupled_free_ring_conserves_invariants_at_tight_tolerance() {
+    for fig in ["fig05", "fig07"] {
+        let sc = figure(fig);
+        let r = run(
+            &sc,
+            rk45(1e-12, 1e-14),
+            Variant::Coupled,
+            LockedMomentum::Total,
+            "far-field",
+        );
+        let s = &r.summary.invariants;
+        let (de, dh) = (s.max_rel_drift.energy, s.max_abs_drift.h);
+        let (dpx, dpy) = (s.max_abs_drift.px.unwrap(), s.max_abs_drift.py.unwrap());
+        println!("{fig}: |ΔE|/E {de:e}, |Δh| {dh:e}, |Δpx| {dpx:e}, |Δpy| {dpy:e}");
+        for (what, v) in [("E", de), ("h", dh), ("px", dpx), ("py", dpy)] {
+            assert!(v < 1e-9, "{fig}: max drift of {what} = {v:e}");
+        }
+        assert_mass_spd_along(&r);
+    }
+}
+
+/// MODEL.md §5 convention check: fig. 11's initial data give total momentum near zero.
+#[test]
+fn fig11_total_linear_momentum_is_near_zero() {
+    let sc = figure("fig11");
+    let model = hydroring::added_mass::by_name("far-field", Default::default()).unwrap();
+    let sys = Variant::Coupled.system(&sc.ring, &model);
+    let y = sc.initial.state(&sys, &sys, LockedMomentum::Total).unwrap();
+    let d = sys.dof();
+    let o = sys.observe(&y[..d], &y[d..]).unwrap();
+    let p = o.total.px.unwrap().hypot(o.total.py.unwrap());
+    println!("fig11 |p| = {p:e}");
+    assert!(p < 2e-3, "fig. 11 total momentum |p| = {p}");
+}
+
+/// Fig. 5's initial data: the decoupled ring does not translate and the locked ring under the
+/// `bodies` mapping stays at rest (cylinders' momenta are zero; a locked ring with zero
+/// momenta has zero velocity).
+#[test]
+fn fig05_decoupled_and_locked_rings_stay_in_place() {
+    let sc = figure("fig05");
+    let dec = run(
+        &sc,
+        rk45(1e-10, 1e-12),
+        Variant::Decoupled,
+        LockedMomentum::Total,
+        "far-field",
+    );
+    let max_x0 = dec
+        .output
+        .samples
+        .iter()
+        .map(|s| s.obs.q[0].abs())
+        .fold(0.0, f64::max);
+    println!("decoupled max |x0| = {max_x0}");
+    assert!(
+        max_x0 < 0.2,
+        "decoupled ring translates: max |x0| = {max_x0}"
+    );
+    assert_mass_spd_along(&dec);
+
+    let lock = run(
+        &sc,
+        rk45(1e-10, 1e-12),
+        Variant::Locked,
+        LockedMomentum::Bodies,
+        "far-field",
+    );
+    let q0 = &lock.output.samples[0].obs.q;
+    let mut worst: f64 = 0.0;
+    for s in &lock.output.samples {
+        for (a, b) in s.obs.q.iter().zip(q0) {
+            worst = worst.max((a - b).abs());
+        }
+        worst = worst.max(s.obs.qdot.iter().fold(0.0, |m, v| m.max(v.abs())));
+    }
+    println!("locked (bodies) max deviation from rest: {worst:e}");
+    assert!(worst < 1e-12, "locked ring under `bodies` moves: {worst:e}");
+
+    // The coupled ring, by contrast, does translate (the paper's claim; sanity of the sign).
+    let cou = run(
+        &sc,
+        rk45(1e-10, 1e-12),
+        Variant::Coupled,
+        LockedMomentum::Total,
+        "far-field",
+    );
+    let dx = cou.output.last.centre_of_mass[0] - cou.output.initial.centre_of_mass[0];
+    println!("coupled net displacement of the centre of mass: {dx}");
+    assert!(dx.abs() > 1.0, "coupled ring does not translate: {dx}");
+    assert_mass_spd_along(&cou);
+}
+
+/// Locked `total` mapping reproduces the deformable run's total momenta exactly.
+#[test]
+fn locked_total_mapping_matches_momenta() {
+    for fig in ["fig05", "fig07", "fig09", "fig11"] {
+        let sc = figure(fig);
+        let cou = run(
+            &sc,
+            rk45(1e-8, 1e-10),
+            Variant::Coupled,
+            LockedMomentum::Total,
+            "far-field",
+        );
+        let mut spec =
+            hydroring::harness::RunSpec::new(sc.clone(), rk45(1e-8, 1e-10), Variant::Locked);
+        spec.t_end = 1.0;
+        let lock = hydroring::harness::execute(&spec, None).unwrap();
+        let (a, b) = (&cou.output.initial.total, &lock.output.initial.total);
+        for (what, x, y) in [
+            ("px", a.px.unwrap(), b.px.unwrap()),
+            ("py", a.py.unwrap(), b.py.unwrap()),
+            ("h", a.h, b.h),
+        ] {
+            assert!(
+                (x - y).abs() < 1e-13 * (1.0 + x.abs()),
+                "{fig} {what}: {x} vs {y}"
+            );
+        }
+        // Locked: all Θ equal along the run, and the fixed configuration's spring energy is zero.
+        for s in &lock.output.samples {
+            let th = &s.obs.q[2..];
+            assert!(th.iter().all(|t| (t - th[0]).abs() < 1e-14));
+        }
+    }
+}
+
+fn tempdir() -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "hydroring-test-{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
