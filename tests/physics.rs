@@ -205,3 +205,84 @@ fn tempdir() -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Smallest eigenvalue of the far-field Cartesian added-mass matrix of n equally spaced unit
+/// cylinders on a ring of radius 1/ε.
+fn far_field_lambda_min(n: usize, eps: f64) -> f64 {
+    use hydroring::added_mass::{AddedMass, FarField};
+    let c: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            [a.cos() / eps, a.sin() / eps]
+        })
+        .collect();
+    let mut m = nalgebra::DMatrix::zeros(0, 0);
+    FarField.matrix(&c, &vec![1.0; n], &mut m).unwrap();
+    m.symmetric_eigenvalues().min()
+}
+
+/// The far-field matrix losing positive definiteness stops a run with an error that says when
+/// and where (MODEL.md §3), both at t = 0 and during a run.
+#[test]
+fn far_field_loss_of_positive_definiteness_is_reported() {
+    let n = 8;
+    let touch = (std::f64::consts::PI / n as f64).sin();
+    // Bisection for the ε at which λ_min crosses zero (below touching for n = 8).
+    let (mut lo, mut hi) = (0.05, touch * (1.0 - 1e-9));
+    assert!(far_field_lambda_min(n, hi) < 0.0, "n = 8 should lose PD before touching");
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if far_field_lambda_min(n, mid) > 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    println!("n = 8: far-field PD lost at ε = {lo:.6}, cylinders touch at ε = {touch:.6}");
+    assert!(lo < touch);
+    let dir = std::env::temp_dir().join(format!("hydroring-pd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, eps: f64, theta_dot: &str| {
+        let p = dir.join(name);
+        std::fs::write(
+            &p,
+            format!(
+                "[system]\nn = 8\nepsilon = {eps}\nsprings = 0.1\nring = \"fixed\"\n\
+                 [initial]\ntheta_dot = {theta_dot}\n[run]\nt_end = 20\nsamples = 21\n"
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let run = |p: &std::path::Path| {
+        std::process::Command::new(common::bin())
+            .arg("run")
+            .arg(p)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap()
+    };
+    // Not positive definite at t = 0.
+    let p0 = write("pd0.toml", 0.5 * (lo + touch), "[0, 0, 0, 0, 0, 0, 0, 0]");
+    let o = run(&p0);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("at t = 0.000000") && err.contains("not positive definite"), "{err}");
+    assert!(err.contains("centres ("), "configuration not reported: {err}");
+    // Positive definite at t = 0, lost during the run as pairs approach (alternating motion).
+    let p1 = write("pd1.toml", lo * 0.995, "[1, -1, 1, -1, 1, -1, 1, -1]");
+    let o = run(&p1);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("not positive definite") && err.contains("centres ("), "{err}");
+    let t: f64 = err
+        .split("at t = ")
+        .nth(1)
+        .and_then(|s| s.split(':').next())
+        .and_then(|s| s.trim().parse().ok())
+        .expect("time in message");
+    assert!(t > 0.0, "{err}");
+    assert!(!dir.join("out/summary.json").exists());
+    println!("{}", err.trim());
+}
