@@ -33,6 +33,8 @@ enum Command {
     Run(Box<RunArgs>),
     /// Print the added-mass and mass matrices at the scenario's initial configuration.
     Mass(MassArgs),
+    /// Added-mass matrix of an arbitrary array of cylinders (units ρπa², a = 1).
+    AddedMass(AddedMassArgs),
 }
 
 #[derive(Args, Clone)]
@@ -97,6 +99,23 @@ struct MassArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Print JSON {"centres", "added_mass", "mass"}.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct AddedMassArgs {
+    /// Layout file: TOML `cylinders = [{x = .., y = .., r = ..}, …]` (r defaults to 1; numbers
+    /// or expressions).
+    #[arg(long, value_name = "FILE")]
+    cylinders: PathBuf,
+    /// Added-mass model [default: multipole, the exact series].
+    #[arg(long, value_name = "MODEL", default_value = "multipole")]
+    added_mass: String,
+    /// Truncation order of series models: a positive integer or "auto".
+    #[arg(long, value_name = "N|auto")]
+    order: Option<String>,
+    /// Print JSON {"added_mass": [[…]], "order": N}.
     #[arg(long)]
     json: bool,
 }
@@ -293,11 +312,43 @@ fn cmd_mass(a: &MassArgs) -> Result<()> {
     Ok(())
 }
 
+fn cmd_added_mass(a: &AddedMassArgs) -> Result<()> {
+    let layout = harness::layout::Layout::load(&a.cylinders)?;
+    if !added_mass::NAMES.contains(&a.added_mass.as_str()) {
+        return Err(usage(
+            "--added-mass",
+            format!(
+                "unknown model {:?} (known: {})",
+                a.added_mass,
+                added_mass::NAMES.join(", ")
+            ),
+        ));
+    }
+    let order = parse_order(&a.order)?.unwrap_or_default();
+    let model = added_mass::by_name(&a.added_mass, order)?;
+    let mut m = nalgebra::DMatrix::zeros(0, 0);
+    model.matrix(&layout.centres, &layout.radii, &mut m)?;
+    let used = model.order_used(&layout.centres, &layout.radii);
+    if a.json {
+        let v = serde_json::json!({ "added_mass": matrix_json(&m), "order": used });
+        println!("{}", serde_json::to_string_pretty(&v).expect("serialises"));
+    } else {
+        println!(
+            "{} cylinders, model {}{}; added mass (2n x 2n, units rho*pi*a^2):{m:.10}",
+            layout.radii.len(),
+            model.name(),
+            used.map(|n| format!(", order {n}")).unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.command {
         Command::Run(a) => cmd_run(a),
         Command::Mass(a) => cmd_mass(a),
+        Command::AddedMass(a) => cmd_added_mass(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

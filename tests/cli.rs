@@ -272,3 +272,68 @@ fn mass_json_at_initial_configuration() {
     // Total mass of the free ring in x: Σ_ij (M_cyl + M_add)_xx blocks.
     assert!(v["mass"][0][0].as_f64().unwrap() > 3.0);
 }
+
+fn added_mass_json(text: &str, extra: &[&str]) -> (i32, String, serde_json::Value) {
+    static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = COUNT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    let d = tmp(&format!("am{k}"));
+    let f = d.join("layout.toml");
+    std::fs::write(&f, text).unwrap();
+    let o = Command::new(common::bin())
+        .args(["added-mass", "--json", "--cylinders"])
+        .arg(&f)
+        .args(extra)
+        .output()
+        .unwrap();
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        v,
+    )
+}
+
+#[test]
+fn added_mass_calculator_one_and_two_cylinders() {
+    // One cylinder of radius 2: exactly a² I₂ = 4 I₂.
+    let (code, err, v) = added_mass_json("cylinders = [{x = 1, y = -3, r = 2}]", &[]);
+    assert_eq!(code, 0, "{err}");
+    let m = &v["added_mass"];
+    assert_eq!(m[0][0].as_f64(), Some(4.0));
+    assert_eq!(m[1][1].as_f64(), Some(4.0));
+    assert_eq!(m[0][1].as_f64(), Some(0.0));
+    // Two equal cylinders at d/a = 2.1 along x: MODEL.md's table, m11 = 1.2245831726,
+    // m12 (xx) = −0.5587113437, and +0.5587113437 across the line of centres.
+    let (code, err, v) = added_mass_json("cylinders = [{x = 0, y = 0}, {x = \"2.1\", y = 0}]", &[]);
+    assert_eq!(code, 0, "{err}");
+    let m = &v["added_mass"];
+    let g = |i: usize, j: usize| m[i][j].as_f64().unwrap();
+    assert!((g(0, 0) - 1.2245831726).abs() < 1e-10, "{}", g(0, 0));
+    assert!((g(0, 2) - -0.5587113437).abs() < 1e-10, "{}", g(0, 2));
+    assert!((g(1, 3) - 0.5587113437).abs() < 1e-10, "{}", g(1, 3));
+    assert!(v["order"].as_u64().unwrap() >= 1);
+    // A fixed order is honoured and reported.
+    let (_, _, v) = added_mass_json(
+        "cylinders = [{x = 0, y = 0}, {x = 3, y = 0}]",
+        &["--order", "12"],
+    );
+    assert_eq!(v["order"].as_u64(), Some(12));
+}
+
+#[test]
+fn added_mass_calculator_rejects_bad_layouts() {
+    for (text, needle) in [
+        ("cylinders = [{x = 0, y = 0}, {x = 1.5, y = 0}]", "overlap"),
+        ("cylinders = [{x = 0, y = 0, r = -1}]", "cylinders[1].r"),
+        ("cylinders = [{x = 0, y = \"2*\"}]", "cylinders[1].y"),
+        ("cylinders = [{x = 0, y = 0, z = 1}]", "z"),
+        ("cylinders = []", "at least one"),
+    ] {
+        let (code, err, _) = added_mass_json(text, &[]);
+        assert_eq!(code, 2, "{text}: {err}");
+        assert!(
+            err.contains(needle) && err.contains("layout"),
+            "{text}: {err}"
+        );
+    }
+}

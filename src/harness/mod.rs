@@ -1,6 +1,7 @@
 //! The harness: scenario and method files, runs and their output.
 
 pub mod expr;
+pub mod layout;
 pub mod method;
 pub mod run;
 pub mod scenario;

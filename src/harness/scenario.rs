@@ -29,6 +29,13 @@ pub enum Num {
     Expr(String),
 }
 
+impl Num {
+    /// The value; `key` and `file` name the place in error messages.
+    pub fn value(&self, file: &str, key: &str) -> Result<f64> {
+        Ctx { file }.num(key, self)
+    }
+}
+
 /// One number or a list (for `springs`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(untagged)]

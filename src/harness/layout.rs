@@ -1,0 +1,72 @@
+//! Layout files for `hydroring added-mass --cylinders FILE`: arbitrary arrays of circles,
+//! `cylinders = [{x = .., y = .., r = ..}, …]` (numbers or expressions; `r` defaults to 1),
+//! lengths in units of the reference radius a.
+
+use super::scenario::Num;
+use crate::added_mass::check_overlap;
+use crate::error::{Error, Result};
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLayout {
+    cylinders: Vec<RawCylinder>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCylinder {
+    x: Num,
+    y: Num,
+    r: Option<Num>,
+}
+
+/// Centres and radii of a layout, validated (finite, r > 0, no overlap).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    pub centres: Vec<[f64; 2]>,
+    pub radii: Vec<f64>,
+}
+
+impl Layout {
+    pub fn load(path: &Path) -> Result<Layout> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: file.clone(),
+            reason: e.to_string(),
+        })?;
+        let raw: RawLayout = toml::from_str(&text)
+            .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
+        if raw.cylinders.is_empty() {
+            return Err(Error::input(
+                &file,
+                "cylinders",
+                "need at least one cylinder",
+            ));
+        }
+        let mut centres = Vec::new();
+        let mut radii = Vec::new();
+        for (i, c) in raw.cylinders.iter().enumerate() {
+            let key = |k: &str| format!("cylinders[{}].{k}", i + 1);
+            let x = c.x.value(&file, &key("x"))?;
+            let y = c.y.value(&file, &key("y"))?;
+            let r = match &c.r {
+                Some(r) => r.value(&file, &key("r"))?,
+                None => 1.0,
+            };
+            if r <= 0.0 {
+                return Err(Error::input(
+                    &file,
+                    key("r"),
+                    format!("must be > 0, got {r}"),
+                ));
+            }
+            centres.push([x, y]);
+            radii.push(r);
+        }
+        check_overlap(&centres, &radii)
+            .map_err(|e| Error::input(&file, "cylinders", e.to_string()))?;
+        Ok(Layout { centres, radii })
+    }
+}
