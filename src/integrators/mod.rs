@@ -6,7 +6,11 @@
 //! for a run. The registry [`KINDS`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
 
 pub mod driver;
+pub mod gauss4;
+pub mod implicit_midpoint;
+pub mod newton;
 pub mod rk45;
+pub mod variational;
 
 pub use driver::{drive, Drift, RunConfig, RunOutput, Sample, Stats};
 
@@ -41,7 +45,13 @@ pub trait Integrator: Send + Sync {
 }
 
 /// Integrator kinds known to [`MethodConfig::integrator`].
-pub const KINDS: &[&str] = &["rk45"];
+pub const KINDS: &[&str] = &[
+    "rk45",
+    "implicit-midpoint",
+    "variational",
+    "variational-midpoint",
+    "gauss4",
+];
 
 /// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,7 +68,8 @@ pub struct MethodConfig {
     /// Absolute tolerance of adaptive methods (default 1e-12).
     #[serde(default)]
     pub atol: Option<f64>,
-    /// Step of fixed-step methods.
+    /// Step of fixed-step methods (`implicit-midpoint`, `variational`, `variational-midpoint`,
+    /// `gauss4`: required, scaled time units 1/ω_n).
     #[serde(default)]
     pub dt: Option<f64>,
 }
@@ -95,6 +106,20 @@ impl MethodConfig {
                 rtol: self.rtol.unwrap_or(1e-10),
                 atol: self.atol.unwrap_or(1e-12),
             })),
+            "implicit-midpoint" => Ok(Box::new(implicit_midpoint::ImplicitMidpoint::from_config(
+                &self.name, self.dt,
+            )?)),
+            "variational" => Ok(Box::new(variational::Variational::from_config(
+                variational::Rule::Trapezoidal,
+                &self.name,
+                self.dt,
+            )?)),
+            "variational-midpoint" => Ok(Box::new(variational::Variational::from_config(
+                variational::Rule::Midpoint,
+                &self.name,
+                self.dt,
+            )?)),
+            "gauss4" => Ok(Box::new(gauss4::Gauss4::from_config(&self.name, self.dt)?)),
             other => Err(bad(
                 "integrator",
                 format!("unknown integrator {other:?} (known: {})", KINDS.join(", ")),

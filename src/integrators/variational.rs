@@ -1,0 +1,259 @@
+//! Variational integrators (Marsden & West, "Discrete mechanics and variational integrators",
+//! Acta Numerica 10, 2001, §1.3, §2.1) for `L(q, q̇) = ½ q̇ᵀ M(q) q̇ − U(q)` (MODEL.md §4), in
+//! position–momentum form on the state `(q, p)`:
+//!
+//! ```text
+//! p0 = −D1 L_d(q0, q1)   (solved for q1),      p1 = D2 L_d(q0, q1)
+//! ```
+//!
+//! With `v = (q1 − q0)/h`, `F(q, v) = ∂L/∂q (q, v)` ([`System::lagrangian_force`]) and
+//! `∂L/∂q̇ (q, v) = M(q) v` ([`System::momentum`]), the chain rule (`∂v/∂q0 = −1/h`,
+//! `∂v/∂q1 = 1/h`) gives exactly:
+//!
+//! **Trapezoidal** (`variational`), `L_d = (h/2) [L(q0, v) + L(q1, v)]`:
+//!
+//! ```text
+//! D1 L_d = (h/2) F(q0, v) − ½ [M(q0) + M(q1)] v
+//! D2 L_d = (h/2) F(q1, v) + ½ [M(q0) + M(q1)] v
+//! step:  ½ [M(q0) + M(q0 + h v)] v − (h/2) F(q0, v) = p0          (solve for v)
+//!        q1 = q0 + h v,   p1 = p0 + (h/2) [F(q0, v) + F(q1, v)]
+//! ```
+//!
+//! **Midpoint** (`variational-midpoint`), `L_d = h L(q̄, v)`, `q̄ = (q0 + q1)/2`
+//! (`∂q̄/∂q0 = ∂q̄/∂q1 = ½`):
+//!
+//! ```text
+//! D1 L_d = (h/2) F(q̄, v) − M(q̄) v,    D2 L_d = (h/2) F(q̄, v) + M(q̄) v
+//! step:  M(q0 + h v/2) v − (h/2) F(q0 + h v/2, v) = p0            (solve for v)
+//!        q1 = q0 + h v,   p1 = p0 + h F(q̄, v)
+//! ```
+//!
+//! `p1` is written as `p0 + (D1 + D2) L_d`, which equals `D2 L_d` when the step equation holds;
+//! this form updates `p_x, p_y` by exactly zero (`F` has no centre components) and lets the
+//! solve's residual enter `h` only multiplied by `O(h)`.
+//!
+//! Both discrete Lagrangians are invariant under translations and rotations of the ring (affine
+//! actions on `q`), so the discrete Noether theorem conserves `p_x, p_y` and `h` exactly; both
+//! maps are symplectic and of order 2. The midpoint map is, for any regular Lagrangian, the
+//! implicit midpoint rule on `(q, p)` (Marsden & West §2.6.2): `p̄ = (p0 + p1)/2 = M(q̄) v` and
+//! `p1 − p0 = h ∂L/∂q(q̄, M(q̄)⁻¹ p̄)`. It is computed here from the Lagrangian side (unknown `v`,
+//! `dof` equations) instead of the Hamiltonian one (`2 dof`). For constant `M` the trapezoidal
+//! rule is Störmer–Verlet.
+//!
+//! ## Nonlinear solve
+//!
+//! Simplified Newton ([`super::newton::Newton`]) on `v` with the mass matrix as the iteration
+//! matrix, rebuilt every step (`M(q0)` for the trapezoid, which its residual needs anyway;
+//! `M(q0 + h v_guess/2)` for the midpoint). The neglected terms are `O(h |v| |∂M/∂q|)`. The first
+//! guess extrapolates `v` from the previous steps (`M(q0)⁻¹ p0` at the start).
+//!
+//! These schemes evaluate `F` and `M v`, not Hamilton's equations, so `System::rhs` (and the
+//! `rhs_evals` statistic) is used only by the dense output: cubic Hermite on `y0, y1, f(y0),
+//! f(y1)` (see [`super::newton`]).
+
+use super::newton::{
+    require_dt, state_scale, FixedStepper, Newton, NewtonOptions, OneStep, Predictor,
+};
+use super::{drive, Integrator, RunConfig, RunOutput};
+use crate::error::Result;
+use crate::model::System;
+use nalgebra::{DMatrix, DVector};
+
+/// Which discrete Lagrangian.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rule {
+    /// `L_d = (h/2)[L(q0, v) + L(q1, v)]`, kind `variational`.
+    Trapezoidal,
+    /// `L_d = h L((q0 + q1)/2, v)`, kind `variational-midpoint`.
+    Midpoint,
+}
+
+impl Rule {
+    /// Kind name in `methods/*.toml`.
+    pub fn kind(self) -> &'static str {
+        match self {
+            Rule::Trapezoidal => "variational",
+            Rule::Midpoint => "variational-midpoint",
+        }
+    }
+}
+
+/// A variational integrator with a fixed step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variational {
+    /// The discrete Lagrangian.
+    pub rule: Rule,
+    /// Step size (scaled time, units 1/ω_n); required, no default.
+    pub dt: f64,
+    /// Nonlinear solve (defaults: [`NewtonOptions::default`]).
+    pub newton: NewtonOptions,
+}
+
+impl Variational {
+    /// From a method file's `dt` (an input error naming `dt` if missing).
+    pub fn from_config(rule: Rule, name: &str, dt: Option<f64>) -> Result<Variational> {
+        Ok(Variational {
+            rule,
+            dt: require_dt(name, dt)?,
+            newton: NewtonOptions::default(),
+        })
+    }
+
+    /// A stepper at `y0`, `t = 0`, that ends exactly at `t_end`.
+    pub fn stepper(
+        &self,
+        sys: &System,
+        y0: &[f64],
+        t_end: f64,
+    ) -> Result<FixedStepper<VariationalScheme>> {
+        Ok(FixedStepper::new(
+            VariationalScheme::new(sys, self.rule, self.newton),
+            y0,
+            self.dt,
+            t_end,
+        ))
+    }
+}
+
+impl Integrator for Variational {
+    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
+        let mut s = self.stepper(sys, y0, cfg.t_end)?;
+        drive(sys, &mut s, cfg)
+    }
+}
+
+/// One variational step (see the module doc).
+#[derive(Debug, Clone)]
+pub struct VariationalScheme {
+    rule: Rule,
+    newton: Newton,
+    predictor: Predictor,
+    v: Vec<f64>,
+    q: Vec<f64>,
+    /// `F` at `(q0, v)` (trapezoid) or `(q̄, v)` (midpoint) from the last residual evaluation.
+    force: Vec<f64>,
+    force1: Vec<f64>,
+}
+
+impl VariationalScheme {
+    fn new(sys: &System, rule: Rule, options: NewtonOptions) -> VariationalScheme {
+        let d = sys.dof();
+        VariationalScheme {
+            rule,
+            newton: Newton::new(options, d, d),
+            predictor: Predictor::new(options.predictor_points),
+            v: vec![0.0; d],
+            q: vec![0.0; d],
+            force: vec![0.0; d],
+            force1: vec![0.0; d],
+        }
+    }
+}
+
+fn mat_vec(m: &DMatrix<f64>, v: &[f64]) -> DVector<f64> {
+    m * DVector::from_column_slice(v)
+}
+
+impl OneStep for VariationalScheme {
+    fn name(&self) -> &'static str {
+        self.rule.kind()
+    }
+
+    fn advance(
+        &mut self,
+        sys: &System,
+        t: f64,
+        h: f64,
+        nominal: bool,
+        y0: &[f64],
+        y1: &mut [f64],
+    ) -> Result<()> {
+        let d = sys.dof();
+        let (q0, p0) = y0.split_at(d);
+        if !self.predictor.predict(&mut self.v) {
+            sys.velocity(q0, p0, &mut self.v)?;
+        }
+        let kind = self.rule.kind();
+        let scale = state_scale(y0);
+        let (q, force) = (&mut self.q, &mut self.force);
+        match self.rule {
+            Rule::Trapezoidal => {
+                let m0 = sys.mass_matrix(q0)?;
+                self.newton.set_matrix(m0.clone());
+                self.newton.solve(
+                    t,
+                    kind,
+                    scale,
+                    &mut self.v,
+                    |v, g| {
+                        for i in 0..d {
+                            q[i] = q0[i] + h * v[i];
+                        }
+                        let a = mat_vec(&m0, v);
+                        let b = sys.momentum(q, v)?;
+                        sys.lagrangian_force(q0, v, force)?;
+                        for i in 0..d {
+                            g[i] = 0.5 * (a[i] + b[i]) - 0.5 * h * force[i] - p0[i];
+                        }
+                        Ok(())
+                    },
+                    |v| {
+                        let q1: Vec<f64> = (0..d).map(|i| q0[i] + h * v[i]).collect();
+                        Ok((&m0 + sys.mass_matrix(&q1)?) * 0.5)
+                    },
+                )?;
+                for ((q1, q0), v) in self.q.iter_mut().zip(q0).zip(&self.v) {
+                    *q1 = q0 + h * v;
+                }
+                sys.lagrangian_force(&self.q, &self.v, &mut self.force1)?;
+                let (q1, p1) = y1.split_at_mut(d);
+                q1.copy_from_slice(&self.q);
+                for i in 0..d {
+                    p1[i] = p0[i] + 0.5 * h * (self.force[i] + self.force1[i]);
+                }
+            }
+            Rule::Midpoint => {
+                let qbar = |v: &[f64], q: &mut [f64]| {
+                    for i in 0..d {
+                        q[i] = q0[i] + 0.5 * h * v[i];
+                    }
+                };
+                qbar(&self.v, q);
+                self.newton.set_matrix(sys.mass_matrix(q)?);
+                self.newton.solve(
+                    t,
+                    kind,
+                    scale,
+                    &mut self.v,
+                    |v, g| {
+                        qbar(v, q);
+                        let a = sys.momentum(q, v)?;
+                        sys.lagrangian_force(q, v, force)?;
+                        for i in 0..d {
+                            g[i] = a[i] - 0.5 * h * force[i] - p0[i];
+                        }
+                        Ok(())
+                    },
+                    |v| {
+                        let mut qm = vec![0.0; d];
+                        qbar(v, &mut qm);
+                        sys.mass_matrix(&qm)
+                    },
+                )?;
+                let (q1, p1) = y1.split_at_mut(d);
+                for i in 0..d {
+                    q1[i] = q0[i] + h * self.v[i];
+                    p1[i] = p0[i] + h * self.force[i];
+                }
+            }
+        }
+        if nominal {
+            self.predictor.push(&self.v);
+        }
+        Ok(())
+    }
+
+    fn newton_iterations(&self) -> usize {
+        self.newton.iterations()
+    }
+}
