@@ -186,9 +186,11 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
     sxy / sxx
 }
 
-/// Convergence order on fig. 7 (coupled, far-field) at t_end = 10 (kept short for speed; the
-/// errors at t = 100 give the same ratios) against RK45 at rtol = 1e-13, atol = 1e-15 (whose own
-/// error, judged against rtol = 1e-12, is ~1e-11, far below the smallest error here, 2e-7).
+/// Convergence order on fig. 7 (coupled, far-field) at t_end = 10, kept short for speed (at
+/// t = 100 the same step sizes give error ratios 3.7–4.0 per halving for the second-order
+/// methods, 3.7–4.2 per factor √2 for Gauss4; not asserted), against RK45 at rtol = 1e-13,
+/// atol = 1e-15 (whose own error, judged against rtol = 1e-12, is ~1e-11, far below the
+/// smallest error here, 2e-7). Max-norm error of the final state (q, p).
 /// Expected: 2 ± 0.15 (midpoint, variational, variational-midpoint), 4 ± 0.3 (Gauss4).
 #[test]
 fn convergence_order() {
