@@ -7,9 +7,11 @@
 
 mod decoupled;
 mod far_field;
+pub mod multipole;
 
 pub use decoupled::Decoupled;
 pub use far_field::FarField;
+pub use multipole::Multipole;
 
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
@@ -69,14 +71,14 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
 }
 
 /// Names accepted by [`by_name`], in the order the harness reports them.
-pub const NAMES: &[&str] = &["far-field", "decoupled"];
+pub const NAMES: &[&str] = &["far-field", "decoupled", "multipole"];
 
 /// The added-mass model registered under `name`.
 pub fn by_name(name: &str, order: Order) -> Result<Arc<dyn AddedMass>> {
-    let _ = order;
     match name {
         "far-field" => Ok(Arc::new(FarField)),
         "decoupled" => Ok(Arc::new(Decoupled)),
+        "multipole" => Ok(Arc::new(Multipole::new(order))),
         _ => Err(Error::input(
             "added-mass",
             name,
