@@ -29,9 +29,8 @@
 //! Dense output: cubic Hermite on `y0, y1, f(y0), f(y1)` (see [`super::newton`]); its `O(h⁴)`
 //! error matches the method's order.
 
-use super::newton::{
-    require_dt, rhs_jacobian, state_scale, FixedStepper, Newton, NewtonOptions, OneStep, Predictor,
-};
+use super::fixed_step::{require_dt, state_scale, FixedStepper, OneStep};
+use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::{drive, Integrator, RunConfig, RunOutput};
 use crate::error::Result;
 use crate::model::System;

@@ -6,6 +6,7 @@
 //! for a run. The registry [`KINDS`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
 
 pub mod driver;
+pub mod fixed_step;
 pub mod gauss4;
 pub mod implicit_midpoint;
 pub mod newton;

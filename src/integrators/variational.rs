@@ -51,9 +51,8 @@
 //! `rhs_evals` statistic) is used only by the dense output: cubic Hermite on `y0, y1, f(y0),
 //! f(y1)` (see [`super::newton`]).
 
-use super::newton::{
-    require_dt, state_scale, FixedStepper, Newton, NewtonOptions, OneStep, Predictor,
-};
+use super::fixed_step::{require_dt, state_scale, FixedStepper, OneStep};
+use super::newton::{Newton, NewtonOptions, Predictor};
 use super::{drive, Integrator, RunConfig, RunOutput};
 use crate::error::Result;
 use crate::model::System;

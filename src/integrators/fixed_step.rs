@@ -1,0 +1,194 @@
+//! The fixed-step clock shared by every fixed-step scheme through [`OneStep`]: steps of `dt`
+//! from `t = 0`, the last one shortened to land exactly on `t_end`, and the dense output.
+//!
+//! ## Dense output
+//!
+//! Cubic Hermite interpolation between the two endpoints of the last step, using the states
+//! `y0, y1` and the vector field `f(y0), f(y1)` (two evaluations of `System::rhs`, made only for
+//! steps that contain an output time, and cached):
+//!
+//! ```text
+//! y(t0 + s h) = (2s³ − 3s² + 1) y0 + (s³ − 2s² + s) h f(y0) + (−2s³ + 3s²) y1 + (s³ − s²) h f(y1)
+//! ```
+//!
+//! Its own error is `O(h⁴)`, below the `O(h²)` (or `O(h⁴)`) error of the schemes at the nodes.
+
+use super::Stepper;
+use crate::error::{Error, Result};
+use crate::model::System;
+use std::cell::RefCell;
+
+/// The method-specific part of a fixed-step scheme: one step `y0 ↦ y1` of size `h`.
+pub trait OneStep {
+    /// Kind name (as in `methods/*.toml`), used in errors.
+    fn name(&self) -> &'static str;
+    /// Advance `y0` at time `t` by `h` into `y1`. `nominal` is `false` for the shortened last
+    /// step (its unknowns should not enter the extrapolation history).
+    fn advance(
+        &mut self,
+        sys: &System,
+        t: f64,
+        h: f64,
+        nominal: bool,
+        y0: &[f64],
+        y1: &mut [f64],
+    ) -> Result<()>;
+    /// Newton iterations so far.
+    fn newton_iterations(&self) -> usize;
+}
+
+/// Cached `f(y0), f(y1)` of one step for the dense output.
+#[derive(Debug, Clone)]
+struct Slopes {
+    step: usize,
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+}
+
+/// A fixed-step scheme driven by the shared loop: steps of `dt` from `t = 0`, the last one
+/// shortened so that the run ends exactly at `t_end`; cubic Hermite dense output (module doc).
+#[derive(Debug, Clone)]
+pub struct FixedStepper<S> {
+    scheme: S,
+    dt: f64,
+    t_end: f64,
+    /// Number of steps to `t_end`.
+    n_steps: usize,
+    /// Steps taken.
+    k: usize,
+    t: f64,
+    t_prev: f64,
+    y: Vec<f64>,
+    y_prev: Vec<f64>,
+    y_next: Vec<f64>,
+    slopes: RefCell<Option<Slopes>>,
+}
+
+impl<S: OneStep> FixedStepper<S> {
+    /// Start `scheme` at `y0`, `t = 0`, with step `dt` to `t_end`.
+    pub fn new(scheme: S, y0: &[f64], dt: f64, t_end: f64) -> FixedStepper<S> {
+        // A relative slack of 1e-9 keeps t_end/dt = 10000.000000000002 from adding a step of
+        // 1e-14: steps shorter than that are absorbed into the previous one's rounding.
+        let r = t_end / dt;
+        let n_steps = ((r - 1e-9 * r.max(1.0)).ceil() as usize).max(1);
+        FixedStepper {
+            scheme,
+            dt,
+            t_end,
+            n_steps,
+            k: 0,
+            t: 0.0,
+            t_prev: 0.0,
+            y: y0.to_vec(),
+            y_prev: y0.to_vec(),
+            y_next: vec![0.0; y0.len()],
+            slopes: RefCell::new(None),
+        }
+    }
+
+    /// The scheme (for its counters).
+    pub fn scheme(&self) -> &S {
+        &self.scheme
+    }
+
+    /// Number of steps this stepper takes to reach `t_end`.
+    pub fn total_steps(&self) -> usize {
+        self.n_steps
+    }
+
+    /// Start time of step `k`.
+    fn start(&self, k: usize) -> f64 {
+        k as f64 * self.dt
+    }
+}
+
+impl<S: OneStep> Stepper for FixedStepper<S> {
+    fn step(&mut self, sys: &System) -> Result<()> {
+        if self.k >= self.n_steps {
+            return Err(Error::Integrator {
+                t: self.t,
+                method: self.scheme.name().into(),
+                reason: format!("asked to step past t_end = {}", self.t_end),
+            });
+        }
+        let last = self.k + 1 == self.n_steps;
+        let (t1, h) = if last {
+            (self.t_end, self.t_end - self.start(self.k))
+        } else {
+            (self.start(self.k + 1), self.dt)
+        };
+        self.scheme
+            .advance(sys, self.t, h, !last, &self.y, &mut self.y_next)?;
+        std::mem::swap(&mut self.y_prev, &mut self.y);
+        std::mem::swap(&mut self.y, &mut self.y_next);
+        self.t_prev = self.t;
+        self.t = t1;
+        self.k += 1;
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()> {
+        let h = self.t - self.t_prev;
+        if h <= 0.0 {
+            out.copy_from_slice(&self.y);
+            return Ok(());
+        }
+        let mut cache = self.slopes.borrow_mut();
+        if cache.as_ref().is_none_or(|c| c.step != self.k) {
+            let mut f0 = vec![0.0; self.y.len()];
+            let mut f1 = vec![0.0; self.y.len()];
+            sys.rhs(&self.y_prev, &mut f0)?;
+            sys.rhs(&self.y, &mut f1)?;
+            *cache = Some(Slopes {
+                step: self.k,
+                f0,
+                f1,
+            });
+        }
+        let c = cache.as_ref().expect("filled above");
+        let s = ((t - self.t_prev) / h).clamp(0.0, 1.0);
+        let (s2, s3) = (s * s, s * s * s);
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = (s3 - 2.0 * s2 + s) * h;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = (s3 - s2) * h;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = h00 * self.y_prev[i] + h10 * c.f0[i] + h01 * self.y[i] + h11 * c.f1[i];
+        }
+        Ok(())
+    }
+
+    fn newton_iterations(&self) -> usize {
+        self.scheme.newton_iterations()
+    }
+}
+
+/// `‖y‖∞`, the scale of the Newton tolerance.
+pub fn state_scale(y: &[f64]) -> f64 {
+    y.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+}
+
+/// The step `dt` of a fixed-step kind: required, finite and > 0 (an input error naming `dt`).
+pub fn require_dt(method: &str, dt: Option<f64>) -> Result<f64> {
+    match dt {
+        Some(h) if h.is_finite() && h > 0.0 => Ok(h),
+        Some(h) => Err(Error::input(
+            method,
+            "dt",
+            format!("must be finite and > 0, got {h}"),
+        )),
+        None => Err(Error::input(
+            method,
+            "dt",
+            "required for fixed-step integrators (e.g. dt = 0.01)".to_string(),
+        )),
+    }
+}
