@@ -57,7 +57,7 @@ fn fig05(c: &mut Criterion) {
         integrator: "rk45".into(),
         rtol: Some(1e-8),
         atol: Some(1e-10),
-        dt: None,
+        ..MethodConfig::default()
     };
     let spec = RunSpec::new(sc, method, Variant::Coupled);
     let r = execute(&spec, None).unwrap();

@@ -26,7 +26,8 @@ pub struct Stats {
     pub steps: usize,
     /// Rejected steps (adaptive methods).
     pub rejected: usize,
-    /// Right-hand side evaluations `(q, p) ↦ (q̇, ṗ)`.
+    /// Vector-field evaluations: right-hand sides `(q, p) ↦ (q̇, ṗ)` and generalised forces
+    /// `∂L/∂q` (variational methods), each about one right-hand side of work.
     pub rhs_evals: usize,
     /// Newton / fixed-point iterations (implicit methods).
     pub newton_iterations: usize,

@@ -161,7 +161,9 @@ impl System {
         2 * self.dof()
     }
 
-    /// Right-hand side evaluations so far (counted by [`System::rhs`]).
+    /// Vector-field evaluations so far: calls of [`System::rhs`] and of
+    /// [`System::lagrangian_force`] (each costs about one right-hand side), so that explicit,
+    /// implicit and variational methods are compared on one work measure.
     pub fn rhs_evals(&self) -> usize {
         self.rhs_evals.get()
     }
@@ -461,8 +463,10 @@ impl System {
         Ok((m * DVector::from_column_slice(qdot)).as_slice().to_vec())
     }
 
-    /// `∂L/∂q (q, q̇)` in the system's coordinates (the generalised force, MODEL.md §4).
+    /// `∂L/∂q (q, q̇)` in the system's coordinates (the generalised force, MODEL.md §4). Counts
+    /// one evaluation (see [`System::rhs_evals`]).
     pub fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Result<()> {
+        self.rhs_evals.set(self.rhs_evals.get() + 1);
         let ws = &mut *self.ws.borrow_mut();
         self.prepare(ws, q)?;
         let mut qd = std::mem::take(&mut ws.qdot_full);

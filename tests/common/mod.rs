@@ -22,7 +22,7 @@ pub fn rk45(rtol: f64, atol: f64) -> MethodConfig {
         integrator: "rk45".into(),
         rtol: Some(rtol),
         atol: Some(atol),
-        dt: None,
+        ..MethodConfig::default()
     }
 }
 
