@@ -35,6 +35,48 @@ enum Command {
     Mass(MassArgs),
     /// Added-mass matrix of an arbitrary array of cylinders (units ρπa², a = 1).
     AddedMass(AddedMassArgs),
+    /// Run every scenario × method × added-mass model × variant and write the validation report
+    /// (index.md, index.html, SVG panels, report.json). Failed runs are reported, not fatal.
+    Report(ReportArgs),
+    /// Run the gated subset, compare each metric with its threshold and baseline; exit 1 on any
+    /// violation.
+    Gate(GateArgs),
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// Directory of scenario files.
+    #[arg(long, value_name = "DIR", default_value = "validation/figures")]
+    scenarios: PathBuf,
+    /// Directory of method files.
+    #[arg(long, value_name = "DIR", default_value = "methods")]
+    methods: PathBuf,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "reports")]
+    out: PathBuf,
+    /// Report settings (reference method, quick mode, caps, work-precision grids)
+    /// [default: validation/report.toml if present, else built-in defaults].
+    #[arg(long, value_name = "FILE")]
+    settings: Option<PathBuf>,
+    /// Short runs with coarse tolerances (checks the machinery, not the paper).
+    #[arg(long)]
+    quick: bool,
+}
+
+#[derive(Args)]
+struct GateArgs {
+    /// Gates file (thresholds and the gated runs).
+    #[arg(long, value_name = "FILE", default_value = "validation/gates.toml")]
+    gates: PathBuf,
+    /// Baselines file [default: baselines.toml beside the gates file].
+    #[arg(long, value_name = "FILE")]
+    baselines: Option<PathBuf>,
+    /// Directory of method files.
+    #[arg(long, value_name = "DIR", default_value = "methods")]
+    methods: PathBuf,
+    /// Rewrite the baselines from the current code (never the thresholds).
+    #[arg(long)]
+    bless: bool,
 }
 
 #[derive(Args, Clone)]
@@ -343,12 +385,73 @@ fn cmd_added_mass(a: &AddedMassArgs) -> Result<()> {
     Ok(())
 }
 
+fn cmd_report(a: &ReportArgs) -> Result<()> {
+    let s = harness::report::generate(&harness::report::ReportOptions {
+        scenarios_dir: a.scenarios.clone(),
+        methods_dir: a.methods.clone(),
+        out_dir: a.out.clone(),
+        settings: a.settings.clone(),
+        quick: a.quick,
+        progress: true,
+    })?;
+    let count = |v: harness::claims::Verdict| s.verdicts.iter().filter(|x| x.3 == v).count();
+    use harness::claims::Verdict as V;
+    eprintln!(
+        "report: {} ({} runs, {} distinct, {} failed; {} SVGs) in {:.1} s; verdicts (reference method): \
+         {} reproduced, {} partly, {} not reproduced, {} not testable",
+        s.index.display(),
+        s.runs,
+        s.distinct_runs,
+        s.failed_runs,
+        s.svgs,
+        s.wall_seconds,
+        count(V::Reproduced),
+        count(V::PartlyReproduced),
+        count(V::NotReproduced),
+        count(V::NotTestable)
+    );
+    Ok(())
+}
+
+/// Returns the number of violations.
+fn cmd_gate(a: &GateArgs) -> Result<usize> {
+    let o = harness::gate::run(&harness::gate::GateOptions {
+        gates: a.gates.clone(),
+        baselines: a.baselines.clone(),
+        methods_dir: a.methods.clone(),
+        bless: a.bless,
+        progress: true,
+    })?;
+    print!("{}", harness::gate::table(&o));
+    for (id, t) in &o.theory {
+        if !t.is_empty() {
+            println!("{id}: {t}");
+        }
+    }
+    for n in &o.notes {
+        println!("note: {n}");
+    }
+    println!(
+        "gate: {} metrics, {} violations{}",
+        o.rows.len(),
+        o.violations,
+        if a.bless { " (baselines blessed)" } else { "" }
+    );
+    Ok(o.violations)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.command {
         Command::Run(a) => cmd_run(a),
         Command::Mass(a) => cmd_mass(a),
         Command::AddedMass(a) => cmd_added_mass(a),
+        Command::Report(a) => cmd_report(a),
+        Command::Gate(a) => match cmd_gate(a) {
+            Ok(0) => Ok(()),
+            Ok(_) => return ExitCode::from(1),
+            Err(e) => Err(e),
+        },
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

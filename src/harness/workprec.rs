@@ -1,0 +1,404 @@
+//! Work–precision study of the report: accuracy at `t_end` against a tight reference run, versus
+//! cost (RHS evaluations, wall time), for the coupled variant of the listed scenarios.
+//!
+//! - Adaptive methods (method files without `dt`): one curve per integrator kind, the first method
+//!   file of that kind with `rtol` swept over the settings' list and `atol = atol_per_rtol · rtol`.
+//! - Fixed-step methods (method files with `dt`): one curve per method file, `dt` multiplied by
+//!   each of the settings' `dt_factors`.
+//! - Accuracy: `‖q(t_end) − q_ref(t_end)‖∞` over the full coordinates (units a), and the maximum
+//!   relative energy error `max |E − E₀|/E₀` over every step (needs no reference).
+//! - The reference is checked against a run at ten times its tolerances; their difference is an
+//!   upper estimate of the reference's own error, printed beside the charts.
+//!
+//! Wall times are measured while the report runs other runs in parallel; they rank methods only
+//! roughly.
+
+use super::plots::{palette, Chart, PlotSink, Series};
+use super::run::{RunResult, RunSpec};
+use super::scenario::Scenario;
+use super::sweep::{Task, TaskResult};
+use crate::error::Result;
+use crate::integrators::MethodConfig;
+use crate::model::Variant;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// The `[work_precision]` table of the report settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkPrecisionSettings {
+    /// Scenario names studied (coupled variant).
+    #[serde(default = "WorkPrecisionSettings::default_scenarios")]
+    pub scenarios: Vec<String>,
+    /// Coupled added-mass models studied (names of the registry; others are skipped with a note).
+    #[serde(default = "WorkPrecisionSettings::default_models")]
+    pub added_mass: Vec<String>,
+    /// Tolerances of the adaptive sweep.
+    #[serde(default = "WorkPrecisionSettings::default_rtol")]
+    pub rtol: Vec<f64>,
+    /// `atol = atol_per_rtol · rtol`.
+    #[serde(default = "WorkPrecisionSettings::default_atol_ratio")]
+    pub atol_per_rtol: f64,
+    /// Multipliers of each fixed-step method's `dt`.
+    #[serde(default = "WorkPrecisionSettings::default_dt_factors")]
+    pub dt_factors: Vec<f64>,
+    /// The reference method.
+    #[serde(default = "WorkPrecisionSettings::default_reference")]
+    pub reference: MethodConfig,
+    /// Reduced lists for `--quick`.
+    #[serde(default)]
+    pub quick: QuickWorkPrecision,
+}
+
+/// `[work_precision.quick]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuickWorkPrecision {
+    #[serde(default = "QuickWorkPrecision::default_rtol")]
+    pub rtol: Vec<f64>,
+    #[serde(default = "QuickWorkPrecision::default_dt_factors")]
+    pub dt_factors: Vec<f64>,
+}
+
+impl QuickWorkPrecision {
+    fn default_rtol() -> Vec<f64> {
+        vec![1e-3, 1e-6, 1e-9]
+    }
+    fn default_dt_factors() -> Vec<f64> {
+        vec![2.0, 1.0, 0.5]
+    }
+}
+
+impl Default for QuickWorkPrecision {
+    fn default() -> Self {
+        QuickWorkPrecision {
+            rtol: Self::default_rtol(),
+            dt_factors: Self::default_dt_factors(),
+        }
+    }
+}
+
+impl WorkPrecisionSettings {
+    fn default_scenarios() -> Vec<String> {
+        vec!["fig07".into(), "fig04a".into()]
+    }
+    fn default_models() -> Vec<String> {
+        vec!["far-field".into()]
+    }
+    fn default_rtol() -> Vec<f64> {
+        (3..=12).map(|k| 10f64.powi(-k)).collect()
+    }
+    fn default_atol_ratio() -> f64 {
+        1e-2
+    }
+    fn default_dt_factors() -> Vec<f64> {
+        vec![4.0, 2.0, 1.0, 0.5, 0.25]
+    }
+    fn default_reference() -> MethodConfig {
+        MethodConfig {
+            name: "reference".into(),
+            integrator: "rk45".into(),
+            rtol: Some(1e-13),
+            atol: Some(1e-15),
+            ..MethodConfig::default()
+        }
+    }
+}
+
+impl Default for WorkPrecisionSettings {
+    fn default() -> Self {
+        WorkPrecisionSettings {
+            scenarios: Self::default_scenarios(),
+            added_mass: Self::default_models(),
+            rtol: Self::default_rtol(),
+            atol_per_rtol: Self::default_atol_ratio(),
+            dt_factors: Self::default_dt_factors(),
+            reference: Self::default_reference(),
+            quick: QuickWorkPrecision::default(),
+        }
+    }
+}
+
+/// What a point of the study is.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Role {
+    Reference,
+    ReferenceCheck,
+    /// A point of the curve with this label.
+    Curve(String),
+}
+
+/// One planned run of the study.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub scenario: String,
+    pub added_mass: String,
+    pub role: Role,
+    /// `rtol = 1e-6` or `dt = 0.05`.
+    pub parameter: String,
+    pub spec: RunSpec,
+}
+
+/// A finished point.
+#[derive(Debug, Clone, Serialize)]
+pub struct PointResult {
+    pub scenario: String,
+    pub added_mass: String,
+    pub role: Role,
+    pub parameter: String,
+    pub method: MethodConfig,
+    pub steps: Option<usize>,
+    pub rhs_evals: Option<usize>,
+    pub newton_iterations: Option<usize>,
+    pub wall_seconds: Option<f64>,
+    /// `‖q(t_end) − q_ref(t_end)‖∞`.
+    pub error: Option<f64>,
+    /// `max |E − E₀|/E₀` over every step.
+    pub energy_error: Option<f64>,
+    pub failure: Option<String>,
+}
+
+/// The planned runs: for every scenario and model, the reference, its check, and the curves.
+pub fn plan(
+    scenarios: &[Scenario],
+    methods: &[MethodConfig],
+    settings: &WorkPrecisionSettings,
+    quick: Option<f64>,
+    notes: &mut Vec<String>,
+) -> Vec<Point> {
+    let known = super::sweep::coupled_models();
+    let (rtols, factors) = match quick {
+        Some(_) => (&settings.quick.rtol, &settings.quick.dt_factors),
+        None => (&settings.rtol, &settings.dt_factors),
+    };
+    let mut out = Vec::new();
+    for name in &settings.scenarios {
+        let Some(sc) = scenarios.iter().find(|s| &s.name == name) else {
+            notes.push(format!(
+                "work–precision: no scenario named {name:?}; skipped"
+            ));
+            continue;
+        };
+        for model in &settings.added_mass {
+            if !known.contains(model) {
+                notes.push(format!(
+                    "work–precision: added-mass model {model:?} is not registered; skipped"
+                ));
+                continue;
+            }
+            let spec_of = |m: &MethodConfig| {
+                let mut s = RunSpec::new(sc.clone(), m.clone(), Variant::Coupled);
+                s.added_mass = model.clone();
+                s.samples = 2;
+                if let Some(t) = quick {
+                    s.t_end = s.t_end.min(t);
+                }
+                s
+            };
+            let point = |role: Role, parameter: String, m: &MethodConfig| Point {
+                scenario: sc.name.clone(),
+                added_mass: model.clone(),
+                role,
+                parameter,
+                spec: spec_of(m),
+            };
+            let r = &settings.reference;
+            out.push(point(Role::Reference, format_tol(r), r));
+            let check = MethodConfig {
+                name: "reference-check".into(),
+                rtol: r.rtol.map(|x| x * 10.0),
+                atol: r.atol.map(|x| x * 10.0),
+                ..r.clone()
+            };
+            out.push(point(Role::ReferenceCheck, format_tol(&check), &check));
+            let mut kinds: Vec<&str> = Vec::new();
+            for m in methods.iter().filter(|m| m.dt.is_none()) {
+                if kinds.contains(&m.integrator.as_str()) {
+                    continue;
+                }
+                kinds.push(&m.integrator);
+                let label = format!("{} (rtol sweep)", m.integrator);
+                for &rt in rtols {
+                    let mc = MethodConfig {
+                        name: format!("{}-rtol{rt:e}", m.integrator),
+                        rtol: Some(rt),
+                        atol: Some(rt * settings.atol_per_rtol),
+                        ..m.clone()
+                    };
+                    out.push(point(
+                        Role::Curve(label.clone()),
+                        format!("rtol = {rt:e}"),
+                        &mc,
+                    ));
+                }
+            }
+            for m in methods.iter().filter(|m| m.dt.is_some()) {
+                let dt0 = m.dt.unwrap_or(1.0);
+                let label = format!("{} (dt = {} × factor)", m.name, dt0);
+                for &f in factors {
+                    let dt = dt0 * f;
+                    let mc = MethodConfig {
+                        name: format!("{}-dt{dt}", m.name),
+                        dt: Some(dt),
+                        ..m.clone()
+                    };
+                    out.push(point(Role::Curve(label.clone()), format!("dt = {dt}"), &mc));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn format_tol(m: &MethodConfig) -> String {
+    match (m.rtol, m.atol, m.dt) {
+        (_, _, Some(dt)) => format!("dt = {dt}"),
+        (Some(r), Some(a), None) => format!("rtol = {r:e}, atol = {a:e}"),
+        _ => "defaults".into(),
+    }
+}
+
+/// Tasks for the executor, in the order of `points`.
+pub fn tasks(points: &[Point]) -> Vec<Task> {
+    points
+        .iter()
+        .map(|p| Task {
+            label: format!(
+                "work–precision {} {} {}",
+                p.scenario, p.added_mass, p.parameter
+            ),
+            spec: p.spec.clone(),
+        })
+        .collect()
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Combine the planned points with their results (same order).
+pub fn collect(points: &[Point], results: &[TaskResult]) -> Vec<PointResult> {
+    let reference = |sc: &str, model: &str| -> Option<Arc<RunResult>> {
+        points
+            .iter()
+            .zip(results)
+            .find(|(p, _)| p.scenario == sc && p.added_mass == model && p.role == Role::Reference)
+            .and_then(|(_, r)| r.0.as_ref().ok().cloned())
+    };
+    points
+        .iter()
+        .zip(results)
+        .map(|(p, (r, _))| {
+            let refr = reference(&p.scenario, &p.added_mass);
+            let mut pr = PointResult {
+                scenario: p.scenario.clone(),
+                added_mass: p.added_mass.clone(),
+                role: p.role.clone(),
+                parameter: p.parameter.clone(),
+                method: p.spec.method.clone(),
+                steps: None,
+                rhs_evals: None,
+                newton_iterations: None,
+                wall_seconds: None,
+                error: None,
+                energy_error: None,
+                failure: None,
+            };
+            match r {
+                Err(e) => pr.failure = Some(e.clone()),
+                Ok(r) => {
+                    let s = &r.summary.stats;
+                    pr.steps = Some(s.steps);
+                    pr.rhs_evals = Some(s.rhs_evals);
+                    pr.newton_iterations = Some(s.newton_iterations);
+                    pr.wall_seconds = Some(s.wall_seconds);
+                    pr.energy_error = Some(r.summary.invariants.max_rel_drift.energy);
+                    if p.role != Role::Reference {
+                        pr.error = refr.map(|f| max_diff(&r.output.last.q, &f.output.last.q));
+                    }
+                }
+            }
+            pr
+        })
+        .collect()
+}
+
+/// Draw the four charts (error and energy error, against RHS evaluations and wall time) of each
+/// studied scenario and model; returns `(scenario, model, files)`.
+pub fn charts(
+    sink: &mut PlotSink,
+    results: &[PointResult],
+) -> Result<Vec<(String, String, Vec<String>)>> {
+    let mut groups: Vec<(String, String)> = Vec::new();
+    for r in results {
+        let g = (r.scenario.clone(), r.added_mass.clone());
+        if !groups.contains(&g) {
+            groups.push(g);
+        }
+    }
+    let mut out = Vec::new();
+    for (sc, model) in groups {
+        let mine: Vec<&PointResult> = results
+            .iter()
+            .filter(|r| r.scenario == sc && r.added_mass == model)
+            .collect();
+        let mut labels: Vec<String> = Vec::new();
+        for r in &mine {
+            if let Role::Curve(l) = &r.role {
+                if !labels.contains(l) {
+                    labels.push(l.clone());
+                }
+            }
+        }
+        let mut files = Vec::new();
+        type Acc = fn(&PointResult) -> Option<f64>;
+        type Cost = fn(&PointResult) -> Option<f64>;
+        let accs: [(&str, &str, Acc); 2] = [
+            ("error", "‖q(t_end) − q_ref(t_end)‖∞ (units a)", |r| r.error),
+            ("energy", "max |E − E₀|/E₀", |r| r.energy_error),
+        ];
+        let costs: [(&str, &str, Cost); 2] = [
+            ("rhs", "RHS evaluations", |r| r.rhs_evals.map(|x| x as f64)),
+            ("wall", "wall time (s)", |r| r.wall_seconds),
+        ];
+        for (aslug, alabel, acc) in accs {
+            for (cslug, clabel, cost) in costs {
+                let mut ch = Chart::new(
+                    format!("work–precision, coupled  [{sc} — {model}]"),
+                    clabel,
+                    alabel,
+                );
+                ch.x_log = true;
+                ch.y_log = true;
+                for (k, l) in labels.iter().enumerate() {
+                    let pts: Vec<(f64, f64)> = mine
+                        .iter()
+                        .filter(|r| r.role == Role::Curve(l.clone()))
+                        .filter_map(|r| Some((cost(r)?, acc(r)?)))
+                        .filter(|p| p.0 > 0.0)
+                        .collect();
+                    if pts.is_empty() {
+                        continue;
+                    }
+                    ch.series.push(Series {
+                        markers: true,
+                        ..Series::line(l.clone(), pts, palette(k))
+                    });
+                }
+                if ch.series.is_empty() {
+                    continue;
+                }
+                files.push(sink.write(
+                    &format!("work-precision/{sc}-{model}-{aslug}-vs-{cslug}.svg"),
+                    &ch,
+                )?);
+            }
+        }
+        out.push((sc, model, files));
+    }
+    Ok(out)
+}
