@@ -1,8 +1,9 @@
 //! The multipole added-mass model (`src/added_mass/multipole.rs`, MODEL.md §3) against
 //! independent expectations: the isolated cylinder, the closed-form two-cylinder series and the
 //! MODEL.md table, the far-field asymptotics (fitted exponents), a much higher truncation order,
-//! symmetry / positive definiteness / invariance identities, central finite differences, and the
-//! far-field positive-definiteness threshold on rings (`docs/added_mass.md`).
+//! symmetry / positive definiteness / invariance identities, central finite differences, the
+//! far-field positive-definiteness threshold on rings (`docs/added_mass.md`), and whole runs of
+//! figs. 5 and 7 with the multipole model (conservation, MODEL.md §5).
 //!
 //! Run `cargo test --release --test multipole -- --nocapture` to see the measured numbers.
 
@@ -754,5 +755,78 @@ fn far_field_loses_positive_definiteness_before_touching() {
                 );
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Whole runs (MODEL.md §5 invariants) with the multipole model
+// ---------------------------------------------------------------------------------------------
+
+fn figure(name: &str) -> hydroring::harness::Scenario {
+    let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("validation/figures")
+        .join(format!("{name}.toml"));
+    hydroring::harness::Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Run a figure's scenario, coupled variant, with the multipole model (auto order) and Tsit45 at
+/// `rtol` (atol = rtol/100).
+fn coupled_multipole_run(fig: &str, rtol: f64) -> hydroring::harness::run::Summary {
+    use hydroring::harness::{execute, RunSpec};
+    use hydroring::integrators::MethodConfig;
+    use hydroring::model::Variant;
+    let method = MethodConfig {
+        name: "rk45".into(),
+        integrator: "rk45".into(),
+        rtol: Some(rtol),
+        atol: Some(rtol * 1e-2),
+        dt: None,
+    };
+    let mut spec = RunSpec::new(figure(fig), method, Variant::Coupled);
+    spec.added_mass = "multipole".into();
+    spec.order = Order::Auto;
+    execute(&spec, None)
+        .unwrap_or_else(|e| panic!("{fig}: {e}"))
+        .summary
+}
+
+/// Figs. 5 and 7 (free ring, ε = 0.5, t = 0…100) with the multipole model: p_x, p_y and h are
+/// conserved to roundoff (M does not depend on x0, y0 and is rotation invariant), and the energy
+/// error is the integrator's: it falls in proportion to the tolerance, with no floor. An
+/// inconsistency between M and ∂M/∂q would leave an energy drift independent of the tolerance.
+#[test]
+fn figs_5_and_7_conserve_invariants_with_multipole() {
+    for fig in ["fig05", "fig07"] {
+        let loose = coupled_multipole_run(fig, 1e-8);
+        let tight = coupled_multipole_run(fig, 1e-10);
+        let (el, et) = (
+            loose.invariants.max_rel_drift.energy,
+            tight.invariants.max_rel_drift.energy,
+        );
+        let d = &tight.invariants.max_abs_drift;
+        let (px, py) = (d.px.unwrap(), d.py.unwrap());
+        println!(
+            "{fig}: order {:?}, rtol 1e-8 → 1e-10: max |ΔE|/E {el:.2e} → {et:.2e} \
+             (ratio {:.0}), max |Δh| {:.1e}, |Δp_x| {px:.1e}, |Δp_y| {py:.1e}, \
+             {} steps, {} RHS evaluations, {:.1} s",
+            tight.order,
+            el / et,
+            d.h,
+            tight.stats.steps,
+            tight.stats.rhs_evals,
+            tight.stats.wall_seconds
+        );
+        assert!(tight.order.is_some_and(|n| (16..=32).contains(&n)));
+        assert!(
+            d.h < 1e-12 && px < 1e-12 && py < 1e-12,
+            "{fig}: momenta drift"
+        );
+        // Error ∝ tolerance: a factor 100 in rtol gives ≥ 30 in the energy error, down to
+        // 1e-8 (measured: ratios 95 and 61, errors 6.8e-9 and 4.3e-10 at rtol 1e-10).
+        assert!(
+            el / et > 30.0,
+            "{fig}: energy error {el:e} → {et:e} does not follow rtol"
+        );
+        assert!(et < 2e-8, "{fig}: energy error {et:e}");
     }
 }
