@@ -34,6 +34,14 @@ pub enum Error {
         min_eigenvalue: f64,
         centres: Vec<[f64; 2]>,
     },
+    /// An added-mass model cannot evaluate this configuration (e.g. a series would need more
+    /// terms than its cap because two cylinders nearly touch).
+    #[error("{}{model} added mass: {reason}", when(*t))]
+    Model {
+        t: Option<f64>,
+        model: String,
+        reason: String,
+    },
     /// A state or derivative became NaN or infinite.
     #[error("{}non-finite value in {what}", when(Some(*t)))]
     NonFinite { t: f64, what: String },
@@ -81,7 +89,9 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input { .. } | Error::Io { .. } => 2,
-            Error::Overlap { t: None, .. } | Error::NotPositiveDefinite { t: None, .. } => 2,
+            Error::Overlap { t: None, .. }
+            | Error::NotPositiveDefinite { t: None, .. }
+            | Error::Model { t: None, .. } => 2,
             _ => 1,
         }
     }
@@ -117,6 +127,12 @@ impl Error {
                 min_eigenvalue,
                 centres,
             },
+            Error::Model { model, reason, .. } => Error::Model {
+                t: Some(time),
+                model,
+                reason,
+            },
+            Error::NonFinite { t, what } if t.is_nan() => Error::NonFinite { t: time, what },
             e => e,
         }
     }

@@ -471,7 +471,13 @@ fn order_rules_and_errors() {
         .matrix(&pair([0.0, 0.0], 2.0 + 2e-6, 0.0), &[1.0, 1.0], &mut m)
         .unwrap_err();
     assert!(
-        matches!(e, Error::Input { ref key, .. } if key == "order"),
+        matches!(e, Error::Model { t: None, .. }) && e.to_string().contains("nearly touch"),
+        "{e}"
+    );
+    // During a run the time is attached and the run fails with exit status 1.
+    let e = e.at_time(12.5);
+    assert!(
+        e.to_string().starts_with("at t = 12.500000") && e.exit_code() == 1,
         "{e}"
     );
     println!("near-touching error: {e}");

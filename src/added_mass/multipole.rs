@@ -147,11 +147,11 @@ pub fn auto_order(centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
     };
     if need.is_nan() || need > MAX_ORDER as f64 {
         let d = (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
-        return Err(Error::input(
-            "added-mass",
-            "order",
-            format!(
-                "multipole auto order {need} exceeds {MAX_ORDER}: cylinders {} and {} nearly \
+        return Err(Error::Model {
+            t: None,
+            model: "multipole".into(),
+            reason: format!(
+                "auto order {need} exceeds {MAX_ORDER}: cylinders {} and {} nearly \
                  touch (distance {d:.6}, a_{} + a_{} = {:.6}, ratio q = {q:.6})",
                 i + 1,
                 j + 1,
@@ -159,7 +159,7 @@ pub fn auto_order(centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
                 j + 1,
                 radii[i] + radii[j]
             ),
-        ));
+        });
     }
     Ok(need as usize)
 }
