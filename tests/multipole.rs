@@ -836,3 +836,74 @@ fn figs_5_and_7_conserve_invariants_with_multipole() {
         assert!(et < 2e-8, "{fig}: energy error {et:e}");
     }
 }
+
+/// Issue 4: runs with the multipole model conserve E, h, p as tightly as with the far-field
+/// model — RK45 at rtol = 1e-12 (figs. 5 and 7, t = 25) and the geometric integrators
+/// (fig. 7, dt = 0.01, t = 20). Round-off for the momenta, and energy errors of the same size
+/// as the far-field run's (the Hamiltonians differ by a few per cent, so the error constants do).
+#[test]
+fn multipole_runs_conserve_as_tightly_as_far_field() {
+    use hydroring::harness::{execute, RunSpec, Scenario};
+    use hydroring::integrators::MethodConfig;
+    use hydroring::model::Variant;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/validation/figures");
+    let run = |fig: &str, method: MethodConfig, model: &str, t_end: f64| {
+        let sc = Scenario::load(format!("{dir}/{fig}.toml")).unwrap();
+        let mut spec = RunSpec::new(sc, method, Variant::Coupled);
+        spec.added_mass = model.into();
+        spec.t_end = t_end;
+        spec.samples = 11;
+        execute(&spec, None).unwrap().summary
+    };
+    let rk = MethodConfig {
+        rtol: Some(1e-12),
+        atol: Some(1e-14),
+        ..MethodConfig::default()
+    };
+    let fixed = |kind: &str| MethodConfig {
+        name: kind.into(),
+        integrator: kind.into(),
+        dt: Some(0.01),
+        ..MethodConfig::default()
+    };
+    let mut cases = vec![
+        ("fig05", rk.clone(), 25.0, 1e-9),
+        ("fig07", rk.clone(), 25.0, 1e-9),
+    ];
+    for kind in ["implicit-midpoint", "variational", "gauss4"] {
+        cases.push(("fig07", fixed(kind), 20.0, 1e-5));
+    }
+    for (fig, method, t_end, bound) in cases {
+        let ff = run(fig, method.clone(), "far-field", t_end);
+        let mp = run(fig, method.clone(), "multipole", t_end);
+        let (ef, em) = (
+            ff.invariants.max_rel_drift.energy,
+            mp.invariants.max_rel_drift.energy,
+        );
+        let d = &mp.invariants.max_abs_drift;
+        let h0 = mp.invariants.initial.h.abs().max(1.0);
+        println!(
+            "{fig} {}: |ΔE|/E far-field {ef:.2e}, multipole {em:.2e} (order {:?}); multipole |Δh| {:.1e} |Δpx| {:.1e} |Δpy| {:.1e}",
+            method.integrator,
+            mp.order,
+            d.h,
+            d.px.unwrap(),
+            d.py.unwrap()
+        );
+        assert!(
+            em < bound,
+            "{fig} {}: energy error {em:e}",
+            method.integrator
+        );
+        assert!(
+            em <= 2.0 * ef + 1e-12,
+            "{fig} {}: multipole energy error {em:e} vs far-field {ef:e}",
+            method.integrator
+        );
+        assert!(d.h / h0 < 1e-12, "{fig}: h drift {:e}", d.h);
+        assert!(
+            d.px.unwrap() < 1e-13 && d.py.unwrap() < 1e-13,
+            "{fig}: p drift"
+        );
+    }
+}
