@@ -156,8 +156,11 @@ pub enum Rule {
     UnboundedRotation,
     /// Fig. 4b: Γ1 stays bounded compared with the scenario named here (fig. 4a).
     BoundedRotation { unbounded: &'static str },
-    /// Figs. 5, 7: coupled ring locomotes, decoupled and locked rings stay in place.
+    /// Fig. 5: coupled ring locomotes, decoupled and locked rings stay in place.
     Locomotion,
+    /// Fig. 7: coupling is "advantageous to the net displacement": the coupled ring locomotes,
+    /// the decoupled one does not, and the coupled ring gets farther than the rigid (locked) one.
+    CouplingHelps,
     /// Fig. 6: x of the centre of mass and of the ring centre drift steadily (coupled), not
     /// (decoupled).
     SteadyDrift,
@@ -182,7 +185,8 @@ pub fn rule_for(name: &str) -> Option<Rule> {
         "fig04b" => Rule::BoundedRotation {
             unbounded: "fig04a",
         },
-        "fig05" | "fig07" => Rule::Locomotion,
+        "fig05" => Rule::Locomotion,
+        "fig07" => Rule::CouplingHelps,
         "fig06" => Rule::SteadyDrift,
         "fig08" => Rule::Exchange,
         "fig09" => Rule::CurvedPath,
@@ -199,6 +203,7 @@ impl Rule {
         matches!(
             self,
             Rule::Locomotion
+                | Rule::CouplingHelps
                 | Rule::CurvedPath
                 | Rule::CurvedAndRotating
                 | Rule::RotatesInPlace
@@ -223,6 +228,9 @@ impl Rule {
             ),
             Rule::Locomotion => format!(
                 "net displacement D of the centre of mass (first vs last tenth): coupled D ≥ {MOVES}; decoupled D < {STAYS}; locked D < {STAYS}"
+            ),
+            Rule::CouplingHelps => format!(
+                "net displacement D of the centre of mass (first vs last tenth): coupled D ≥ {MOVES}; decoupled D < {STAYS}; coupled D > locked D"
             ),
             Rule::SteadyDrift => format!(
                 "least-squares line x ≈ a + b t: drift b·t_end of the coupled centre of mass and ring centre ≥ {MOVES} in magnitude with R² ≥ {STEADY_R2}; decoupled |b·t_end| < {STAYS}"
@@ -543,6 +551,37 @@ fn evaluate(rule: Rule, cx: &Ctx, b: &mut Builder) -> R<()> {
                 format!("D(locked, {}) = {}", cx.mapping.name(), num(dl)),
                 format!("< {STAYS}"),
                 dl < STAYS,
+            );
+        }
+        Rule::CouplingHelps => {
+            let dc = com_stats(cx.run(Coupled)?, Point::CentreOfMass).displacement;
+            let dd = com_stats(cx.run(Decoupled)?, Point::CentreOfMass).displacement;
+            let dl = com_stats(cx.run(Locked)?, Point::CentreOfMass).displacement;
+            b.metric("D coupled", dc);
+            b.metric("D decoupled", dd);
+            b.metric("D locked", dl);
+            b.check(
+                "the coupled ring locomotes",
+                format!("D(coupled) = {}", num(dc)),
+                format!("≥ {MOVES}"),
+                dc >= MOVES,
+            );
+            b.check(
+                "the decoupled ring does not",
+                format!("D(decoupled) = {}", num(dd)),
+                format!("< {STAYS}"),
+                dd < STAYS,
+            );
+            b.check(
+                "coupling beats the rigid body",
+                format!(
+                    "D(coupled) = {} vs D(locked, {}) = {}",
+                    num(dc),
+                    cx.mapping.name(),
+                    num(dl)
+                ),
+                "coupled > locked".into(),
+                dc > dl,
             );
         }
         Rule::SteadyDrift => {
