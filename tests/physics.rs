@@ -229,7 +229,10 @@ fn far_field_loss_of_positive_definiteness_is_reported() {
     let touch = (std::f64::consts::PI / n as f64).sin();
     // Bisection for the ε at which λ_min crosses zero (below touching for n = 8).
     let (mut lo, mut hi) = (0.05, touch * (1.0 - 1e-9));
-    assert!(far_field_lambda_min(n, hi) < 0.0, "n = 8 should lose PD before touching");
+    assert!(
+        far_field_lambda_min(n, hi) < 0.0,
+        "n = 8 should lose PD before touching"
+    );
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if far_field_lambda_min(n, mid) > 0.0 {
@@ -268,14 +271,23 @@ fn far_field_loss_of_positive_definiteness_is_reported() {
     let o = run(&p0);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("at t = 0.000000") && err.contains("not positive definite"), "{err}");
-    assert!(err.contains("centres ("), "configuration not reported: {err}");
+    assert!(
+        err.contains("at t = 0.000000") && err.contains("not positive definite"),
+        "{err}"
+    );
+    assert!(
+        err.contains("centres ("),
+        "configuration not reported: {err}"
+    );
     // Positive definite at t = 0, lost during the run as pairs approach (alternating motion).
     let p1 = write("pd1.toml", lo * 0.995, "[1, -1, 1, -1, 1, -1, 1, -1]");
     let o = run(&p1);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("not positive definite") && err.contains("centres ("), "{err}");
+    assert!(
+        err.contains("not positive definite") && err.contains("centres ("),
+        "{err}"
+    );
     let t: f64 = err
         .split("at t = ")
         .nth(1)
