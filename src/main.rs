@@ -171,10 +171,15 @@ fn parse_order(s: &Option<String>) -> Result<Option<Order>> {
         None => Ok(None),
         Some("auto") => Ok(Some(Order::Auto)),
         Some(v) => match v.parse::<usize>() {
-            Ok(n) if n >= 1 => Ok(Some(Order::Fixed(n))),
+            Ok(n) if (1..=added_mass::multipole::MAX_ORDER).contains(&n) => {
+                Ok(Some(Order::Fixed(n)))
+            }
             _ => Err(usage(
                 "--order",
-                format!("expected a positive integer or \"auto\", got {v:?}"),
+                format!(
+                    "expected an integer in 1..={} or \"auto\", got {v:?}",
+                    added_mass::multipole::MAX_ORDER
+                ),
             )),
         },
     }

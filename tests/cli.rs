@@ -153,6 +153,20 @@ fn wrong_array_lengths() {
 }
 
 #[test]
+fn bad_order() {
+    expect_bad(
+        "order0",
+        &GOOD.replace("ring = \"free\"", "ring = \"free\"\norder = 0"),
+        &["system.order", "1..=200"],
+    );
+    expect_bad(
+        "order300",
+        &GOOD.replace("ring = \"free\"", "ring = \"free\"\norder = 300"),
+        &["system.order"],
+    );
+}
+
+#[test]
 fn unknown_keys() {
     expect_bad(
         "unknown",
@@ -233,6 +247,7 @@ fn bad_command_line_values_exit_2() {
         vec!["--method", "no-such-method"],
         vec!["--samples", "1"],
         vec!["--order", "zero"],
+        vec!["--order", "300"],
         vec!["--rtol", "abc"],
     ] {
         let o = Command::new(common::bin())

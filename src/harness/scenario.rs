@@ -292,11 +292,18 @@ impl Scenario {
         let order = match &sys.order {
             None => Order::Auto,
             Some(OrderSpec::Named(s)) if s == "auto" => Order::Auto,
-            Some(OrderSpec::Fixed(k)) if *k >= 1 => Order::Fixed(*k as usize),
+            Some(OrderSpec::Fixed(k))
+                if (1..=crate::added_mass::multipole::MAX_ORDER as i64).contains(k) =>
+            {
+                Order::Fixed(*k as usize)
+            }
             Some(o) => {
                 return Err(cx.err(
                     "system.order",
-                    format!("expected \"auto\" or a positive integer, got {o:?}"),
+                    format!(
+                        "expected \"auto\" or an integer in 1..={}, got {o:?}",
+                        crate::added_mass::multipole::MAX_ORDER
+                    ),
                 ))
             }
         };
