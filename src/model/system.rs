@@ -28,6 +28,8 @@ struct Workspace {
     madd: DMatrix<f64>,
     mfull: DMatrix<f64>,
     chol: Option<DMatrix<f64>>,
+    /// Cholesky buffer of the positive-definiteness check of `M_add`.
+    pd: Option<DMatrix<f64>>,
     qfull: Vec<f64>,
     qdot_full: Vec<f64>,
     force_full: Vec<f64>,
@@ -103,6 +105,7 @@ impl System {
             madd: DMatrix::zeros(2 * n, 2 * n),
             mfull: DMatrix::zeros(dof, dof),
             chol: Some(DMatrix::zeros(dof, dof)),
+            pd: Some(DMatrix::zeros(2 * n, 2 * n)),
             qfull: vec![0.0; dof],
             qdot_full: vec![0.0; dof],
             force_full: vec![0.0; dof],
@@ -500,41 +503,51 @@ impl System {
     /// matrix positive definite (the fluid kinetic energy ½ẊᵀM_addẊ must be positive; the
     /// far-field formula can violate this before the cylinders touch).
     pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
-        let c = self.centres(q);
-        check_overlap(&c, &self.ring.radii)?;
-        let mut madd = DMatrix::zeros(0, 0);
-        self.added_mass.matrix(&c, &self.ring.radii, &mut madd)?;
-        if Cholesky::new(madd.clone()).is_none() {
-            return Err(Error::NotPositiveDefinite {
+        let ws = &mut *self.ws.borrow_mut();
+        self.expand_into(q, &mut ws.qfull);
+        self.ring
+            .kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+        check_overlap(&ws.centres, &self.ring.radii)?;
+        self.added_mass
+            .matrix(&ws.centres, &self.ring.radii, &mut ws.madd)?;
+        let mut buf = ws.pd.take().unwrap_or_else(|| DMatrix::zeros(0, 0));
+        if buf.shape() == ws.madd.shape() {
+            buf.copy_from(&ws.madd);
+        } else {
+            buf = ws.madd.clone();
+        }
+        match Cholesky::<f64, Dyn>::new(buf) {
+            Some(ch) => {
+                ws.pd = Some(ch.unpack_dirty());
+                Ok(())
+            }
+            None => Err(Error::NotPositiveDefinite {
                 t: None,
                 which: "added-mass",
                 model: self.added_mass.name().to_string(),
-                min_eigenvalue: madd.symmetric_eigenvalues().min(),
-                centres: c,
-            });
+                min_eigenvalue: ws.madd.clone().symmetric_eigenvalues().min(),
+                centres: ws.centres.clone(),
+            }),
         }
-        Ok(())
     }
 
     /// Invariants and diagnostics of the state `(q, p)` (system coordinates), MODEL.md §5.
     pub fn observe(&self, q: &[f64], p: &[f64]) -> Result<Observation> {
-        let mut qdot = vec![0.0; self.dof()];
-        self.velocity(q, p, &mut qdot)?;
+        let ws = &mut *self.ws.borrow_mut();
+        self.prepare(ws, q)?;
+        ws.rhs.copy_from_slice(p);
+        self.solve_mass(ws)?;
         let ring = &self.ring;
-        let (n, o) = (ring.n, ring.offset());
-        let qf = self.expand(q);
-        let qdf = self.expand(&qdot);
-        let m = {
-            let ws = self.ws.borrow();
-            ws.mfull.clone()
-        };
-        let pf = (&m * DVector::from_column_slice(&qdf)).as_slice().to_vec();
-        let (mut c, mut t) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
-        ring.kinematics(&qf, &mut c, &mut t);
-        let mut v = vec![0.0; 2 * n];
-        ring.cartesian_velocity(&qdf, &t, &mut v);
-        let u = ring.potential(&qf);
-        let r0 = ring.centre(&qf);
+        let (n, o, full) = (ring.n, ring.offset(), ring.dof());
+        let mut qdf = vec![0.0; full];
+        self.expand_into(ws.rhs.as_slice(), &mut qdf);
+        let pf: Vec<f64> = (0..full)
+            .map(|r| (0..full).map(|c| ws.mfull[(r, c)] * qdf[c]).sum())
+            .collect();
+        ring.cartesian_velocity(&qdf, &ws.tangents, &mut ws.xdot);
+        let (c, v) = (&ws.centres, &ws.xdot);
+        let u = ring.potential(&ws.qfull);
+        let r0 = ring.centre(&ws.qfull);
         let free = ring.kind == RingKind::Free;
         let energy = 0.5 * qdf.iter().zip(&pf).map(|(a, b)| a * b).sum::<f64>() + u;
         let sum_ptheta: f64 = pf[o..].iter().sum();
@@ -555,7 +568,7 @@ impl System {
         }
         let opt = |x: f64| if free { Some(x) } else { None };
         Ok(Observation {
-            q: qf,
+            q: ws.qfull.clone(),
             qdot: qdf,
             p: pf,
             total: Invariants {
