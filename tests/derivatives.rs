@@ -170,3 +170,45 @@ fn fixed_ring_mass_matrix_matches_paper_formula() {
         }
     }
 }
+
+#[test]
+fn jacobian_matches_finite_differences_and_velocities() {
+    let mut r = rng(11);
+    for n in 2..=6 {
+        for kind in [RingKind::Free, RingKind::Fixed] {
+            let (ring, q) = random_ring(&mut r, n, kind);
+            let jac = ring.jacobian(&q);
+            for k in 0..ring.dof() {
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[k] += H;
+                qm[k] -= H;
+                let (cp, cm) = (ring.centres(&qp), ring.centres(&qm));
+                for i in 0..n {
+                    for a in 0..2 {
+                        let fd = (cp[i][a] - cm[i][a]) / (2.0 * H);
+                        assert!(
+                            (jac[(2 * i + a, k)] - fd).abs() < 1e-8,
+                            "n={n} {kind:?} J[{},{k}]",
+                            2 * i + a
+                        );
+                    }
+                }
+            }
+            // M = Jᵀ (M_cyl + M_add) J, assembled independently through the dense J.
+            let sys = System::new(ring.clone(), Arc::new(FarField));
+            let mut madd = DMatrix::zeros(0, 0);
+            FarField
+                .matrix(&ring.centres(&q), &ring.radii, &mut madd)
+                .unwrap();
+            for i in 0..n {
+                madd[(2 * i, 2 * i)] += ring.radii[i].powi(2);
+                madd[(2 * i + 1, 2 * i + 1)] += ring.radii[i].powi(2);
+            }
+            let m = jac.transpose() * madd * &jac;
+            assert!(
+                rel_err(&sys.mass_matrix(&q).unwrap(), &m) < 1e-14,
+                "n={n} {kind:?}"
+            );
+        }
+    }
+}

@@ -146,6 +146,29 @@ impl Ring {
         }
     }
 
+    /// `J(q) = ∂X/∂q` (2n × dof): block row i is `[I₂ | t_i e_iᵀ]` (free) or `[t_i e_iᵀ]` (fixed).
+    pub fn jacobian(&self, q: &[f64]) -> nalgebra::DMatrix<f64> {
+        let mut c = vec![[0.0; 2]; self.n];
+        let mut t = vec![[0.0; 2]; self.n];
+        self.kinematics(q, &mut c, &mut t);
+        self.jacobian_from_tangents(&t)
+    }
+
+    /// [`Ring::jacobian`] given the tangents `t_i` at `q`.
+    pub fn jacobian_from_tangents(&self, tangents: &[[f64; 2]]) -> nalgebra::DMatrix<f64> {
+        let o = self.offset();
+        let mut jac = nalgebra::DMatrix::zeros(2 * self.n, self.dof());
+        for (i, t) in tangents.iter().enumerate() {
+            if o == 2 {
+                jac[(2 * i, 0)] = 1.0;
+                jac[(2 * i + 1, 1)] = 1.0;
+            }
+            jac[(2 * i, o + i)] = t[0];
+            jac[(2 * i + 1, o + i)] = t[1];
+        }
+        jac
+    }
+
     /// Spring energy `U = ½ Σ_i k_i (Θ_{i+1} − Θ_i)²`.
     pub fn potential(&self, q: &[f64]) -> f64 {
         let th = &q[self.offset()..];

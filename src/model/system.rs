@@ -94,6 +94,19 @@ pub struct Observation {
     pub ring_centre: [f64; 2],
 }
 
+impl Observation {
+    /// Fluid parts of the invariants: total minus bodies (MODEL.md §5).
+    pub fn fluid(&self) -> Invariants {
+        let d = |a: Option<f64>, b: Option<f64>| Some(a? - b?);
+        Invariants {
+            energy: self.total.energy - self.body.energy,
+            h: self.total.h - self.body.h,
+            px: d(self.total.px, self.body.px),
+            py: d(self.total.py, self.body.py),
+        }
+    }
+}
+
 impl System {
     /// The deformable ring with the given added-mass model (`coupled` or `decoupled` variant).
     pub fn new(ring: Ring, added_mass: Arc<dyn AddedMass>) -> System {
@@ -335,15 +348,7 @@ impl System {
             g[(2 * i, 2 * i)] += a2;
             g[(2 * i + 1, 2 * i + 1)] += a2;
         }
-        let mut jac = DMatrix::zeros(2 * n, dof);
-        for i in 0..n {
-            if o == 2 {
-                jac[(2 * i, 0)] = 1.0;
-                jac[(2 * i + 1, 1)] = 1.0;
-            }
-            jac[(2 * i, o + i)] = t[i][0];
-            jac[(2 * i + 1, o + i)] = t[i][1];
-        }
+        let jac = ring.jacobian_from_tangents(&t);
         let mut full = vec![DMatrix::zeros(dof, dof); dof];
         for m in 0..n {
             let mut dj = DMatrix::zeros(2 * n, dof);
