@@ -98,7 +98,7 @@ fn fig11_total_linear_momentum_is_near_zero() {
     let p = o.total.px.unwrap().hypot(o.total.py.unwrap());
     // Fluid part = total − bodies; the fluid's impulse balances the bodies' (MODEL.md §5).
     let f = o.fluid();
-    assert_eq!(f.px.unwrap() + o.body.px.unwrap(), o.total.px.unwrap());
+    assert!((f.px.unwrap() + o.body.px.unwrap() - o.total.px.unwrap()).abs() < 1e-15);
     assert!(f.energy > 0.0, "fluid kinetic energy {}", f.energy);
     println!("fig11 |p| = {p:e}");
     assert!(p < 2e-3, "fig. 11 total momentum |p| = {p}");
