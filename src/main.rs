@@ -51,9 +51,10 @@ struct ReportArgs {
     /// Directory of method files.
     #[arg(long, value_name = "DIR", default_value = "methods")]
     methods: PathBuf,
-    /// Output directory.
-    #[arg(long, value_name = "DIR", default_value = "reports")]
-    out: PathBuf,
+    /// Output directory [default: reports, or report-quick with --quick, so that a smoke run
+    /// never overwrites the committed validation report].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// Report settings (reference method, quick mode, caps, work-precision grids)
     /// [default: validation/report.toml if present, else built-in defaults].
     #[arg(long, value_name = "FILE")]
@@ -394,7 +395,10 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
     let s = harness::report::generate(&harness::report::ReportOptions {
         scenarios_dir: a.scenarios.clone(),
         methods_dir: a.methods.clone(),
-        out_dir: a.out.clone(),
+        out_dir: a
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(if a.quick { "report-quick" } else { "reports" })),
         settings: a.settings.clone(),
         quick: a.quick,
         progress: true,
