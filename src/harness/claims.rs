@@ -527,7 +527,7 @@ fn evaluate(rule: Rule, cx: &Ctx, b: &mut Builder) -> R<()> {
                 (e - eu).abs() <= 1e-9 * eu.abs(),
             );
         }
-        Rule::Locomotion => {
+        Rule::Locomotion | Rule::CouplingHelps => {
             let dc = com_stats(cx.run(Coupled)?, Point::CentreOfMass).displacement;
             let dd = com_stats(cx.run(Decoupled)?, Point::CentreOfMass).displacement;
             let dl = com_stats(cx.run(Locked)?, Point::CentreOfMass).displacement;
@@ -546,43 +546,26 @@ fn evaluate(rule: Rule, cx: &Ctx, b: &mut Builder) -> R<()> {
                 format!("< {STAYS}"),
                 dd < STAYS,
             );
-            b.check(
-                "the locked ring stays in place",
-                format!("D(locked, {}) = {}", cx.mapping.name(), num(dl)),
-                format!("< {STAYS}"),
-                dl < STAYS,
-            );
-        }
-        Rule::CouplingHelps => {
-            let dc = com_stats(cx.run(Coupled)?, Point::CentreOfMass).displacement;
-            let dd = com_stats(cx.run(Decoupled)?, Point::CentreOfMass).displacement;
-            let dl = com_stats(cx.run(Locked)?, Point::CentreOfMass).displacement;
-            b.metric("D coupled", dc);
-            b.metric("D decoupled", dd);
-            b.metric("D locked", dl);
-            b.check(
-                "the coupled ring locomotes",
-                format!("D(coupled) = {}", num(dc)),
-                format!("≥ {MOVES}"),
-                dc >= MOVES,
-            );
-            b.check(
-                "the decoupled ring does not",
-                format!("D(decoupled) = {}", num(dd)),
-                format!("< {STAYS}"),
-                dd < STAYS,
-            );
-            b.check(
-                "coupling beats the rigid body",
-                format!(
-                    "D(coupled) = {} vs D(locked, {}) = {}",
-                    num(dc),
-                    cx.mapping.name(),
-                    num(dl)
-                ),
-                "coupled > locked".into(),
-                dc > dl,
-            );
+            if rule == Rule::Locomotion {
+                b.check(
+                    "the locked ring stays in place",
+                    format!("D(locked, {}) = {}", cx.mapping.name(), num(dl)),
+                    format!("< {STAYS}"),
+                    dl < STAYS,
+                );
+            } else {
+                b.check(
+                    "coupling beats the rigid body",
+                    format!(
+                        "D(coupled) = {} vs D(locked, {}) = {}",
+                        num(dc),
+                        cx.mapping.name(),
+                        num(dl)
+                    ),
+                    "coupled > locked".into(),
+                    dc > dl,
+                );
+            }
         }
         Rule::SteadyDrift => {
             let c = cx.run(Coupled)?;
