@@ -352,3 +352,67 @@ fn added_mass_calculator_rejects_bad_layouts() {
         );
     }
 }
+
+#[test]
+fn method_files_set_newton_options_and_reject_bad_ones() {
+    let d = tmp("newton");
+    let f = d.join("s.toml");
+    std::fs::write(&f, GOOD).unwrap();
+    let methods = d.join("methods");
+    std::fs::create_dir_all(&methods).unwrap();
+    let write = |name: &str, body: &str| {
+        std::fs::write(methods.join(format!("{name}.toml")), body).unwrap()
+    };
+    write("mid", "integrator = \"implicit-midpoint\"\ndt = 0.01\n");
+    write(
+        "mid-loose",
+        "integrator = \"implicit-midpoint\"\ndt = 0.01\nnewton_tolerance = 1e-6\n",
+    );
+    write(
+        "mid-zero",
+        "integrator = \"implicit-midpoint\"\ndt = 0.01\nnewton_max_iterations = 0\n",
+    );
+    write(
+        "mid-typo",
+        "integrator = \"implicit-midpoint\"\ndt = 0.01\nnewton_tol = 1e-6\n",
+    );
+    let run = |method: &str| {
+        Command::new(common::bin())
+            .args([
+                "run",
+                f.to_str().unwrap(),
+                "--json",
+                "--method",
+                method,
+                "--methods-dir",
+            ])
+            .arg(&methods)
+            .arg("--out")
+            .arg(d.join(format!("out-{method}")))
+            .output()
+            .unwrap()
+    };
+    let iters = |o: &std::process::Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["stats"]["newton_iterations"].as_u64().unwrap()
+    };
+    let (tight, loose) = (iters(&run("mid")), iters(&run("mid-loose")));
+    // A residual tolerance of 1e-6 instead of round-off needs fewer iterations per step.
+    assert!(
+        loose < tight,
+        "newton iterations: loose {loose}, default {tight}"
+    );
+    for (m, key) in [
+        ("mid-zero", "newton_max_iterations"),
+        ("mid-typo", "newton_tol"),
+    ] {
+        let o = run(m);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{m}: {err}");
+        assert!(
+            err.contains(key) && err.contains(&format!("{m}.toml")),
+            "{m}: {err}"
+        );
+    }
+}

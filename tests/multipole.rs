@@ -786,7 +786,7 @@ fn coupled_multipole_run(fig: &str, rtol: f64) -> hydroring::harness::run::Summa
         integrator: "rk45".into(),
         rtol: Some(rtol),
         atol: Some(rtol * 1e-2),
-        dt: None,
+        ..MethodConfig::default()
     };
     let mut spec = RunSpec::new(figure(fig), method, Variant::Coupled);
     spec.added_mass = "multipole".into();

@@ -31,6 +31,7 @@
 
 use super::fixed_step::{require_dt, state_scale, FixedStepper, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
+use super::MethodConfig;
 use super::{drive, Integrator, RunConfig, RunOutput};
 use crate::error::Result;
 use crate::model::System;
@@ -58,11 +59,11 @@ pub struct Gauss4 {
 }
 
 impl Gauss4 {
-    /// From a method file's `dt` (an input error naming `dt` if missing).
-    pub fn from_config(name: &str, dt: Option<f64>) -> Result<Gauss4> {
+    /// From a method file: `dt` (an input error naming `dt` if missing) and the Newton options.
+    pub fn from_config(cfg: &MethodConfig) -> Result<Gauss4> {
         Ok(Gauss4 {
-            dt: require_dt(name, dt)?,
-            newton: NewtonOptions::default(),
+            dt: require_dt(&cfg.name, cfg.dt)?,
+            newton: cfg.newton_options(),
         })
     }
 

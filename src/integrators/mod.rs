@@ -73,6 +73,13 @@ pub struct MethodConfig {
     /// `gauss4`: required, scaled time units 1/ω_n).
     #[serde(default)]
     pub dt: Option<f64>,
+    /// Newton residual tolerance of implicit methods, relative to `‖y0‖∞`
+    /// (default: round-off, `max(8, dof)·ε_machine`; see [`newton::NewtonOptions`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newton_tolerance: Option<f64>,
+    /// Newton iteration cap per solve of implicit methods (default 50).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newton_max_iterations: Option<usize>,
 }
 
 impl Default for MethodConfig {
@@ -83,11 +90,25 @@ impl Default for MethodConfig {
             rtol: Some(1e-10),
             atol: Some(1e-12),
             dt: None,
+            newton_tolerance: None,
+            newton_max_iterations: None,
         }
     }
 }
 
 impl MethodConfig {
+    /// The Newton options of implicit methods: defaults with this file's overrides.
+    pub fn newton_options(&self) -> newton::NewtonOptions {
+        let mut o = newton::NewtonOptions::default();
+        if self.newton_tolerance.is_some() {
+            o.tolerance = self.newton_tolerance;
+        }
+        if let Some(k) = self.newton_max_iterations {
+            o.max_iterations = k;
+        }
+        o
+    }
+
     /// Build the integrator this configuration describes, checking its parameters.
     pub fn integrator(&self) -> Result<Box<dyn Integrator>> {
         let bad = |key: &str, reason: String| Error::input(&self.name, key, reason);
@@ -102,25 +123,27 @@ impl MethodConfig {
         positive("rtol", self.rtol)?;
         positive("atol", self.atol)?;
         positive("dt", self.dt)?;
+        positive("newton_tolerance", self.newton_tolerance)?;
+        if self.newton_max_iterations == Some(0) {
+            return Err(bad("newton_max_iterations", "must be at least 1".into()));
+        }
         match self.integrator.as_str() {
             "rk45" => Ok(Box::new(rk45::Rk45 {
                 rtol: self.rtol.unwrap_or(1e-10),
                 atol: self.atol.unwrap_or(1e-12),
             })),
             "implicit-midpoint" => Ok(Box::new(implicit_midpoint::ImplicitMidpoint::from_config(
-                &self.name, self.dt,
+                self,
             )?)),
             "variational" => Ok(Box::new(variational::Variational::from_config(
                 variational::Rule::Trapezoidal,
-                &self.name,
-                self.dt,
+                self,
             )?)),
             "variational-midpoint" => Ok(Box::new(variational::Variational::from_config(
                 variational::Rule::Midpoint,
-                &self.name,
-                self.dt,
+                self,
             )?)),
-            "gauss4" => Ok(Box::new(gauss4::Gauss4::from_config(&self.name, self.dt)?)),
+            "gauss4" => Ok(Box::new(gauss4::Gauss4::from_config(self)?)),
             other => Err(bad(
                 "integrator",
                 format!("unknown integrator {other:?} (known: {})", KINDS.join(", ")),

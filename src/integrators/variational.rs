@@ -53,6 +53,7 @@
 
 use super::fixed_step::{require_dt, state_scale, FixedStepper, OneStep};
 use super::newton::{Newton, NewtonOptions, Predictor};
+use super::MethodConfig;
 use super::{drive, Integrator, RunConfig, RunOutput};
 use crate::error::Result;
 use crate::model::System;
@@ -89,12 +90,12 @@ pub struct Variational {
 }
 
 impl Variational {
-    /// From a method file's `dt` (an input error naming `dt` if missing).
-    pub fn from_config(rule: Rule, name: &str, dt: Option<f64>) -> Result<Variational> {
+    /// From a method file: `dt` (an input error naming `dt` if missing) and the Newton options.
+    pub fn from_config(rule: Rule, cfg: &MethodConfig) -> Result<Variational> {
         Ok(Variational {
             rule,
-            dt: require_dt(name, dt)?,
-            newton: NewtonOptions::default(),
+            dt: require_dt(&cfg.name, cfg.dt)?,
+            newton: cfg.newton_options(),
         })
     }
 
