@@ -9,7 +9,7 @@
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use hydroring::added_mass::{self, Order};
 use hydroring::harness::Scenario;
-use hydroring::integrators::fixed_step::{FixedStepper, OneStep};
+use hydroring::integrators::fixed_step::{FixedStepMethod, FixedStepper, OneStep};
 use hydroring::integrators::gauss4::Gauss4;
 use hydroring::integrators::implicit_midpoint::ImplicitMidpoint;
 use hydroring::integrators::newton::NewtonOptions;

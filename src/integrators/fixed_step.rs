@@ -13,10 +13,32 @@
 //!
 //! Its own error is `O(h⁴)`, below the `O(h²)` (or `O(h⁴)`) error of the schemes at the nodes.
 
-use super::Stepper;
+use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::error::{Error, Result};
 use crate::model::System;
 use std::cell::RefCell;
+
+/// A configured fixed-step method: its step and how it builds its one-step map. Every such
+/// method is an [`Integrator`] through the shared [`FixedStepper`] and driver loop.
+pub trait FixedStepMethod: Send + Sync {
+    /// The one-step map.
+    type Scheme: OneStep;
+    /// Step size (scaled time, units 1/ω_n).
+    fn dt(&self) -> f64;
+    /// A fresh one-step map for `sys`.
+    fn scheme(&self, sys: &System) -> Self::Scheme;
+    /// A stepper at `y0`, `t = 0`, that ends exactly at `t_end`.
+    fn stepper(&self, sys: &System, y0: &[f64], t_end: f64) -> Result<FixedStepper<Self::Scheme>> {
+        Ok(FixedStepper::new(self.scheme(sys), y0, self.dt(), t_end))
+    }
+}
+
+impl<M: FixedStepMethod> Integrator for M {
+    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
+        let mut s = self.stepper(sys, y0, cfg.t_end)?;
+        drive(sys, &mut s, cfg)
+    }
+}
 
 /// The method-specific part of a fixed-step scheme: one step `y0 ↦ y1` of size `h`.
 pub trait OneStep {

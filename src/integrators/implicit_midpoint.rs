@@ -25,10 +25,9 @@
 //!
 //! Dense output: cubic Hermite on `y0, y1, f(y0), f(y1)` (see [`super::newton`]).
 
-use super::fixed_step::{require_dt, state_scale, FixedStepper, OneStep};
+use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
-use super::{drive, Integrator, RunConfig, RunOutput};
 use crate::error::Result;
 use crate::model::System;
 use nalgebra::DMatrix;
@@ -53,27 +52,17 @@ impl ImplicitMidpoint {
             newton: cfg.newton_options(),
         })
     }
-
-    /// A stepper at `y0`, `t = 0`, that ends exactly at `t_end`.
-    pub fn stepper(
-        &self,
-        sys: &System,
-        y0: &[f64],
-        t_end: f64,
-    ) -> Result<FixedStepper<MidpointScheme>> {
-        Ok(FixedStepper::new(
-            MidpointScheme::new(sys, self.newton),
-            y0,
-            self.dt,
-            t_end,
-        ))
-    }
 }
 
-impl Integrator for ImplicitMidpoint {
-    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
-        let mut s = self.stepper(sys, y0, cfg.t_end)?;
-        drive(sys, &mut s, cfg)
+impl FixedStepMethod for ImplicitMidpoint {
+    type Scheme = MidpointScheme;
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn scheme(&self, sys: &System) -> MidpointScheme {
+        MidpointScheme::new(sys, self.newton)
     }
 }
 

@@ -51,10 +51,9 @@
 //! `rhs_evals` statistic) is used only by the dense output: cubic Hermite on `y0, y1, f(y0),
 //! f(y1)` (see [`super::newton`]).
 
-use super::fixed_step::{require_dt, state_scale, FixedStepper, OneStep};
+use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
 use super::newton::{Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
-use super::{drive, Integrator, RunConfig, RunOutput};
 use crate::error::Result;
 use crate::model::System;
 use nalgebra::{DMatrix, DVector};
@@ -98,27 +97,17 @@ impl Variational {
             newton: cfg.newton_options(),
         })
     }
-
-    /// A stepper at `y0`, `t = 0`, that ends exactly at `t_end`.
-    pub fn stepper(
-        &self,
-        sys: &System,
-        y0: &[f64],
-        t_end: f64,
-    ) -> Result<FixedStepper<VariationalScheme>> {
-        Ok(FixedStepper::new(
-            VariationalScheme::new(sys, self.rule, self.newton),
-            y0,
-            self.dt,
-            t_end,
-        ))
-    }
 }
 
-impl Integrator for Variational {
-    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
-        let mut s = self.stepper(sys, y0, cfg.t_end)?;
-        drive(sys, &mut s, cfg)
+impl FixedStepMethod for Variational {
+    type Scheme = VariationalScheme;
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn scheme(&self, sys: &System) -> VariationalScheme {
+        VariationalScheme::new(sys, self.rule, self.newton)
     }
 }
 
