@@ -287,8 +287,9 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
         spec.t_end = t;
     }
     if let Some(s) = a.samples {
-        if s < 2 {
-            return Err(usage("--samples", format!("need at least 2, got {s}")));
+        let max = harness::scenario::MAX_SAMPLES;
+        if !(2..=max).contains(&s) {
+            return Err(usage("--samples", format!("need 2 to {max}, got {s}")));
         }
         spec.samples = s;
     }

@@ -246,6 +246,7 @@ fn bad_command_line_values_exit_2() {
         vec!["--integrator", "euler"],
         vec!["--method", "no-such-method"],
         vec!["--samples", "1"],
+        vec!["--samples", "100000000000"],
         vec!["--order", "zero"],
         vec!["--order", "300"],
         vec!["--rtol", "abc"],

@@ -20,6 +20,9 @@ use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+/// Largest number of output samples of a run (each holds a full observation in memory).
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 /// A number or an expression string.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(untagged)]
@@ -370,8 +373,11 @@ impl Scenario {
             Some(s) => cx.count("run.samples", s)?,
             None => 1001,
         };
-        if samples < 2 {
-            return Err(cx.err("run.samples", format!("need at least 2, got {samples}")));
+        if !(2..=MAX_SAMPLES).contains(&samples) {
+            return Err(cx.err(
+                "run.samples",
+                format!("need 2 to {MAX_SAMPLES}, got {samples}"),
+            ));
         }
         let cmp = raw.compare.unwrap_or_default();
         let variants = match &cmp.variants {
