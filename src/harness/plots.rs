@@ -16,7 +16,7 @@ use super::run::{write_atomic, RunResult};
 use super::scenario::Scenario;
 use super::sweep::{variant_label, Results};
 use crate::error::{Error, Result};
-use crate::model::{LockedMomentum, RingKind, Variant};
+use crate::model::{Invariants, LockedMomentum, Observation, RingKind, Variant};
 use plotters::coord::combinators::IntoLogRange;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -735,22 +735,20 @@ pub fn figure_panels(
                         "t (units 1/ω_n)",
                         unit,
                     );
+                    // One quantity (total or body part) of every sample of a run.
+                    let series = |r: &RunResult, part: fn(&Observation) -> &Invariants| {
+                        r.output
+                            .samples
+                            .iter()
+                            .filter_map(|s| get(part(&s.obs)))
+                            .collect::<Vec<f64>>()
+                    };
                     let t = analysis::times(c);
-                    let tot: Vec<f64> = c
-                        .output
-                        .samples
-                        .iter()
-                        .filter_map(|s| get(&s.obs.total))
-                        .collect();
+                    let tot = series(c, |o| &o.total);
                     if tot.len() != t.len() {
                         continue;
                     }
-                    let body: Vec<f64> = c
-                        .output
-                        .samples
-                        .iter()
-                        .filter_map(|s| get(&s.obs.body))
-                        .collect();
+                    let body = series(c, |o| &o.body);
                     ch.series.push(Series {
                         width: 3,
                         ..Series::line(
@@ -769,12 +767,7 @@ pub fn figure_panels(
                     });
                     if let Some(d) = d {
                         let td = analysis::times(d);
-                        let bd: Vec<f64> = d
-                            .output
-                            .samples
-                            .iter()
-                            .filter_map(|s| get(&s.obs.body))
-                            .collect();
+                        let bd = series(d, |o| &o.body);
                         ch.series.push(Series {
                             width: 1,
                             ..Series::line(
