@@ -14,15 +14,15 @@ use hydroring::integrators::gauss4::Gauss4;
 use hydroring::integrators::implicit_midpoint::ImplicitMidpoint;
 use hydroring::integrators::newton::NewtonOptions;
 use hydroring::integrators::variational::{Rule, Variational};
-use hydroring::integrators::{MethodConfig, RunConfig, Stepper};
+use hydroring::integrators::{Kind, MethodConfig, RunConfig, Stepper};
 use hydroring::model::{LockedMomentum, Ring, RingKind, System, Variant};
 use std::hint::black_box;
 
-const KINDS: [&str; 4] = [
-    "implicit-midpoint",
-    "variational",
-    "variational-midpoint",
-    "gauss4",
+const KINDS: [Kind; 4] = [
+    Kind::ImplicitMidpoint,
+    Kind::Variational,
+    Kind::VariationalMidpoint,
+    Kind::Gauss4,
 ];
 const DT: f64 = 0.01;
 
@@ -58,7 +58,7 @@ fn ring8() -> (System, Vec<f64>) {
 /// iteration matrix are in their steady state); every iteration steps from the same state.
 fn bench_step<S: OneStep + Clone>(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    kind: &str,
+    kind: Kind,
     sys: &System,
     mut s: FixedStepper<S>,
 ) {
@@ -115,17 +115,13 @@ fn runs(c: &mut Criterion) {
     g.sample_size(10);
     for kind in KINDS {
         let m = MethodConfig {
-            name: kind.into(),
-            integrator: kind.into(),
+            name: kind.name().into(),
+            integrator: kind,
             dt: Some(DT),
             ..MethodConfig::default()
         };
         let integ = m.integrator().unwrap();
-        let cfg = RunConfig {
-            t_end: 100.0,
-            samples: sc.samples,
-            progress: None,
-        };
+        let cfg = RunConfig::new(100.0, sc.samples);
         g.bench_function(BenchmarkId::from_parameter(kind), |b| {
             b.iter(|| integ.integrate(&sys, black_box(&y0), &cfg).unwrap())
         });

@@ -5,7 +5,7 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use hydroring::added_mass::{AddedMass, FarField};
 use hydroring::harness::{execute, RunSpec, Scenario};
-use hydroring::integrators::MethodConfig;
+use hydroring::integrators::{Kind, MethodConfig};
 use hydroring::model::{Ring, RingKind, System, Variant};
 use std::hint::black_box;
 use std::sync::Arc;
@@ -54,13 +54,13 @@ fn fig05(c: &mut Criterion) {
     let sc = Scenario::load(path).unwrap();
     let method = MethodConfig {
         name: "rk45".into(),
-        integrator: "rk45".into(),
+        integrator: Kind::Rk45,
         rtol: Some(1e-8),
         atol: Some(1e-10),
         ..MethodConfig::default()
     };
     let spec = RunSpec::new(sc, method, Variant::Coupled);
-    let r = execute(&spec, None).unwrap();
+    let r = execute(&spec).unwrap();
     eprintln!(
         "fig05 rk45 rtol 1e-8: {} steps, {} RHS evaluations",
         r.summary.stats.steps, r.summary.stats.rhs_evals
@@ -68,7 +68,7 @@ fn fig05(c: &mut Criterion) {
     let mut g = c.benchmark_group("run");
     g.sample_size(20);
     g.bench_function("fig05_rk45_rtol1e-8", |b| {
-        b.iter(|| execute(black_box(&spec), None).unwrap())
+        b.iter(|| execute(black_box(&spec)).unwrap())
     });
     g.finish();
 }

@@ -1,13 +1,13 @@
-//! The `hydroring` command line (INTERFACE.md). Exit status: 0 success, 1 a run that failed,
-//! 2 bad input or usage.
+//! The `hydroring` command line (`docs/interface.md`). Exit status: 0 success, 1 a run that
+//! failed, 2 bad input or usage.
 
 use clap::{Args, Parser, Subcommand};
-use hydroring::added_mass::{self, Order};
+use hydroring::added_mass::{self, Model, Order};
 use hydroring::error::{Error, Result};
+use hydroring::harness::run::progress::RunProgress;
 use hydroring::harness::{self, method::find_method, RunSpec, Scenario};
-use hydroring::integrators::MethodConfig;
+use hydroring::integrators::{Kind, MethodConfig, Observer};
 use hydroring::model::{LockedMomentum, System, Variant};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -83,9 +83,9 @@ struct GateArgs {
 #[derive(Args, Clone)]
 struct ModelArgs {
     /// Added-mass model of the coupled and locked variants (default: the scenario's, else
-    /// far-field). One of: far-field, decoupled, and any other registered model.
-    #[arg(long, value_name = "MODEL")]
-    added_mass: Option<String>,
+    /// far-field).
+    #[arg(long, value_name = "MODEL", value_enum)]
+    added_mass: Option<Model>,
     /// Truncation order of series models: a positive integer or "auto".
     #[arg(long, value_name = "N|auto")]
     order: Option<String>,
@@ -95,32 +95,38 @@ struct ModelArgs {
 struct RunArgs {
     /// Scenario file (TOML, see validation/figures/).
     scenario: PathBuf,
-    /// Load methods/NAME.toml; the flags below override its fields.
+    /// Load DIR/NAME.toml from the methods directory; the flags below override its fields.
     #[arg(long, value_name = "NAME")]
     method: Option<String>,
-    /// Directory holding the method files.
-    #[arg(long, value_name = "DIR", default_value = "methods")]
-    methods_dir: PathBuf,
-    /// Integrator kind (rk45, …).
-    #[arg(long, value_name = "KIND")]
-    integrator: Option<String>,
-    /// Relative tolerance (adaptive methods).
+    /// Directory of method files.
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "methods",
+        alias = "methods-dir"
+    )]
+    methods: PathBuf,
+    /// Integrator kind (default: the method file's, else rk45). Parameters of the method file
+    /// that the new kind does not read are dropped.
+    #[arg(long, value_name = "KIND", value_enum)]
+    integrator: Option<Kind>,
+    /// Relative tolerance (adaptive methods only; an error with a fixed-step method).
     #[arg(long, value_name = "X")]
     rtol: Option<f64>,
-    /// Absolute tolerance (adaptive methods).
+    /// Absolute tolerance (adaptive methods only; an error with a fixed-step method).
     #[arg(long, value_name = "X")]
     atol: Option<f64>,
-    /// Step size (fixed-step methods).
+    /// Step size (fixed-step methods only; an error with an adaptive method).
     #[arg(long, value_name = "X")]
     dt: Option<f64>,
     #[command(flatten)]
     model: ModelArgs,
-    /// coupled | decoupled | locked.
-    #[arg(long, default_value = "coupled")]
-    variant: String,
+    /// Which variant to run.
+    #[arg(long, value_enum, default_value = "coupled")]
+    variant: Variant,
     /// Locked initial velocity: match the momenta of fluid + bodies (total) or of the bodies.
-    #[arg(long, value_name = "total|bodies", default_value = "total")]
-    locked_momentum: String,
+    #[arg(long, value_enum, default_value = "total")]
+    locked_momentum: LockedMomentum,
     /// Final time (overrides the scenario's run.t_end).
     #[arg(long, value_name = "T")]
     t_end: Option<f64>,
@@ -153,8 +159,8 @@ struct AddedMassArgs {
     #[arg(long, value_name = "FILE")]
     cylinders: PathBuf,
     /// Added-mass model [default: multipole, the exact series].
-    #[arg(long, value_name = "MODEL", default_value = "multipole")]
-    added_mass: String,
+    #[arg(long, value_name = "MODEL", value_enum, default_value = "multipole")]
+    added_mass: Model,
     /// Truncation order of series models: a positive integer or "auto".
     #[arg(long, value_name = "N|auto")]
     order: Option<String>,
@@ -186,100 +192,50 @@ fn parse_order(s: &Option<String>) -> Result<Option<Order>> {
     }
 }
 
-fn model_of(sc: &Scenario, m: &ModelArgs) -> Result<(String, Order)> {
-    let name = m
-        .added_mass
-        .clone()
-        .unwrap_or_else(|| sc.added_mass.clone());
-    if !added_mass::NAMES.contains(&name.as_str()) {
-        return Err(usage(
-            "--added-mass",
-            format!(
-                "unknown model {name:?} (known: {})",
-                added_mass::NAMES.join(", ")
-            ),
-        ));
-    }
-    Ok((name, parse_order(&m.order)?.unwrap_or(sc.order)))
+fn model_of(sc: &Scenario, m: &ModelArgs) -> Result<(Model, Order)> {
+    let model = m.added_mass.unwrap_or(sc.added_mass);
+    Ok((model, parse_order(&m.order)?.unwrap_or(sc.order)))
 }
 
+/// The method of `run`: the method file (or the default rk45), then the flags. A flag the
+/// kind does not read is a usage error.
 fn method_of(a: &RunArgs) -> Result<MethodConfig> {
-    let mut m = match &a.method {
-        Some(name) => find_method(&a.methods_dir, name)?,
-        None => match &a.integrator {
-            Some(kind) => MethodConfig {
-                name: kind.clone(),
-                integrator: kind.clone(),
-                ..MethodConfig::default()
-            },
-            None => MethodConfig::default(),
-        },
+    let mut m = match (&a.method, a.integrator) {
+        (Some(name), _) => find_method(&a.methods, name)?,
+        (None, Some(kind)) => MethodConfig::of_kind(kind),
+        (None, None) => MethodConfig::default(),
     };
-    if let Some(k) = &a.integrator {
-        m.integrator = k.clone();
+    if let Some(k) = a.integrator.filter(|k| *k != m.integrator) {
+        let file = std::mem::replace(&mut m, MethodConfig::of_kind(k));
+        m.name = file.name;
+        if k.fixed_step() == file.integrator.fixed_step() {
+            (m.rtol, m.atol, m.dt) = (file.rtol, file.atol, file.dt);
+        }
+        if k.implicit() && file.integrator.implicit() {
+            (m.newton_tolerance, m.newton_max_iterations) =
+                (file.newton_tolerance, file.newton_max_iterations);
+        }
     }
-    if a.rtol.is_some() {
-        m.rtol = a.rtol;
-    }
-    if a.atol.is_some() {
-        m.atol = a.atol;
-    }
-    if a.dt.is_some() {
-        m.dt = a.dt;
-    }
-    m.integrator().map_err(|e| match e {
+    m.rtol = a.rtol.or(m.rtol);
+    m.atol = a.atol.or(m.atol);
+    m.dt = a.dt.or(m.dt);
+    let flag = |e: Error| match e {
         Error::Input { key, reason, .. } => usage(&format!("--{key}"), reason),
         e => e,
-    })?;
+    };
+    m.check_applicable().map_err(flag)?;
+    m.integrator().map_err(flag)?;
     Ok(m)
 }
 
-/// A progress bar on standard error that appears only after about a second, and only when
-/// standard error is a terminal.
-fn delayed_progress(label: String) -> Option<indicatif::ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let pb = indicatif::ProgressBar::with_draw_target(
-        Some(1000),
-        indicatif::ProgressDrawTarget::hidden(),
-    );
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    pb.set_message(label);
-    let shown = pb.clone();
-    std::thread::spawn(move || {
-        std::thread::sleep(std::time::Duration::from_millis(1000));
-        if !shown.is_finished() {
-            shown.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-        }
-    });
-    Some(pb)
-}
-
-fn cmd_run(a: &RunArgs) -> Result<()> {
+fn run_spec(a: &RunArgs) -> Result<RunSpec> {
     let sc = Scenario::load(&a.scenario)?;
     let method = method_of(a)?;
     let (model, order) = model_of(&sc, &a.model)?;
-    let variant = Variant::parse(&a.variant).ok_or_else(|| {
-        usage(
-            "--variant",
-            format!("expected coupled, decoupled or locked, got {:?}", a.variant),
-        )
-    })?;
-    let locked_momentum = LockedMomentum::parse(&a.locked_momentum).ok_or_else(|| {
-        usage(
-            "--locked-momentum",
-            format!("expected total or bodies, got {:?}", a.locked_momentum),
-        )
-    })?;
-    let mut spec = RunSpec::new(sc, method, variant);
+    let mut spec = RunSpec::new(sc, method, a.variant);
     spec.added_mass = model;
     spec.order = order;
-    spec.locked_momentum = locked_momentum;
+    spec.locked_momentum = a.locked_momentum;
     if let Some(t) = a.t_end {
         if !(t.is_finite() && t > 0.0) {
             return Err(usage("--t-end", format!("must be finite and > 0, got {t}")));
@@ -293,13 +249,19 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
         }
         spec.samples = s;
     }
+    Ok(spec)
+}
+
+fn cmd_run(a: &RunArgs) -> Result<()> {
+    let spec = run_spec(a)?;
     let out = a.out.clone().unwrap_or_else(|| {
-        Path::new("runs").join(format!("{}-{}", spec.scenario.name, variant.name()))
+        Path::new("runs").join(format!("{}-{}", spec.scenario.name, spec.variant.name()))
     });
-    let pb = delayed_progress(format!("{} {}", spec.scenario.name, variant.name()));
-    let result = harness::execute(&spec, pb.clone());
-    if let Some(pb) = pb {
-        pb.finish_and_clear();
+    let mut pb = RunProgress::delayed(format!("{} {}", spec.scenario.name, spec.variant.name()));
+    let observers: Vec<&mut dyn Observer> = pb.iter_mut().map(|p| p as &mut dyn Observer).collect();
+    let result = harness::execute_observed(&spec, observers);
+    if let Some(pb) = &pb {
+        pb.finish();
     }
     let result = result?;
     harness::run::write_outputs(&out, &result)?;
@@ -313,7 +275,7 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
         eprintln!(
             "{}: {} / {} / {} to t = {}: {} steps, {} RHS, max |ΔE|/E0 = {:.3e}, max |Δh| = {:.3e} -> {}",
             s.scenario,
-            s.variant,
+            s.variant.name(),
             s.added_mass,
             s.method.name,
             s.t_end,
@@ -336,7 +298,7 @@ fn matrix_json(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 fn cmd_mass(a: &MassArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?;
     let (name, order) = model_of(&sc, &a.model)?;
-    let model = added_mass::by_name(&name, order)?;
+    let model = name.build(order);
     let sys = System::new(sc.ring.clone(), model);
     let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
     let q = &init.q;
@@ -363,18 +325,8 @@ fn cmd_mass(a: &MassArgs) -> Result<()> {
 
 fn cmd_added_mass(a: &AddedMassArgs) -> Result<()> {
     let layout = harness::layout::Layout::load(&a.cylinders)?;
-    if !added_mass::NAMES.contains(&a.added_mass.as_str()) {
-        return Err(usage(
-            "--added-mass",
-            format!(
-                "unknown model {:?} (known: {})",
-                a.added_mass,
-                added_mass::NAMES.join(", ")
-            ),
-        ));
-    }
     let order = parse_order(&a.order)?.unwrap_or_default();
-    let model = added_mass::by_name(&a.added_mass, order)?;
+    let model = a.added_mass.build(order);
     let mut m = nalgebra::DMatrix::zeros(0, 0);
     model.matrix(&layout.centres, &layout.radii, &mut m)?;
     let used = model.order_used(&layout.centres, &layout.radii);
@@ -432,7 +384,7 @@ fn cmd_gate(a: &GateArgs) -> Result<usize> {
         bless: a.bless,
         progress: true,
     })?;
-    print!("{}", harness::gate::table(&o));
+    print!("{}", harness::gate::table(&o.rows));
     for (id, t) in &o.theory {
         if !t.is_empty() {
             println!("{id}: {t}");

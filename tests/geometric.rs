@@ -5,22 +5,22 @@
 //! normal-mode solution of the linear decoupled fixed ring, and runs of every variant and
 //! added-mass model.
 
-use hydroring::added_mass::{self, Order};
+use hydroring::added_mass::{self, Model, Order};
 use hydroring::error::Error;
 use hydroring::harness::method::load_method;
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
 use hydroring::integrators::implicit_midpoint::ImplicitMidpoint;
 use hydroring::integrators::newton::NewtonOptions;
 use hydroring::integrators::variational::{Rule, Variational};
-use hydroring::integrators::{gauss4::Gauss4, Integrator, MethodConfig, RunConfig};
+use hydroring::integrators::{gauss4::Gauss4, Integrator, Kind, MethodConfig, RunConfig};
 use hydroring::model::{LockedMomentum, System, Variant};
 use std::path::PathBuf;
 
-const KINDS: [&str; 4] = [
-    "implicit-midpoint",
-    "variational",
-    "variational-midpoint",
-    "gauss4",
+const KINDS: [Kind; 4] = [
+    Kind::ImplicitMidpoint,
+    Kind::Variational,
+    Kind::VariationalMidpoint,
+    Kind::Gauss4,
 ];
 
 fn figure(name: &str) -> Scenario {
@@ -30,10 +30,10 @@ fn figure(name: &str) -> Scenario {
     Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn fixed(kind: &str, dt: f64) -> MethodConfig {
+fn fixed(kind: Kind, dt: f64) -> MethodConfig {
     MethodConfig {
-        name: kind.into(),
-        integrator: kind.into(),
+        name: kind.name().into(),
+        integrator: kind,
         dt: Some(dt),
         ..MethodConfig::default()
     }
@@ -42,7 +42,7 @@ fn fixed(kind: &str, dt: f64) -> MethodConfig {
 fn rk45(rtol: f64, atol: f64) -> MethodConfig {
     MethodConfig {
         name: "rk45".into(),
-        integrator: "rk45".into(),
+        integrator: Kind::Rk45,
         rtol: Some(rtol),
         atol: Some(atol),
         ..MethodConfig::default()
@@ -58,10 +58,10 @@ fn run_with(
     samples: usize,
 ) -> RunResult {
     let mut spec = RunSpec::new(sc.clone(), m.clone(), variant);
-    spec.added_mass = model.into();
+    spec.added_mass = Model::parse(model).expect("registered model");
     spec.t_end = t_end;
     spec.samples = samples;
-    execute(&spec, None)
+    execute(&spec)
         .unwrap_or_else(|e| panic!("{} {:?} {model} {}: {e}", sc.name, variant, m.integrator))
 }
 
@@ -202,7 +202,7 @@ fn convergence_order() {
     let ref_err = err_inf(yref, &check.output.final_state);
     eprintln!("reference: |rk45(1e-12) − rk45(1e-13)| = {ref_err:.2e}");
     for kind in KINDS {
-        let (dts, order, tol): (&[f64], f64, f64) = if kind == "gauss4" {
+        let (dts, order, tol): (&[f64], f64, f64) = if kind == Kind::Gauss4 {
             (&[0.1, 0.07, 0.05, 0.035, 0.025], 4.0, 0.3)
         } else {
             (&[0.02, 0.01, 0.005, 0.0025], 2.0, 0.15)
@@ -277,11 +277,7 @@ fn one_step_maps_are_symplectic() {
         for kind in KINDS {
             let integ = fixed(kind, h).integrator().unwrap();
             let map = |y: &[f64]| -> Vec<f64> {
-                let cfg = RunConfig {
-                    t_end: h,
-                    samples: 2,
-                    progress: None,
-                };
+                let cfg = RunConfig::new(h, 2);
                 integ.integrate(sys, y, &cfg).unwrap().final_state
             };
             let defect = symplectic_defect(&map, y0);
@@ -356,8 +352,8 @@ fn decoupled_fixed_ring_matches_normal_modes() {
                     let rate = -g0[i] * w * sn + gd0[i] * cs;
                     let hw = dt * w;
                     let (dw, amp) = match kind {
-                        "variational" => (dt * dt * w.powi(3) / 24.0, hw * hw / 8.0),
-                        "gauss4" => (-dt.powi(4) * w.powi(5) / 720.0, 0.0),
+                        Kind::Variational => (dt * dt * w.powi(3) / 24.0, hw * hw / 8.0),
+                        Kind::Gauss4 => (-dt.powi(4) * w.powi(5) / 720.0, 0.0),
                         _ => (-dt * dt * w.powi(3) / 12.0, 0.0),
                     };
                     (exact, dw * t * rate / w + amp * gd0[i] / w * sn)
@@ -395,7 +391,7 @@ fn decoupled_fixed_ring_matches_normal_modes() {
 fn every_variant_and_added_mass_model_runs() {
     for fig in ["fig07", "fig02"] {
         let sc = figure(fig);
-        for model in added_mass::NAMES {
+        for model in Model::ALL.map(Model::name) {
             for variant in Variant::ALL {
                 for kind in KINDS {
                     let r = run_with(&sc, fixed(kind, 0.01), variant, model, 1.0, 11);
@@ -428,15 +424,15 @@ fn every_variant_and_added_mass_model_runs() {
 #[test]
 fn variational_midpoint_is_implicit_midpoint() {
     let sc = figure("fig07");
-    let fin = |kind: &str| {
+    let fin = |kind: Kind| {
         run(&sc, fixed(kind, 0.01), Variant::Coupled, 10.0, 2)
             .output
             .final_state
     };
     let (a, b, c) = (
-        fin("implicit-midpoint"),
-        fin("variational-midpoint"),
-        fin("variational"),
+        fin(Kind::ImplicitMidpoint),
+        fin(Kind::VariationalMidpoint),
+        fin(Kind::Variational),
     );
     let same = err_inf(&a, &b);
     let other = err_inf(&a, &c);
@@ -517,7 +513,7 @@ fn dt_is_required_and_method_files_load() {
             .join("methods")
             .join(format!("{kind}.toml"));
         let f = load_method(&path).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!((f.integrator.as_str(), f.dt), (kind, Some(0.01)));
+        assert_eq!((f.integrator, f.dt), (kind, Some(0.01)));
     }
 }
 
@@ -556,11 +552,7 @@ fn failed_newton_solve_reports_numbers() {
         ),
         ("gauss4", Box::new(Gauss4 { dt: 0.01, newton })),
     ];
-    let cfg = RunConfig {
-        t_end: 1.0,
-        samples: 2,
-        progress: None,
-    };
+    let cfg = RunConfig::new(1.0, 2);
     for (kind, m) in methods {
         match m.integrate(&sys, &y0, &cfg) {
             Err(Error::Newton {

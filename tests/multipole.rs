@@ -8,7 +8,8 @@
 //! Run `cargo test --release --test multipole -- --nocapture` to see the measured numbers.
 
 use hydroring::added_mass::multipole::{auto_order, pair_ratio, AUTO_TOLERANCE, MAX_ORDER};
-use hydroring::added_mass::{by_name, AddedMass, FarField, Multipole, Order, NAMES};
+use hydroring::added_mass::{by_name, AddedMass, FarField, Model, Multipole, Order};
+use hydroring::integrators::Kind;
 use hydroring::Error;
 use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
@@ -485,7 +486,7 @@ fn order_rules_and_errors() {
 
 #[test]
 fn registered_by_name() {
-    assert!(NAMES.contains(&"multipole"));
+    assert_eq!(Model::parse("multipole"), Some(Model::Multipole));
     let model = by_name("multipole", Order::Fixed(9)).unwrap();
     assert_eq!(model.name(), "multipole");
     assert_eq!(
@@ -783,15 +784,15 @@ fn coupled_multipole_run(fig: &str, rtol: f64) -> hydroring::harness::run::Summa
     use hydroring::model::Variant;
     let method = MethodConfig {
         name: "rk45".into(),
-        integrator: "rk45".into(),
+        integrator: Kind::Rk45,
         rtol: Some(rtol),
         atol: Some(rtol * 1e-2),
         ..MethodConfig::default()
     };
     let mut spec = RunSpec::new(figure(fig), method, Variant::Coupled);
-    spec.added_mass = "multipole".into();
+    spec.added_mass = Model::Multipole;
     spec.order = Order::Auto;
-    execute(&spec, None)
+    execute(&spec)
         .unwrap_or_else(|e| panic!("{fig}: {e}"))
         .summary
 }
@@ -850,19 +851,19 @@ fn multipole_runs_conserve_as_tightly_as_far_field() {
     let run = |fig: &str, method: MethodConfig, model: &str, t_end: f64| {
         let sc = Scenario::load(format!("{dir}/{fig}.toml")).unwrap();
         let mut spec = RunSpec::new(sc, method, Variant::Coupled);
-        spec.added_mass = model.into();
+        spec.added_mass = Model::parse(model).expect("registered model");
         spec.t_end = t_end;
         spec.samples = 11;
-        execute(&spec, None).unwrap().summary
+        execute(&spec).unwrap().summary
     };
     let rk = MethodConfig {
         rtol: Some(1e-12),
         atol: Some(1e-14),
         ..MethodConfig::default()
     };
-    let fixed = |kind: &str| MethodConfig {
-        name: kind.into(),
-        integrator: kind.into(),
+    let fixed = |kind: Kind| MethodConfig {
+        name: kind.name().into(),
+        integrator: kind,
         dt: Some(0.01),
         ..MethodConfig::default()
     };
@@ -870,7 +871,7 @@ fn multipole_runs_conserve_as_tightly_as_far_field() {
         ("fig05", rk.clone(), 25.0, 1e-9),
         ("fig07", rk.clone(), 25.0, 1e-9),
     ];
-    for kind in ["implicit-midpoint", "variational", "gauss4"] {
+    for kind in [Kind::ImplicitMidpoint, Kind::Variational, Kind::Gauss4] {
         cases.push(("fig07", fixed(kind), 20.0, 1e-5));
     }
     for (fig, method, t_end, bound) in cases {

@@ -177,7 +177,7 @@ fn locked_total_mapping_matches_momenta() {
         let mut spec =
             hydroring::harness::RunSpec::new(sc.clone(), rk45(1e-8, 1e-10), Variant::Locked);
         spec.t_end = 1.0;
-        let lock = hydroring::harness::execute(&spec, None).unwrap();
+        let lock = hydroring::harness::execute(&spec).unwrap();
         let (a, b) = (&cou.output.initial.total, &lock.output.initial.total);
         for (what, x, y) in [
             ("px", a.px.unwrap(), b.px.unwrap()),

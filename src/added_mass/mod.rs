@@ -3,7 +3,7 @@
 //! coordinates `X = (x_1, y_1, …, x_n, y_n)`.
 //!
 //! Models work for arbitrary non-overlapping centres, not only rings. The registry
-//! ([`by_name`], [`NAMES`]) is how the CLI and the harness find them.
+//! ([`Model`], [`by_name`]) is how the CLI and the harness find them.
 
 mod decoupled;
 mod far_field;
@@ -15,6 +15,7 @@ pub use multipole::Multipole;
 
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// Truncation order of a series model (ignored by models without one).
@@ -70,21 +71,79 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
     }
 }
 
-/// Names accepted by [`by_name`], in the order the harness reports them.
-pub const NAMES: &[&str] = &["far-field", "decoupled", "multipole"];
+/// The registered added-mass models: one typed key shared by the scenario, method and gate files
+/// (serde) and the command line (clap), so every list of names and every help text is this enum.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Model {
+    /// Far-field (dipole) closed form, the paper's model ([`FarField`]).
+    FarField,
+    /// Self blocks `a_i² I₂` only: no hydrodynamic coupling ([`Decoupled`]).
+    Decoupled,
+    /// The exact multipole series truncated at an order ([`Multipole`]).
+    Multipole,
+}
+
+impl Model {
+    /// Every model, in the order the harness reports them.
+    pub const ALL: [Model; 3] = [Model::FarField, Model::Decoupled, Model::Multipole];
+
+    /// The name in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::FarField => "far-field",
+            Model::Decoupled => "decoupled",
+            Model::Multipole => "multipole",
+        }
+    }
+
+    /// The model with truncation `order` (ignored by models without a series).
+    pub fn build(self, order: Order) -> Arc<dyn AddedMass> {
+        match self {
+            Model::FarField => Arc::new(FarField),
+            Model::Decoupled => Arc::new(Decoupled),
+            Model::Multipole => Arc::new(Multipole::new(order)),
+        }
+    }
+
+    /// The model named `name`.
+    pub fn parse(name: &str) -> Option<Model> {
+        Model::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// `far-field, decoupled, multipole` (for error messages).
+    pub fn known() -> String {
+        Model::ALL.map(Model::name).join(", ")
+    }
+}
+
+impl std::fmt::Display for Model {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// The added-mass model registered under `name`.
 pub fn by_name(name: &str, order: Order) -> Result<Arc<dyn AddedMass>> {
-    match name {
-        "far-field" => Ok(Arc::new(FarField)),
-        "decoupled" => Ok(Arc::new(Decoupled)),
-        "multipole" => Ok(Arc::new(Multipole::new(order))),
-        _ => Err(Error::input(
+    Model::parse(name).map(|m| m.build(order)).ok_or_else(|| {
+        Error::input(
             "added-mass",
             name,
-            format!("unknown added-mass model (known: {})", NAMES.join(", ")),
-        )),
-    }
+            format!("unknown added-mass model (known: {})", Model::known()),
+        )
+    })
 }
 
 /// Reject touching or overlapping circles: `|r_i − r_j| ≤ a_i + a_j` (indices in the error are

@@ -9,7 +9,6 @@
 //!   displacement and the turning angle of a path smoothed over windows of a tenth of the run.
 
 use super::run::RunResult;
-use crate::added_mass;
 use crate::error::Result;
 use crate::model::System;
 use nalgebra::DVector;
@@ -62,7 +61,7 @@ pub fn mean_theta(r: &RunResult) -> Vec<f64> {
 pub fn angular_momentum_split(r: &RunResult) -> Result<(Vec<f64>, Vec<f64>)> {
     let ring = &r.spec.scenario.ring;
     let (n, o) = (ring.n, ring.offset());
-    let model = added_mass::by_name(&r.summary.added_mass, r.spec.order)?;
+    let model = r.summary.added_mass.build(r.spec.order);
     let sys = System::new(ring.clone(), model);
     let v = ring.modes();
     let v1 = v.column(0).into_owned();
@@ -140,39 +139,43 @@ pub fn linear_fit(t: &[f64], y: &[f64]) -> (f64, f64, f64) {
     (b, my - b * mt, r2)
 }
 
-/// Which point of the ring a path follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Point {
+/// Which point of the ring a path follows (`"com"` or `"ring"` in scenario files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+pub enum PathPoint {
     /// Centre of mass of the cylinders.
+    #[serde(rename = "com")]
     CentreOfMass,
     /// Geometric ring centre `r0`.
+    #[serde(rename = "ring")]
     RingCentre,
 }
 
-impl Point {
+impl PathPoint {
+    /// `centre of mass`, `ring centre`.
     pub fn label(self) -> &'static str {
         match self {
-            Point::CentreOfMass => "centre of mass",
-            Point::RingCentre => "ring centre",
+            PathPoint::CentreOfMass => "centre of mass",
+            PathPoint::RingCentre => "ring centre",
         }
     }
 
+    /// `com`, `ring` (file names and scenario files).
     pub fn slug(self) -> &'static str {
         match self {
-            Point::CentreOfMass => "com",
-            Point::RingCentre => "ring",
+            PathPoint::CentreOfMass => "com",
+            PathPoint::RingCentre => "ring",
         }
     }
 }
 
 /// The path `(x, y)` of `point` at every sample.
-pub fn path(r: &RunResult, point: Point) -> Vec<[f64; 2]> {
+pub fn path(r: &RunResult, point: PathPoint) -> Vec<[f64; 2]> {
     r.output
         .samples
         .iter()
         .map(|s| match point {
-            Point::CentreOfMass => s.obs.centre_of_mass,
-            Point::RingCentre => s.obs.ring_centre,
+            PathPoint::CentreOfMass => s.obs.centre_of_mass,
+            PathPoint::RingCentre => s.obs.ring_centre,
         })
         .collect()
 }

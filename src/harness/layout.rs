@@ -2,6 +2,7 @@
 //! `cylinders = [{x = .., y = .., r = ..}, …]` (numbers or expressions; `r` defaults to 1),
 //! lengths in units of the reference radius a.
 
+use super::files::read_toml;
 use super::scenario::Num;
 use crate::added_mass::check_overlap;
 use crate::error::{Error, Result};
@@ -25,19 +26,17 @@ struct RawCylinder {
 /// Centres and radii of a layout, validated (finite, r > 0, no overlap).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
+    /// Centres (units a).
     pub centres: Vec<[f64; 2]>,
+    /// Radii (units a).
     pub radii: Vec<f64>,
 }
 
 impl Layout {
+    /// Read and validate a layout file.
     pub fn load(path: &Path) -> Result<Layout> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: file.clone(),
-            reason: e.to_string(),
-        })?;
-        let raw: RawLayout = toml::from_str(&text)
-            .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
+        let raw: RawLayout = read_toml(path)?;
         if raw.cylinders.is_empty() {
             return Err(Error::input(
                 &file,

@@ -1,18 +1,15 @@
-//! Method files (`methods/*.toml`, INTERFACE.md): which integrator with which tolerances.
+//! Method files (`methods/*.toml`, `docs/interface.md`): which integrator with which parameters.
 
 use crate::error::{Error, Result};
+use crate::harness::files::read_toml;
 use crate::integrators::MethodConfig;
 use std::path::Path;
 
-/// Read a method file; `name` defaults to the file stem. Unknown keys are errors.
+/// Read a method file; `name` defaults to the file stem. Unknown keys, unknown kinds and
+/// parameters the kind does not read (e.g. `rtol` of a fixed-step method) are errors.
 pub fn load_method(path: &Path) -> Result<MethodConfig> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: file.clone(),
-        reason: e.to_string(),
-    })?;
-    let mut m: MethodConfig = toml::from_str(&text)
-        .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
+    let mut m: MethodConfig = read_toml(path)?;
     if m.name.is_empty() {
         m.name = path
             .file_stem()
@@ -20,14 +17,16 @@ pub fn load_method(path: &Path) -> Result<MethodConfig> {
             .unwrap_or_default();
     }
     // Validate now, so the error names the file.
-    m.integrator().map_err(|e| match e {
+    let named = |e: Error| match e {
         Error::Input { key, reason, .. } => Error::input(&file, key, reason),
         e => e,
-    })?;
+    };
+    m.check_applicable().map_err(named)?;
+    m.integrator().map_err(named)?;
     Ok(m)
 }
 
-/// `methods/NAME.toml` under `dir`.
+/// `NAME.toml` under `dir`.
 pub fn find_method(dir: &Path, name: &str) -> Result<MethodConfig> {
     let path = dir.join(format!("{name}.toml"));
     if !path.exists() {

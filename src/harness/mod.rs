@@ -1,9 +1,20 @@
-//! The harness: scenario and method files, runs and their output.
+//! The harness, laid out as its pipeline:
+//!
+//! 1. [`scenario`]: scenario files (ring, initial state, run, variants, checks, panels);
+//!    [`method`]: method files; [`layout`]: layouts of the added-mass calculator;
+//! 2. [`run`]: one run (scenario × method × model × variant) and its files;
+//! 3. [`execute`]: the parallel executor shared by the report and the gate;
+//! 4. [`analysis`]: derived quantities of a run; [`claims`]: measures and checks, verdicts;
+//! 5. [`plots`]: the chart engine and the figure panels;
+//! 6. [`report`]: settings, run matrix, work–precision study, document sections, JSON;
+//! 7. [`gate`]: the regression gate (configuration, metrics, comparison).
+//!
+//! [`files`] holds the shared file input and output.
 
 pub mod analysis;
 pub mod claims;
-pub mod document;
-pub mod expr;
+pub mod execute;
+pub mod files;
 pub mod gate;
 pub mod layout;
 pub mod method;
@@ -11,9 +22,7 @@ pub mod plots;
 pub mod report;
 pub mod run;
 pub mod scenario;
-pub mod sweep;
-pub mod workprec;
 
 pub use method::load_method;
-pub use run::{execute, RunResult, RunSpec, Summary};
+pub use run::{execute, execute_observed, RunResult, RunSpec, Summary};
 pub use scenario::Scenario;

@@ -1,22 +1,154 @@
-//! The one time loop every integrator runs through. It takes steps, checks each accepted state
-//! (finite, no overlap, positive-definite added mass), monitors the invariants at every step,
-//! samples the uniform output grid by dense output, and counts the statistics.
+//! The one time loop every integrator runs through (an executor with observers). It takes steps,
+//! checks each accepted state (finite, no overlap, positive-definite added mass), counts the
+//! statistics, and hands every accepted step to its observers: the [`Sampler`] of the uniform
+//! output grid (dense output), the [`DriftMonitor`] of the invariants, and any observer of the
+//! caller ([`RunConfig::observe`]: progress display, Poincaré sections, …).
 
 use super::Stepper;
 use crate::error::{Error, Result};
-use crate::model::{Observation, System};
+use crate::model::{Invariants, Observation, System};
 use serde::Serialize;
+use std::cell::RefCell;
 use std::time::Instant;
 
-/// What to integrate to and what to record.
-#[derive(Debug, Clone)]
-pub struct RunConfig {
+/// What to integrate to, what to record, and who watches.
+pub struct RunConfig<'a> {
     /// Final time (scaled, units 1/ω_n); the run starts at t = 0.
     pub t_end: f64,
     /// Number of uniformly spaced output times, 0 and `t_end` included (≥ 2).
     pub samples: usize,
-    /// Progress bar advanced in time units (position = ⌊1000 t / t_end⌋ of 1000).
-    pub progress: Option<indicatif::ProgressBar>,
+    /// Observers called after every accepted step besides the driver's own sampler and drift
+    /// monitor (progress display, Poincaré sections, …); the caller keeps ownership.
+    pub observers: RefCell<Vec<&'a mut dyn Observer>>,
+}
+
+impl<'a> RunConfig<'a> {
+    /// Integrate to `t_end` with `samples` output times and no extra observer.
+    pub fn new(t_end: f64, samples: usize) -> RunConfig<'a> {
+        RunConfig {
+            t_end,
+            samples,
+            observers: RefCell::new(Vec::new()),
+        }
+    }
+
+    /// Add an observer.
+    pub fn observe(self, o: &'a mut dyn Observer) -> RunConfig<'a> {
+        self.observers.borrow_mut().push(o);
+        self
+    }
+}
+
+/// One accepted step as the observers see it.
+pub struct StepView<'a> {
+    /// The system being integrated.
+    pub sys: &'a System,
+    /// The stepper, for dense output inside the step ([`Stepper::interpolate`]).
+    pub stepper: &'a dyn Stepper,
+    /// Time before the step.
+    pub t_prev: f64,
+    /// Time after the step.
+    pub t: f64,
+    /// Final time of the run.
+    pub t_end: f64,
+    /// Observation of the state after the step.
+    pub obs: &'a Observation,
+}
+
+/// Watches a run (the executor/observer pattern): called once per accepted step, in order.
+/// An error stops the run with that error.
+pub trait Observer {
+    /// The step just taken.
+    fn observe(&mut self, step: &StepView) -> Result<()>;
+}
+
+/// Samples the uniform output grid by dense output.
+pub struct Sampler {
+    grid: Vec<f64>,
+    next: usize,
+    buf: Vec<f64>,
+    /// The observations taken so far.
+    pub samples: Vec<Sample>,
+}
+
+impl Sampler {
+    /// `n ≥ 2` times from 0 to `t_end`, the first taken from `initial`.
+    pub fn new(t_end: f64, n: usize, initial: &Observation, len: usize) -> Sampler {
+        let n = n.max(2);
+        let mut samples = Vec::with_capacity(n);
+        samples.push(Sample {
+            t: 0.0,
+            obs: initial.clone(),
+        });
+        Sampler {
+            grid: (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect(),
+            next: 1,
+            buf: vec![0.0; len],
+            samples,
+        }
+    }
+}
+
+impl Observer for Sampler {
+    fn observe(&mut self, s: &StepView) -> Result<()> {
+        let d = s.sys.dof();
+        while self.next < self.grid.len() && self.grid[self.next] <= s.t * (1.0 + 1e-14) {
+            let ts = self.grid[self.next];
+            let o = if (ts - s.t).abs() <= 1e-12 * s.t.abs().max(1.0) {
+                s.obs.clone()
+            } else {
+                s.stepper.interpolate(s.sys, ts, &mut self.buf)?;
+                let (q, p) = self.buf.split_at(d);
+                s.sys.observe(q, p).map_err(|e| e.at_time(ts))?
+            };
+            self.samples.push(Sample { t: ts, obs: o });
+            self.next += 1;
+        }
+        Ok(())
+    }
+}
+
+/// Largest deviation of the total invariants from their initial values over every step.
+pub struct DriftMonitor {
+    initial: Invariants,
+    /// The deviations so far (`energy_rel` is set by [`DriftMonitor::finish`]).
+    pub drift: Drift,
+}
+
+impl DriftMonitor {
+    /// Deviations from `initial`.
+    pub fn new(initial: Invariants) -> DriftMonitor {
+        DriftMonitor {
+            initial,
+            drift: Drift {
+                px: initial.px.map(|_| 0.0),
+                py: initial.py.map(|_| 0.0),
+                ..Drift::default()
+            },
+        }
+    }
+
+    /// The drift with `energy_rel = max |E − E0| / |E0|` (absolute when `E0 = 0`).
+    pub fn finish(mut self) -> Drift {
+        let e0 = self.initial.energy;
+        self.drift.energy_rel = if e0 != 0.0 {
+            self.drift.energy / e0.abs()
+        } else {
+            self.drift.energy
+        };
+        self.drift
+    }
+}
+
+impl Observer for DriftMonitor {
+    fn observe(&mut self, s: &StepView) -> Result<()> {
+        let (tot, i0, d) = (&s.obs.total, &self.initial, &mut self.drift);
+        d.energy = d.energy.max((tot.energy - i0.energy).abs());
+        d.h = d.h.max((tot.h - i0.h).abs());
+        d.px = max_opt(d.px, deviation(tot.px, i0.px));
+        d.py = max_opt(d.py, deviation(tot.py, i0.py));
+        Ok(())
+    }
 }
 
 /// Counters of one run (INTERFACE.md `stats`).
@@ -83,83 +215,66 @@ fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     }
 }
 
-/// Run `stepper` from its current state to `cfg.t_end`. The stepper must start at t = 0.
+/// Take one step and check the new state: finite, time advanced, admissible configuration.
+fn advance(sys: &System, stepper: &mut dyn Stepper) -> Result<(f64, Observation)> {
+    let d = sys.dof();
+    let t_prev = stepper.time();
+    stepper.step(sys).map_err(|e| e.at_time(t_prev))?;
+    let t = stepper.time();
+    let y = stepper.state();
+    if y.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            t,
+            what: "the state (q, p)".into(),
+        });
+    }
+    if t <= t_prev {
+        return Err(Error::Integrator {
+            t,
+            method: "driver".into(),
+            reason: format!("step did not advance time (t = {t_prev})"),
+        });
+    }
+    sys.check_configuration(&y[..d]).map_err(|e| e.at_time(t))?;
+    let obs = sys.observe(&y[..d], &y[d..]).map_err(|e| e.at_time(t))?;
+    Ok((t, obs))
+}
+
+/// Run `stepper` from its current state to `cfg.t_end`, calling the sampler, the drift monitor
+/// and `cfg.observers` after every accepted step. The stepper must start at t = 0.
 pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result<RunOutput> {
     let wall = Instant::now();
     let evals0 = sys.rhs_evals();
     let d = sys.dof();
-    let t_end = cfg.t_end;
     let y0 = stepper.state().to_vec();
     sys.check_configuration(&y0[..d])
         .map_err(|e| e.at_time(0.0))?;
     let initial = sys
         .observe(&y0[..d], &y0[d..])
         .map_err(|e| e.at_time(0.0))?;
-    let n_samples = cfg.samples.max(2);
-    let grid = |k: usize| t_end * k as f64 / (n_samples - 1) as f64;
-    let mut samples = Vec::with_capacity(n_samples);
-    samples.push(Sample {
-        t: 0.0,
-        obs: initial.clone(),
-    });
-    let mut next = 1;
-    let mut drift = Drift {
-        px: initial.total.px.map(|_| 0.0),
-        py: initial.total.py.map(|_| 0.0),
-        ..Drift::default()
-    };
-    let e0 = initial.total.energy;
-    let mut steps = 0;
-    let mut last = initial.clone();
-    let mut buf = vec![0.0; y0.len()];
-    while stepper.time() < t_end {
+    let mut sampler = Sampler::new(cfg.t_end, cfg.samples, &initial, y0.len());
+    let mut monitor = DriftMonitor::new(initial.total);
+    let mut extra = cfg.observers.borrow_mut();
+    let (mut steps, mut last) = (0, initial.clone());
+    while stepper.time() < cfg.t_end {
         let t_prev = stepper.time();
-        stepper.step(sys).map_err(|e| e.at_time(t_prev))?;
+        let (t, obs) = advance(sys, stepper)?;
         steps += 1;
-        let t = stepper.time();
-        let y = stepper.state();
-        if y.iter().any(|v| !v.is_finite()) {
-            return Err(Error::NonFinite {
-                t,
-                what: "the state (q, p)".into(),
-            });
-        }
-        if t <= t_prev {
-            return Err(Error::Integrator {
-                t,
-                method: "driver".into(),
-                reason: format!("step did not advance time (t = {t_prev})"),
-            });
-        }
-        sys.check_configuration(&y[..d]).map_err(|e| e.at_time(t))?;
-        let obs = sys.observe(&y[..d], &y[d..]).map_err(|e| e.at_time(t))?;
-        let tot = &obs.total;
-        drift.energy = drift.energy.max((tot.energy - e0).abs());
-        drift.h = drift.h.max((tot.h - initial.total.h).abs());
-        drift.px = max_opt(drift.px, deviation(tot.px, initial.total.px));
-        drift.py = max_opt(drift.py, deviation(tot.py, initial.total.py));
-        while next < n_samples && grid(next) <= t * (1.0 + 1e-14) {
-            let ts = grid(next);
-            let o = if (ts - t).abs() <= 1e-12 * t.abs().max(1.0) {
-                obs.clone()
-            } else {
-                stepper.interpolate(sys, ts, &mut buf)?;
-                sys.observe(&buf[..d], &buf[d..])
-                    .map_err(|e| e.at_time(ts))?
-            };
-            samples.push(Sample { t: ts, obs: o });
-            next += 1;
-        }
-        if let Some(pb) = &cfg.progress {
-            pb.set_position((1000.0 * t / t_end) as u64);
+        let view = StepView {
+            sys,
+            stepper: &*stepper,
+            t_prev,
+            t,
+            t_end: cfg.t_end,
+            obs: &obs,
+        };
+        sampler.observe(&view)?;
+        monitor.observe(&view)?;
+        for o in extra.iter_mut() {
+            o.observe(&view)?;
         }
         last = obs;
     }
-    drift.energy_rel = if e0 != 0.0 {
-        drift.energy / e0.abs()
-    } else {
-        drift.energy
-    };
     let stats = Stats {
         steps,
         rejected: stepper.rejected(),
@@ -168,11 +283,11 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
         wall_seconds: wall.elapsed().as_secs_f64(),
     };
     Ok(RunOutput {
-        samples,
+        samples: sampler.samples,
         initial,
         last,
         final_state: stepper.state().to_vec(),
-        drift,
+        drift: monitor.finish(),
         stats,
     })
 }

@@ -15,17 +15,22 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// Which version of the model to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Variant {
+    /// The ring with the chosen added-mass model.
     Coupled,
+    /// Self blocks of the added mass only (no hydrodynamic coupling).
     Decoupled,
+    /// Rigid ring (k → ∞): all Θ_i equal.
     Locked,
 }
 
 impl Variant {
+    /// Every variant.
     pub const ALL: [Variant; 3] = [Variant::Coupled, Variant::Decoupled, Variant::Locked];
 
+    /// The name in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Variant::Coupled => "coupled",
@@ -34,6 +39,7 @@ impl Variant {
         }
     }
 
+    /// The variant named `s`.
     pub fn parse(s: &str) -> Option<Variant> {
         Variant::ALL.into_iter().find(|v| v.name() == s)
     }
@@ -49,7 +55,9 @@ impl Variant {
 }
 
 /// How the locked ring's initial velocity is matched to the deformable one.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum LockedMomentum {
     /// `p_x, p_y, h` of fluid + bodies match.
@@ -60,6 +68,7 @@ pub enum LockedMomentum {
 }
 
 impl LockedMomentum {
+    /// The name in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             LockedMomentum::Total => "total",
@@ -67,6 +76,7 @@ impl LockedMomentum {
         }
     }
 
+    /// The mapping named `s`.
     pub fn parse(s: &str) -> Option<LockedMomentum> {
         [LockedMomentum::Total, LockedMomentum::Bodies]
             .into_iter()

@@ -1,9 +1,9 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use hydroring::added_mass::{self, Order};
+use hydroring::added_mass::{Model, Order};
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
-use hydroring::integrators::MethodConfig;
+use hydroring::integrators::{Kind, MethodConfig};
 use hydroring::model::{LockedMomentum, Ring, RingKind, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,7 +19,7 @@ pub fn figure(name: &str) -> Scenario {
 pub fn rk45(rtol: f64, atol: f64) -> MethodConfig {
     MethodConfig {
         name: "rk45".into(),
-        integrator: "rk45".into(),
+        integrator: Kind::Rk45,
         rtol: Some(rtol),
         atol: Some(atol),
         ..MethodConfig::default()
@@ -35,14 +35,14 @@ pub fn run(
 ) -> RunResult {
     let mut spec = RunSpec::new(sc.clone(), method, variant);
     spec.locked_momentum = mapping;
-    spec.added_mass = model.into();
-    execute(&spec, None).unwrap_or_else(|e| panic!("{} {:?}: {e}", sc.name, variant))
+    spec.added_mass = Model::parse(model).expect("registered model");
+    execute(&spec).unwrap_or_else(|e| panic!("{} {:?}: {e}", sc.name, variant))
 }
 
 /// Every sampled configuration of a run has a symmetric positive-definite mass matrix.
 pub fn assert_mass_spd_along(r: &RunResult) {
     let sc = &r.spec.scenario;
-    let model = added_mass::by_name(&r.spec.added_mass, Order::Auto).unwrap();
+    let model = r.spec.added_mass.build(Order::Auto);
     let sys = hydroring::model::System::new(sc.ring.clone(), model);
     for s in &r.output.samples {
         let m = sys.mass_matrix(&s.obs.q).unwrap();

@@ -13,12 +13,13 @@
 //! Wall times are measured while the report runs other runs in parallel; they rank methods only
 //! roughly.
 
-use super::plots::{palette, Chart, PlotSink, Series};
-use super::run::{RunResult, RunSpec};
-use super::scenario::Scenario;
-use super::sweep::{Task, TaskResult};
+use crate::added_mass::Model;
 use crate::error::Result;
-use crate::integrators::MethodConfig;
+use crate::harness::execute::{Task, TaskResult};
+use crate::harness::plots::{palette, Chart, PlotSink, Series};
+use crate::harness::run::{RunResult, RunSpec};
+use crate::harness::scenario::Scenario;
+use crate::integrators::{Kind, MethodConfig};
 use crate::model::Variant;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -30,9 +31,9 @@ pub struct WorkPrecisionSettings {
     /// Scenario names studied (coupled variant).
     #[serde(default = "WorkPrecisionSettings::default_scenarios")]
     pub scenarios: Vec<String>,
-    /// Coupled added-mass models studied (names of the registry; others are skipped with a note).
+    /// Coupled added-mass models studied (`decoupled` is skipped with a note: it is a variant).
     #[serde(default = "WorkPrecisionSettings::default_models")]
-    pub added_mass: Vec<String>,
+    pub added_mass: Vec<Model>,
     /// Tolerances of the adaptive sweep.
     #[serde(default = "WorkPrecisionSettings::default_rtol")]
     pub rtol: Vec<f64>,
@@ -82,8 +83,8 @@ impl WorkPrecisionSettings {
     fn default_scenarios() -> Vec<String> {
         vec!["fig07".into(), "fig04a".into()]
     }
-    fn default_models() -> Vec<String> {
-        vec!["far-field".into()]
+    fn default_models() -> Vec<Model> {
+        vec![Model::FarField]
     }
     fn default_rtol() -> Vec<f64> {
         (3..=12).map(|k| 10f64.powi(-k)).collect()
@@ -97,7 +98,7 @@ impl WorkPrecisionSettings {
     fn default_reference() -> MethodConfig {
         MethodConfig {
             name: "reference".into(),
-            integrator: "rk45".into(),
+            integrator: Kind::Rk45,
             rtol: Some(1e-13),
             atol: Some(1e-15),
             ..MethodConfig::default()
@@ -123,7 +124,9 @@ impl Default for WorkPrecisionSettings {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Role {
+    /// The tight reference run.
     Reference,
+    /// The reference at ten times its tolerances (estimates the reference's own error).
     ReferenceCheck,
     /// A point of the curve with this label.
     Curve(String),
@@ -131,32 +134,93 @@ pub enum Role {
 
 /// One planned run of the study.
 #[derive(Debug, Clone)]
-pub struct Point {
+pub struct WorkPoint {
+    /// Scenario name.
     pub scenario: String,
-    pub added_mass: String,
+    /// Coupled added-mass model.
+    pub added_mass: Model,
+    /// What the point is.
     pub role: Role,
     /// `rtol = 1e-6` or `dt = 0.05`.
     pub parameter: String,
+    /// The run.
     pub spec: RunSpec,
 }
 
 /// A finished point.
 #[derive(Debug, Clone, Serialize)]
 pub struct PointResult {
+    /// Scenario name.
     pub scenario: String,
-    pub added_mass: String,
+    /// Coupled added-mass model.
+    pub added_mass: Model,
+    /// What the point is.
     pub role: Role,
+    /// `rtol = 1e-6` or `dt = 0.05`.
     pub parameter: String,
+    /// The method as run.
     pub method: MethodConfig,
+    /// Accepted steps.
     pub steps: Option<usize>,
+    /// Right-hand side evaluations.
     pub rhs_evals: Option<usize>,
+    /// Newton iterations.
     pub newton_iterations: Option<usize>,
+    /// Wall time (measured while other runs share the machine).
     pub wall_seconds: Option<f64>,
     /// `‖q(t_end) − q_ref(t_end)‖∞`.
     pub error: Option<f64>,
     /// `max |E − E₀|/E₀` over every step.
     pub energy_error: Option<f64>,
+    /// The error message of a failed run.
     pub failure: Option<String>,
+}
+
+/// The curves of one scenario and model: an rtol sweep per adaptive kind (its first method
+/// file), a dt sweep per fixed-step method file.
+fn curves(
+    methods: &[MethodConfig],
+    settings: &WorkPrecisionSettings,
+    rtols: &[f64],
+    factors: &[f64],
+    point: &dyn Fn(Role, String, &MethodConfig) -> WorkPoint,
+) -> Vec<WorkPoint> {
+    let mut out = Vec::new();
+    let mut kinds: Vec<Kind> = Vec::new();
+    for m in methods.iter().filter(|m| m.dt.is_none()) {
+        if kinds.contains(&m.integrator) {
+            continue;
+        }
+        kinds.push(m.integrator);
+        let label = format!("{} (rtol sweep)", m.integrator);
+        for &rt in rtols {
+            let mc = MethodConfig {
+                name: format!("{}-rtol{rt:e}", m.integrator),
+                rtol: Some(rt),
+                atol: Some(rt * settings.atol_per_rtol),
+                ..m.clone()
+            };
+            out.push(point(
+                Role::Curve(label.clone()),
+                format!("rtol = {rt:e}"),
+                &mc,
+            ));
+        }
+    }
+    for m in methods.iter().filter(|m| m.dt.is_some()) {
+        let dt0 = m.dt.unwrap_or(1.0);
+        let label = format!("{} (dt = {} × factor)", m.name, dt0);
+        for &f in factors {
+            let dt = dt0 * f;
+            let mc = MethodConfig {
+                name: format!("{}-dt{dt}", m.name),
+                dt: Some(dt),
+                ..m.clone()
+            };
+            out.push(point(Role::Curve(label.clone()), format!("dt = {dt}"), &mc));
+        }
+    }
+    out
 }
 
 /// The planned runs: for every scenario and model, the reference, its check, and the curves.
@@ -166,8 +230,7 @@ pub fn plan(
     settings: &WorkPrecisionSettings,
     quick: Option<f64>,
     notes: &mut Vec<String>,
-) -> Vec<Point> {
-    let known = super::sweep::coupled_models();
+) -> Vec<WorkPoint> {
     let (rtols, factors) = match quick {
         Some(_) => (&settings.quick.rtol, &settings.quick.dt_factors),
         None => (&settings.rtol, &settings.dt_factors),
@@ -180,28 +243,27 @@ pub fn plan(
             ));
             continue;
         };
-        for model in &settings.added_mass {
-            if !known.contains(model) {
+        for &model in &settings.added_mass {
+            if model == Model::Decoupled {
                 notes.push(format!(
-                    "work–precision: added-mass model {model:?} is not registered; skipped"
+                    "work–precision: added-mass model {model:?} is a variant, not a coupled model; skipped"
                 ));
                 continue;
             }
-            let spec_of = |m: &MethodConfig| {
-                let mut s = RunSpec::new(sc.clone(), m.clone(), Variant::Coupled);
-                s.added_mass = model.clone();
-                s.samples = 2;
+            let point = |role: Role, parameter: String, m: &MethodConfig| {
+                let mut spec = RunSpec::new(sc.clone(), m.clone(), Variant::Coupled);
+                spec.added_mass = model;
+                spec.samples = 2;
                 if let Some(t) = quick {
-                    s.t_end = s.t_end.min(t);
+                    spec.t_end = spec.t_end.min(t);
                 }
-                s
-            };
-            let point = |role: Role, parameter: String, m: &MethodConfig| Point {
-                scenario: sc.name.clone(),
-                added_mass: model.clone(),
-                role,
-                parameter,
-                spec: spec_of(m),
+                WorkPoint {
+                    scenario: sc.name.clone(),
+                    added_mass: model,
+                    role,
+                    parameter,
+                    spec,
+                }
             };
             let r = &settings.reference;
             out.push(point(Role::Reference, format_tol(r), r));
@@ -212,40 +274,7 @@ pub fn plan(
                 ..r.clone()
             };
             out.push(point(Role::ReferenceCheck, format_tol(&check), &check));
-            let mut kinds: Vec<&str> = Vec::new();
-            for m in methods.iter().filter(|m| m.dt.is_none()) {
-                if kinds.contains(&m.integrator.as_str()) {
-                    continue;
-                }
-                kinds.push(&m.integrator);
-                let label = format!("{} (rtol sweep)", m.integrator);
-                for &rt in rtols {
-                    let mc = MethodConfig {
-                        name: format!("{}-rtol{rt:e}", m.integrator),
-                        rtol: Some(rt),
-                        atol: Some(rt * settings.atol_per_rtol),
-                        ..m.clone()
-                    };
-                    out.push(point(
-                        Role::Curve(label.clone()),
-                        format!("rtol = {rt:e}"),
-                        &mc,
-                    ));
-                }
-            }
-            for m in methods.iter().filter(|m| m.dt.is_some()) {
-                let dt0 = m.dt.unwrap_or(1.0);
-                let label = format!("{} (dt = {} × factor)", m.name, dt0);
-                for &f in factors {
-                    let dt = dt0 * f;
-                    let mc = MethodConfig {
-                        name: format!("{}-dt{dt}", m.name),
-                        dt: Some(dt),
-                        ..m.clone()
-                    };
-                    out.push(point(Role::Curve(label.clone()), format!("dt = {dt}"), &mc));
-                }
-            }
+            out.extend(curves(methods, settings, rtols, factors, &point));
         }
     }
     out
@@ -260,7 +289,7 @@ fn format_tol(m: &MethodConfig) -> String {
 }
 
 /// Tasks for the executor, in the order of `points`.
-pub fn tasks(points: &[Point]) -> Vec<Task> {
+pub fn tasks(points: &[WorkPoint]) -> Vec<Task> {
     points
         .iter()
         .map(|p| Task {
@@ -281,8 +310,8 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Combine the planned points with their results (same order).
-pub fn collect(points: &[Point], results: &[TaskResult]) -> Vec<PointResult> {
-    let reference = |sc: &str, model: &str| -> Option<Arc<RunResult>> {
+pub fn collect(points: &[WorkPoint], results: &[TaskResult]) -> Vec<PointResult> {
+    let reference = |sc: &str, model: Model| -> Option<Arc<RunResult>> {
         points
             .iter()
             .zip(results)
@@ -293,10 +322,10 @@ pub fn collect(points: &[Point], results: &[TaskResult]) -> Vec<PointResult> {
         .iter()
         .zip(results)
         .map(|(p, (r, _))| {
-            let refr = reference(&p.scenario, &p.added_mass);
+            let refr = reference(&p.scenario, p.added_mass);
             let mut pr = PointResult {
                 scenario: p.scenario.clone(),
-                added_mass: p.added_mass.clone(),
+                added_mass: p.added_mass,
                 role: p.role.clone(),
                 parameter: p.parameter.clone(),
                 method: p.spec.method.clone(),
@@ -332,10 +361,10 @@ pub fn collect(points: &[Point], results: &[TaskResult]) -> Vec<PointResult> {
 pub fn charts(
     sink: &mut PlotSink,
     results: &[PointResult],
-) -> Result<Vec<(String, String, Vec<String>)>> {
-    let mut groups: Vec<(String, String)> = Vec::new();
+) -> Result<Vec<(String, Model, Vec<String>)>> {
+    let mut groups: Vec<(String, Model)> = Vec::new();
     for r in results {
-        let g = (r.scenario.clone(), r.added_mass.clone());
+        let g = (r.scenario.clone(), r.added_mass);
         if !groups.contains(&g) {
             groups.push(g);
         }

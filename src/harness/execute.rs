@@ -1,0 +1,141 @@
+//! The one parallel executor of the harness (rayon), shared by the report and the gate: every
+//! batch of runs goes through [`run_tasks`].
+//!
+//! - Deduplication: runs are identified by a [`fingerprint`] of everything that determines their
+//!   numbers (ring, initial state, model, order, method parameters, variant, mapping, `t_end`,
+//!   samples), so a scenario with `base = "fig02.toml"` and identical parameters reuses its base's
+//!   runs instead of recomputing them.
+//! - Failures: a run that fails (collision, loss of positive definiteness, a failed Newton solve,
+//!   even a panic inside an integrator) becomes an `Err(message)` result; it never aborts a batch.
+//! - Order: the longest runs start first; the output is in the order of the tasks.
+
+use super::run::progress::BatchProgress;
+use super::run::{execute, RunResult, RunSpec};
+use crate::added_mass::Model;
+use crate::integrators::MethodConfig;
+use crate::model::Variant;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Everything that determines the numbers of a run (not the names it is filed under).
+pub fn fingerprint(spec: &RunSpec) -> String {
+    let sc = &spec.scenario;
+    let model = spec.model_used();
+    let method = MethodConfig {
+        name: String::new(),
+        ..spec.method.clone()
+    };
+    let energy_from = sc
+        .energy_from
+        .as_ref()
+        .map(|s| std::fs::canonicalize(&s.path).unwrap_or_else(|_| s.path.clone()));
+    let locked = (spec.variant == Variant::Locked).then_some(spec.locked_momentum);
+    format!(
+        "{:?}|{:?}|{:?}|{}|{:?}|{:?}|{:?}|{:?}|{:016x}|{}",
+        sc.ring,
+        sc.initial,
+        energy_from,
+        model,
+        spec.order,
+        method,
+        spec.variant,
+        locked,
+        spec.t_end.to_bits(),
+        spec.samples
+    )
+}
+
+/// A run to execute, with the label the progress bar shows.
+#[derive(Debug, Clone)]
+pub struct Task {
+    pub label: String,
+    pub spec: RunSpec,
+}
+
+/// Result of [`run_tasks`] for one task: the shared result or the error message, and the index
+/// of the first task with the same fingerprint when this one reused it.
+pub type TaskResult = (std::result::Result<Arc<RunResult>, String>, Option<usize>);
+
+/// Number of distinct runs among `tasks` (what [`run_tasks`] actually executes).
+pub fn distinct_runs(tasks: &[Task]) -> usize {
+    let mut seen = std::collections::HashSet::new();
+    tasks
+        .iter()
+        .filter(|t| seen.insert(fingerprint(&t.spec)))
+        .count()
+}
+
+fn cost_estimate(spec: &RunSpec) -> f64 {
+    // The multipole series costs far more per evaluation than the closed-form models.
+    let model = if spec.model_used() != Model::Multipole {
+        1.0
+    } else {
+        30.0
+    };
+    let tol = match spec.method.dt {
+        Some(dt) => 1.0 / dt,
+        None => spec.method.rtol.unwrap_or(1e-10).powf(-0.2),
+    };
+    spec.t_end * model * tol
+}
+
+/// Execute every distinct run of `tasks` in parallel (longest first), one progress tick each.
+/// The output is in the order of `tasks` and does not depend on the scheduling.
+pub fn run_tasks(tasks: &[Task], progress: &BatchProgress) -> Vec<TaskResult> {
+    let mut first: HashMap<String, usize> = HashMap::new();
+    let mut origin = Vec::with_capacity(tasks.len());
+    let mut unique: Vec<usize> = Vec::new();
+    for (i, t) in tasks.iter().enumerate() {
+        let f = fingerprint(&t.spec);
+        match first.get(&f) {
+            Some(&j) => origin.push(Some(j)),
+            None => {
+                first.insert(f, i);
+                unique.push(i);
+                origin.push(None);
+            }
+        }
+    }
+    let mut order = unique.clone();
+    order.sort_by(|&a, &b| {
+        cost_estimate(&tasks[b].spec)
+            .partial_cmp(&cost_estimate(&tasks[a].spec))
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.cmp(&b))
+    });
+    let done: Vec<(usize, std::result::Result<Arc<RunResult>, String>)> = order
+        .par_iter()
+        .with_max_len(1)
+        .map(|&i| {
+            let t = &tasks[i];
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(&t.spec)));
+            let r = match r {
+                Ok(Ok(r)) => Ok(Arc::new(r)),
+                Ok(Err(e)) => Err(e.to_string()),
+                Err(p) => Err(format!(
+                    "panic: {}",
+                    p.downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_else(|| "unknown".into())
+                )),
+            };
+            progress.done(&t.label);
+            (i, r)
+        })
+        .collect();
+    let mut by_index: HashMap<usize, std::result::Result<Arc<RunResult>, String>> =
+        done.into_iter().collect();
+    let mut out: Vec<Option<TaskResult>> = vec![None; tasks.len()];
+    for &i in &unique {
+        out[i] = Some((by_index.remove(&i).expect("every unique run done"), None));
+    }
+    for i in 0..tasks.len() {
+        if let Some(j) = origin[i] {
+            let r = out[j].as_ref().expect("origin ran").0.clone();
+            out[i] = Some((r, Some(j)));
+        }
+    }
+    out.into_iter().map(|o| o.expect("filled")).collect()
+}

@@ -1,0 +1,79 @@
+//! `OUT/report.json`: every number of the report (settings, methods, runs with their summaries,
+//! assessments, work–precision points, notes). Wall times sit under keys containing `wall`.
+
+use super::settings::ReportSettings;
+use super::workprec::PointResult;
+use super::ReportData;
+use crate::added_mass::Model;
+use crate::error::Result;
+use crate::harness::claims::Assessment;
+use crate::harness::files::write_atomic;
+use crate::harness::run::Summary;
+use crate::integrators::MethodConfig;
+use crate::model::{LockedMomentum, Variant};
+use serde::Serialize;
+use std::path::Path;
+
+#[derive(Serialize)]
+struct JsonRun<'a> {
+    scenario: &'a str,
+    method: &'a str,
+    added_mass: Model,
+    variant: Variant,
+    locked_momentum: Option<LockedMomentum>,
+    t_end: f64,
+    samples: usize,
+    note: Option<&'a str>,
+    reused_from: Option<String>,
+    summary: Option<&'a Summary>,
+    error: Option<&'a str>,
+}
+
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    quick: bool,
+    settings: &'a ReportSettings,
+    settings_source: &'a str,
+    methods: &'a [MethodConfig],
+    added_mass_models: &'a [Model],
+    runs: Vec<JsonRun<'a>>,
+    assessments: &'a [Assessment],
+    work_precision: &'a [PointResult],
+    notes: &'a [String],
+    wall_seconds_total: f64,
+}
+
+/// Write the JSON report of `d` to `path`.
+pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
+    let runs = d
+        .outcomes
+        .iter()
+        .map(|o| JsonRun {
+            scenario: &o.key.scenario,
+            method: &o.key.method,
+            added_mass: o.key.added_mass,
+            variant: o.key.variant,
+            locked_momentum: o.key.locked,
+            t_end: o.spec.t_end,
+            samples: o.spec.samples,
+            note: o.note.as_deref(),
+            reused_from: o.reused_from.as_ref().map(|k| k.label()),
+            summary: o.result.as_ref().ok().map(|r| &r.summary),
+            error: o.result.as_ref().err().map(|e| e.as_str()),
+        })
+        .collect();
+    let json = JsonReport {
+        quick: d.opts.quick,
+        settings: &d.settings,
+        settings_source: &d.settings_source,
+        methods: &d.methods,
+        added_mass_models: &d.models,
+        runs,
+        assessments: &d.assessments,
+        work_precision: &d.wp,
+        notes: &d.notes,
+        wall_seconds_total: wall_total,
+    };
+    let text = serde_json::to_string_pretty(&json).expect("report serialises") + "\n";
+    write_atomic(path, text.as_bytes())
+}

@@ -1,0 +1,393 @@
+//! The run matrix of `hydroring report`: every scenario × method file × added-mass model ×
+//! the scenario's variants (× both locked mappings where the scenario lists them), executed by
+//! [`crate::harness::execute`] and looked up by [`Results`].
+//!
+//! - Models: every [`Model`] except `decoupled`, which is a variant: a decoupled run does not
+//!   depend on the coupled model and is run once per scenario × method.
+//! - Budget: `--quick` cuts every run at `quick.t_end` and coarsens adaptive tolerances; `[[cap]]`
+//!   entries of the settings file shorten named slow combinations. Both are recorded per run and
+//!   listed in the report.
+
+use crate::added_mass::Model;
+use crate::harness::execute::{run_tasks, Task, TaskResult};
+use crate::harness::run::progress::BatchProgress;
+use crate::harness::run::{RunResult, RunSpec};
+use crate::harness::scenario::Scenario;
+use crate::integrators::MethodConfig;
+use crate::model::{LockedMomentum, Variant};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// `--quick`: short runs, coarse tolerances.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuickSettings {
+    /// Every run stops at `min(t_end, this)` (scaled time). Default 2.5.
+    #[serde(default = "QuickSettings::default_t_end")]
+    pub t_end: f64,
+    /// Adaptive methods run at `rtol = max(rtol, rtol_min)`. Default 1e-6.
+    #[serde(default = "QuickSettings::default_rtol")]
+    pub rtol_min: f64,
+    /// and `atol = max(atol, atol_min)`. Default 1e-8.
+    #[serde(default = "QuickSettings::default_atol")]
+    pub atol_min: f64,
+}
+
+impl QuickSettings {
+    fn default_t_end() -> f64 {
+        2.5
+    }
+    fn default_rtol() -> f64 {
+        1e-6
+    }
+    fn default_atol() -> f64 {
+        1e-8
+    }
+}
+
+impl Default for QuickSettings {
+    fn default() -> Self {
+        QuickSettings {
+            t_end: Self::default_t_end(),
+            rtol_min: Self::default_rtol(),
+            atol_min: Self::default_atol(),
+        }
+    }
+}
+
+/// A budget cap: runs matching every given filter stop at `t_end` instead of the scenario's.
+/// An empty filter matches everything.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cap {
+    /// Scenario names.
+    #[serde(default)]
+    pub scenarios: Vec<String>,
+    /// Method names (method files).
+    #[serde(default)]
+    pub methods: Vec<String>,
+    /// Coupled added-mass models.
+    #[serde(default)]
+    pub added_mass: Vec<Model>,
+    /// Variants.
+    #[serde(default)]
+    pub variants: Vec<Variant>,
+    /// `"fixed"`: methods whose file sets `dt`; `"adaptive"`: the others (so new method files
+    /// are covered without naming them).
+    #[serde(default)]
+    pub step: Option<Step>,
+    /// The shortened final time.
+    pub t_end: f64,
+    /// Why (shown in the report).
+    pub reason: String,
+}
+
+/// Step control of a method, for the cap filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Step {
+    /// Method files that set `dt`.
+    Fixed,
+    /// The others.
+    Adaptive,
+}
+
+impl Step {
+    fn name(self) -> &'static str {
+        match self {
+            Step::Fixed => "fixed",
+            Step::Adaptive => "adaptive",
+        }
+    }
+}
+
+fn any_or<T: PartialEq>(list: &[T], v: &T) -> bool {
+    list.is_empty() || list.contains(v)
+}
+
+impl Cap {
+    fn matches(&self, key: &RunKey, method: &MethodConfig) -> bool {
+        let step = match self.step {
+            None => true,
+            Some(Step::Fixed) => method.dt.is_some(),
+            Some(Step::Adaptive) => method.dt.is_none(),
+        };
+        any_or(&self.scenarios, &key.scenario)
+            && any_or(&self.methods, &key.method)
+            && any_or(&self.added_mass, &key.added_mass)
+            && any_or(&self.variants, &key.variant)
+            && step
+    }
+
+    /// The filters in words.
+    pub fn describe(&self) -> String {
+        fn f<T: ToString>(name: &str, l: &[T]) -> Option<String> {
+            let l: Vec<String> = l.iter().map(T::to_string).collect();
+            (!l.is_empty()).then(|| format!("{name} {}", l.join(", ")))
+        }
+        let variants: Vec<&str> = self.variants.iter().map(|v| v.name()).collect();
+        let mut parts: Vec<String> = [
+            f("scenarios", &self.scenarios),
+            f("methods", &self.methods),
+            f("added mass", &self.added_mass),
+            f("variants", &variants),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if let Some(s) = self.step {
+            parts.push(format!("{}-step methods", s.name()));
+        }
+        if parts.is_empty() {
+            parts.push("every run".into());
+        }
+        format!(
+            "t_end = {} for {}: {}",
+            self.t_end,
+            parts.join("; "),
+            self.reason
+        )
+    }
+}
+
+/// What identifies a run of the matrix. `added_mass` is the coupled model; decoupled runs carry
+/// `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunKey {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method name.
+    pub method: String,
+    /// Coupled model (`decoupled` for decoupled runs).
+    pub added_mass: Model,
+    /// Variant.
+    pub variant: Variant,
+    /// Locked mapping (locked runs only).
+    pub locked: Option<LockedMomentum>,
+}
+
+impl RunKey {
+    /// The key of `scenario / method / model / variant (mapping)`; `model` is the coupled model
+    /// (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
+    pub fn new(
+        scenario: &str,
+        method: &str,
+        model: Model,
+        variant: Variant,
+        mapping: LockedMomentum,
+    ) -> RunKey {
+        RunKey {
+            scenario: scenario.into(),
+            method: method.into(),
+            added_mass: if variant == Variant::Decoupled {
+                Model::Decoupled
+            } else {
+                model
+            },
+            variant,
+            locked: (variant == Variant::Locked).then_some(mapping),
+        }
+    }
+}
+
+impl RunKey {
+    /// `fig05 / rk45 / far-field / locked (bodies)`.
+    pub fn label(&self) -> String {
+        format!(
+            "{} / {} / {} / {}",
+            self.scenario,
+            self.method,
+            self.added_mass,
+            variant_label(self.variant, self.locked)
+        )
+    }
+}
+
+/// `coupled`, `decoupled`, `locked (total)`, `locked (bodies)`.
+pub fn variant_label(v: Variant, locked: Option<LockedMomentum>) -> String {
+    match (v, locked) {
+        (Variant::Locked, Some(m)) => format!("locked ({})", m.name()),
+        (v, _) => v.name().to_string(),
+    }
+}
+
+/// One run of the matrix, with any budget note (quick mode, cap).
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub key: RunKey,
+    pub spec: RunSpec,
+    /// Set when the run was shortened or coarsened.
+    pub note: Option<String>,
+    /// The budget cap's `t_end`, when a cap shortened the run.
+    pub capped: Option<f64>,
+}
+
+/// A finished run of the matrix: the result or the error message.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub key: RunKey,
+    pub spec: RunSpec,
+    pub note: Option<String>,
+    /// The budget cap's `t_end`, when a cap shortened the run.
+    pub capped: Option<f64>,
+    pub result: std::result::Result<Arc<RunResult>, String>,
+    /// The first run of the batch with the same fingerprint, when this one reused it.
+    pub reused_from: Option<RunKey>,
+}
+
+/// Added-mass models the report sweeps: the registry minus `decoupled` (a variant).
+pub fn coupled_models() -> Vec<Model> {
+    Model::ALL
+        .into_iter()
+        .filter(|m| *m != Model::Decoupled)
+        .collect()
+}
+
+/// Number of samples that keeps the output spacing of `samples` over `t_end` when the run is cut
+/// at `t_new` (at least 11).
+pub fn scaled_samples(samples: usize, t_end: f64, t_new: f64) -> usize {
+    if t_new >= t_end {
+        return samples;
+    }
+    let n = ((samples - 1) as f64 * t_new / t_end).round() as usize + 1;
+    n.max(11)
+}
+
+/// Coarsen a method for quick mode (adaptive tolerances only).
+pub fn quick_method(m: &MethodConfig, q: &QuickSettings) -> MethodConfig {
+    let mut m = m.clone();
+    if m.dt.is_none() {
+        m.rtol = Some(m.rtol.unwrap_or(1e-10).max(q.rtol_min));
+        m.atol = Some(m.atol.unwrap_or(1e-12).max(q.atol_min));
+    }
+    m
+}
+
+/// The run matrix for `scenarios` × `methods` × `models`.
+pub fn plan(
+    scenarios: &[Scenario],
+    methods: &[MethodConfig],
+    models: &[Model],
+    caps: &[Cap],
+    quick: Option<&QuickSettings>,
+) -> Vec<Job> {
+    let mut jobs = Vec::new();
+    for sc in scenarios {
+        for m in methods {
+            for (k, &model) in models.iter().enumerate() {
+                for &v in &sc.variants {
+                    let mappings: Vec<Option<LockedMomentum>> = match v {
+                        Variant::Locked => sc.locked_momentum.iter().map(|m| Some(*m)).collect(),
+                        _ => vec![None],
+                    };
+                    if v == Variant::Decoupled && k > 0 {
+                        continue; // independent of the coupled model: once per method
+                    }
+                    for lm in mappings {
+                        let key = RunKey::new(&sc.name, &m.name, model, v, lm.unwrap_or_default());
+                        jobs.push(make_job(sc, m, key, caps, quick));
+                    }
+                }
+            }
+        }
+    }
+    jobs
+}
+
+fn make_job(
+    sc: &Scenario,
+    m: &MethodConfig,
+    key: RunKey,
+    caps: &[Cap],
+    quick: Option<&QuickSettings>,
+) -> Job {
+    let method = match quick {
+        Some(q) => quick_method(m, q),
+        None => m.clone(),
+    };
+    let mut spec = RunSpec::new(sc.clone(), method, key.variant);
+    spec.added_mass = key.added_mass;
+    spec.locked_momentum = key.locked.unwrap_or_default();
+    let mut notes = Vec::new();
+    let mut capped = None;
+    if let Some(cap) = caps.iter().find(|c| c.matches(&key, m)) {
+        if cap.t_end < spec.t_end {
+            capped = Some(cap.t_end);
+            notes.push(format!(
+                "capped at t = {} of {} ({})",
+                cap.t_end, spec.t_end, cap.reason
+            ));
+            spec.samples = scaled_samples(spec.samples, spec.t_end, cap.t_end);
+            spec.t_end = cap.t_end;
+        }
+    }
+    if let Some(q) = quick {
+        if q.t_end < spec.t_end {
+            spec.samples = scaled_samples(spec.samples, spec.t_end, q.t_end);
+            spec.t_end = q.t_end;
+        }
+        notes.push("quick".into());
+    }
+    Job {
+        key,
+        spec,
+        note: (!notes.is_empty()).then(|| notes.join("; ")),
+        capped,
+    }
+}
+
+/// Execute the jobs of [`plan`].
+pub fn execute_jobs(jobs: &[Job], progress: &BatchProgress) -> Vec<Outcome> {
+    let tasks: Vec<Task> = jobs
+        .iter()
+        .map(|j| Task {
+            label: j.key.label(),
+            spec: j.spec.clone(),
+        })
+        .collect();
+    let results = run_tasks(&tasks, progress);
+    outcomes(jobs, results)
+}
+
+/// Pair jobs with the results of [`run_tasks`] on their tasks (same order).
+pub fn outcomes(jobs: &[Job], results: Vec<TaskResult>) -> Vec<Outcome> {
+    jobs.iter()
+        .zip(results)
+        .map(|(j, (result, from))| Outcome {
+            key: j.key.clone(),
+            spec: j.spec.clone(),
+            note: j.note.clone(),
+            capped: j.capped,
+            result,
+            reused_from: from.map(|k| jobs[k].key.clone()),
+        })
+        .collect()
+}
+
+/// Look-up of outcomes by key.
+pub struct Results<'a> {
+    map: HashMap<&'a RunKey, &'a Outcome>,
+}
+
+impl<'a> Results<'a> {
+    pub fn new(outcomes: &'a [Outcome]) -> Results<'a> {
+        Results {
+            map: outcomes.iter().map(|o| (&o.key, o)).collect(),
+        }
+    }
+
+    /// The outcome of `scenario / method / model / variant (mapping)`; `model` is the coupled
+    /// model (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
+    pub fn get(
+        &self,
+        scenario: &str,
+        method: &str,
+        model: Model,
+        variant: Variant,
+        mapping: LockedMomentum,
+    ) -> Option<&'a Outcome> {
+        let key = RunKey::new(scenario, method, model, variant, mapping);
+        self.map.get(&key).copied()
+    }
+}

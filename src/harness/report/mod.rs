@@ -1,0 +1,271 @@
+//! `hydroring report`: runs the whole matrix ([`matrix`]), judges every scenario's checks
+//! ([`crate::harness::claims`]), redraws each scenario's declared panels
+//! ([`crate::harness::plots`]), tabulates conservation and cost, runs the work–precision study
+//! ([`workprec`]) and writes `OUT/index.md`, `OUT/index.html` (self-contained, SVGs beside it),
+//! `OUT/report.json` (every number, [`json`]) and `OUT/plots.json` (what every SVG holds).
+//!
+//! Settings ([`settings`]) come from a TOML file, by default `validation/report.toml`; without it
+//! built-in defaults apply and the report says so. Output is deterministic apart from wall-clock
+//! times, which are marked ([`document`]) and stored under keys containing `wall` in the JSON.
+
+pub mod document;
+pub mod json;
+pub mod matrix;
+pub mod sections;
+pub mod settings;
+pub mod workprec;
+
+use crate::added_mass::Model;
+use crate::error::Result;
+use crate::harness::claims::{self, Assessment, Verdict};
+use crate::harness::execute::{distinct_runs, run_tasks, Task};
+use crate::harness::files::{io_error, toml_files, write_atomic};
+use crate::harness::method::load_method;
+use crate::harness::plots::{panels, PlotSink};
+use crate::harness::run::progress::BatchProgress;
+use crate::harness::scenario::Scenario;
+use crate::integrators::MethodConfig;
+use crate::model::LockedMomentum;
+use matrix::{Outcome, Results};
+use settings::ReportSettings;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use workprec::PointResult;
+
+/// What `hydroring report` was asked to do.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// Directory of scenario files.
+    pub scenarios_dir: PathBuf,
+    /// Directory of method files.
+    pub methods_dir: PathBuf,
+    /// Output directory.
+    pub out_dir: PathBuf,
+    /// Settings file; `None` means `validation/report.toml` if it exists, else the defaults.
+    pub settings: Option<PathBuf>,
+    /// Short runs, coarse tolerances.
+    pub quick: bool,
+    /// Show the progress bar (only drawn when standard error is a terminal).
+    pub progress: bool,
+}
+
+/// What was written, for the command line's closing message.
+#[derive(Debug, Clone)]
+pub struct ReportSummary {
+    /// `OUT/index.md`.
+    pub index: PathBuf,
+    /// Runs in the matrix and the study.
+    pub runs: usize,
+    /// Distinct computations.
+    pub distinct_runs: usize,
+    /// Failed runs.
+    pub failed_runs: usize,
+    /// SVG files written.
+    pub svgs: usize,
+    /// Wall time of the whole report.
+    pub wall_seconds: f64,
+    /// `(scenario, model, mapping, verdict)` under the reference method.
+    pub verdicts: Vec<(String, Model, Option<LockedMomentum>, Verdict)>,
+}
+
+/// Every scenario file of `dir`, by file name.
+pub fn load_scenarios(dir: &Path) -> Result<Vec<Scenario>> {
+    toml_files(dir)?.iter().map(Scenario::load).collect()
+}
+
+/// Every method file of `dir`, by file name.
+pub fn load_methods(dir: &Path) -> Result<Vec<MethodConfig>> {
+    toml_files(dir)?.iter().map(|p| load_method(p)).collect()
+}
+
+/// Everything the document and the JSON are written from.
+pub struct ReportData<'a> {
+    pub opts: &'a ReportOptions,
+    pub settings: ReportSettings,
+    pub settings_source: String,
+    pub scenarios: Vec<Scenario>,
+    pub methods: Vec<MethodConfig>,
+    pub models: Vec<Model>,
+    pub reference: String,
+    pub outcomes: Vec<Outcome>,
+    pub assessments: Vec<Assessment>,
+    /// `(scenario, model, files)` of the figure panels.
+    pub panels: Vec<(String, Model, Vec<String>)>,
+    pub conservation_files: Vec<String>,
+    pub wp: Vec<PointResult>,
+    /// `(scenario, model, files)` of the work–precision charts.
+    pub wp_files: Vec<(String, Model, Vec<String>)>,
+    pub notes: Vec<String>,
+    pub distinct: usize,
+}
+
+impl ReportData<'_> {
+    /// Reference-method assessments of a scenario.
+    pub fn headline(&self, scenario: &str) -> Vec<&Assessment> {
+        self.assessments
+            .iter()
+            .filter(|a| a.scenario == scenario && a.method == self.reference)
+            .collect()
+    }
+}
+
+/// The reference method (the settings', else the first method file, with a note).
+fn reference_method(
+    settings: &ReportSettings,
+    methods: &[MethodConfig],
+    dir: &Path,
+    notes: &mut Vec<String>,
+) -> String {
+    let names: Vec<&String> = methods.iter().map(|m| &m.name).collect();
+    for c in &settings.cap {
+        for m in c.methods.iter().filter(|m| !names.contains(m)) {
+            notes.push(format!(
+                "cap for method {m:?}: no such method file (cap unused)"
+            ));
+        }
+    }
+    if names.contains(&&settings.reference_method) {
+        return settings.reference_method.clone();
+    }
+    notes.push(format!(
+        "reference method {:?} has no method file in {}; using {:?}",
+        settings.reference_method,
+        dir.display(),
+        names[0]
+    ));
+    names[0].clone()
+}
+
+/// Load the inputs and run the matrix and the work–precision study.
+fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
+    let (settings, settings_source) = ReportSettings::resolve(opts.settings.as_deref())?;
+    let scenarios = load_scenarios(&opts.scenarios_dir)?;
+    let methods = load_methods(&opts.methods_dir)?;
+    let models = matrix::coupled_models();
+    let mut notes: Vec<String> = Vec::new();
+    let reference = reference_method(&settings, &methods, &opts.methods_dir, &mut notes);
+    let quick = opts.quick.then_some(&settings.quick);
+    let jobs = matrix::plan(&scenarios, &methods, &models, &settings.cap, quick);
+    let wp_points = workprec::plan(
+        &scenarios,
+        &methods,
+        &settings.work_precision,
+        quick.map(|q| q.t_end),
+        &mut notes,
+    );
+    let mut tasks: Vec<Task> = jobs
+        .iter()
+        .map(|j| Task {
+            label: j.key.label(),
+            spec: j.spec.clone(),
+        })
+        .collect();
+    tasks.extend(workprec::tasks(&wp_points));
+    let distinct = distinct_runs(&tasks);
+    let progress = BatchProgress::new(distinct as u64, opts.progress);
+    let mut results = run_tasks(&tasks, &progress);
+    progress.finish();
+    let wp_results = results.split_off(jobs.len());
+    let wp = workprec::collect(&wp_points, &wp_results);
+    Ok(ReportData {
+        opts,
+        settings,
+        settings_source,
+        outcomes: matrix::outcomes(&jobs, results),
+        scenarios,
+        methods,
+        models,
+        reference,
+        assessments: Vec::new(),
+        panels: Vec::new(),
+        conservation_files: Vec::new(),
+        wp,
+        wp_files: Vec::new(),
+        notes,
+        distinct,
+    })
+}
+
+/// Judge every scenario (every method) and draw its panels (reference method).
+fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
+    let lookup = Results::new(&d.outcomes);
+    let names: Vec<String> = d.methods.iter().map(|m| m.name.clone()).collect();
+    for sc in &d.scenarios {
+        d.assessments
+            .extend(claims::assess_scenario(&lookup, sc, &names, &d.models));
+        for &model in &d.models {
+            let files = panels::figure_panels(sink, &lookup, sc, &d.reference, model)?;
+            d.panels.push((sc.name.clone(), model, files));
+        }
+    }
+    for name in &d.settings.conservation_plots {
+        let Some(sc) = d.scenarios.iter().find(|s| &s.name == name) else {
+            d.notes
+                .push(format!("conservation plots: no scenario named {name:?}"));
+            continue;
+        };
+        for &model in &d.models {
+            d.conservation_files.extend(panels::conservation_panels(
+                sink, &lookup, sc, &names, model,
+            )?);
+        }
+    }
+    d.wp_files = workprec::charts(sink, &d.wp)?;
+    Ok(())
+}
+
+/// Remove the SVGs a previous report listed in `plots.json` (so no stale chart survives).
+fn remove_previous(out: &Path) {
+    let Ok(text) = std::fs::read_to_string(out.join("plots.json")) else {
+        return;
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return;
+    };
+    for w in v.as_array().into_iter().flatten() {
+        if let Some(f) = w.get("file").and_then(|f| f.as_str()) {
+            if f.ends_with(".svg") && !f.contains("..") {
+                let _ = std::fs::remove_file(out.join(f));
+            }
+        }
+    }
+}
+
+/// Run everything and write the report.
+pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
+    let wall0 = Instant::now();
+    let mut data = run_everything(opts)?;
+    let out = &opts.out_dir;
+    std::fs::create_dir_all(out).map_err(|e| io_error(out, e))?;
+    remove_previous(out);
+    let mut sink = PlotSink::new(out);
+    judge_and_draw(&mut data, &mut sink)?;
+    let wall_total = wall0.elapsed().as_secs_f64();
+    let doc = sections::build(&data, wall_total);
+    write_atomic(&out.join("index.md"), doc.to_markdown().as_bytes())?;
+    write_atomic(
+        &out.join("index.html"),
+        doc.to_html("hydroring validation report").as_bytes(),
+    )?;
+    json::write(&out.join("report.json"), &data, wall_total)?;
+    write_atomic(
+        &out.join("plots.json"),
+        (serde_json::to_string_pretty(&sink.written).expect("serialises") + "\n").as_bytes(),
+    )?;
+    let d = &data;
+    Ok(ReportSummary {
+        index: out.join("index.md"),
+        runs: d.outcomes.len() + d.wp.len(),
+        distinct_runs: d.distinct,
+        failed_runs: d.outcomes.iter().filter(|o| o.result.is_err()).count()
+            + d.wp.iter().filter(|p| p.failure.is_some()).count(),
+        svgs: sink.written.len(),
+        wall_seconds: wall0.elapsed().as_secs_f64(),
+        verdicts: d
+            .assessments
+            .iter()
+            .filter(|a| a.method == d.reference)
+            .map(|a| (a.scenario.clone(), a.added_mass, a.locked, a.verdict))
+            .collect(),
+    })
+}

@@ -1,0 +1,111 @@
+//! Work–precision: accuracy at t_end against a tight reference versus cost, per scenario and
+//! model, with the table of every point and the charts.
+
+use super::{sci, wall};
+use crate::harness::report::document::{Block, Doc, WALL_HEADER};
+use crate::harness::report::workprec::{PointResult, Role};
+use crate::harness::report::ReportData;
+
+/// `## Work–precision`.
+pub fn workprec_section(d: &mut Doc, c: &ReportData) {
+    d.heading(2, "work-precision", "Work–precision");
+    let s = &c.settings.work_precision;
+    d.para(format!(
+        "Coupled variant. Error = ‖q(t_end) − q_ref(t_end)‖∞ over the full coordinates (units a) against a \
+         reference run ({}, rtol {}, atol {}); energy error = max |E − E₀|/E₀ over every step. Adaptive \
+         methods: rtol swept over {} with atol = {:e} × rtol; fixed-step methods: their dt times {}. Wall \
+         times are measured while other runs share the machine.",
+        s.reference.integrator,
+        s.reference.rtol.map(|x| format!("{x:e}")).unwrap_or_default(),
+        s.reference.atol.map(|x| format!("{x:e}")).unwrap_or_default(),
+        if c.opts.quick { &s.quick.rtol } else { &s.rtol }
+            .iter()
+            .map(|x| format!("{x:e}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        s.atol_per_rtol,
+        if c.opts.quick { &s.quick.dt_factors } else { &s.dt_factors }
+            .iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+    ));
+    let uncounted: Vec<String> = {
+        let mut v: Vec<String> =
+            c.wp.iter()
+                .filter(|p| p.rhs_evals == Some(0))
+                .map(|p| p.method.integrator.to_string())
+                .collect();
+        v.dedup();
+        v
+    };
+    if !uncounted.is_empty() {
+        d.para(format!(
+            "Methods that report no RHS evaluations ({}) appear on the wall-time charts only.",
+            uncounted.join(", ")
+        ));
+    }
+    if !c.methods.iter().any(|m| m.dt.is_some()) {
+        d.para("No method file sets `dt`: there is no fixed-step method to sweep yet.");
+    }
+    for (sc, model, files) in &c.wp_files {
+        d.heading(3, &format!("wp-{sc}-{model}"), format!("{sc}, {model}"));
+        let mine: Vec<&PointResult> =
+            c.wp.iter()
+                .filter(|p| p.scenario == *sc && p.added_mass == *model)
+                .collect();
+        if let Some(chk) = mine.iter().find(|p| p.role == Role::ReferenceCheck) {
+            d.para(format!(
+                "Reference accuracy: the run at ten times the reference tolerances differs from it by {} at t_end; \
+                 errors near or below this are not resolved.",
+                sci(chk.error)
+            ));
+        }
+        let rows = mine
+            .iter()
+            .map(|p| {
+                vec![
+                    match &p.role {
+                        Role::Reference => "reference".to_string(),
+                        Role::ReferenceCheck => "reference check".to_string(),
+                        Role::Curve(l) => l.clone(),
+                    }
+                    .into(),
+                    p.parameter.clone().into(),
+                    p.steps.map(|x| x.to_string()).unwrap_or("—".into()).into(),
+                    p.rhs_evals
+                        .map(|x| x.to_string())
+                        .unwrap_or("—".into())
+                        .into(),
+                    p.newton_iterations
+                        .map(|x| x.to_string())
+                        .unwrap_or("—".into())
+                        .into(),
+                    wall(p.wall_seconds),
+                    sci(p.error).into(),
+                    sci(p.energy_error).into(),
+                    p.failure
+                        .clone()
+                        .map(|f| format!("FAILED: {f}"))
+                        .unwrap_or_default()
+                        .into(),
+                ]
+            })
+            .collect();
+        d.table(
+            &[
+                "series",
+                "parameter",
+                "steps",
+                "RHS evals",
+                "Newton its",
+                WALL_HEADER,
+                "error at t_end",
+                "max |ΔE|/E₀",
+                "note",
+            ],
+            rows,
+        );
+        d.push(Block::Images(files.clone()));
+    }
+}

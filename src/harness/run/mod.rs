@@ -1,0 +1,212 @@
+//! One run: scenario × method × added-mass model × variant → trajectory and summary
+//! (`hydroring run`, `docs/interface.md`). Output files are written whole or not at all.
+
+pub mod output;
+pub mod progress;
+
+use super::scenario::Scenario;
+use crate::added_mass::{Model, Order};
+use crate::error::Result;
+use crate::integrators::{Drift, MethodConfig, Observer, RunConfig, RunOutput, Stats};
+use crate::model::{Invariants, LockedMomentum, Variant};
+use serde::Serialize;
+
+pub use output::{csv_columns, trajectory_csv, write_outputs};
+
+/// Everything that defines a run.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// The scenario (ring, initial state, defaults).
+    pub scenario: Scenario,
+    /// The time integrator and its parameters.
+    pub method: MethodConfig,
+    /// Added-mass model of the coupled and locked variants.
+    pub added_mass: Model,
+    /// Truncation order of series models.
+    pub order: Order,
+    /// Which variant to run.
+    pub variant: Variant,
+    /// Initial velocity mapping of the locked variant.
+    pub locked_momentum: LockedMomentum,
+    /// Final time (scaled).
+    pub t_end: f64,
+    /// Number of output samples, 0 and `t_end` included.
+    pub samples: usize,
+}
+
+impl RunSpec {
+    /// The scenario's defaults with the given method.
+    pub fn new(scenario: Scenario, method: MethodConfig, variant: Variant) -> RunSpec {
+        RunSpec {
+            added_mass: scenario.added_mass,
+            order: scenario.order,
+            t_end: scenario.t_end,
+            samples: scenario.samples,
+            scenario,
+            method,
+            variant,
+            locked_momentum: LockedMomentum::Total,
+        }
+    }
+
+    /// The model the variant actually uses (`decoupled` for the decoupled variant).
+    pub fn model_used(&self) -> Model {
+        match self.variant {
+            Variant::Decoupled => Model::Decoupled,
+            _ => self.added_mass,
+        }
+    }
+}
+
+/// `summary.json` (`docs/interface.md`).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// The variant run.
+    pub variant: Variant,
+    /// The model actually used (`decoupled` for the decoupled variant).
+    pub added_mass: Model,
+    /// Truncation order used at t = 0 (series models).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub order: Option<usize>,
+    /// Locked mapping (locked variant only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub locked_momentum: Option<LockedMomentum>,
+    /// The method as run.
+    pub method: MethodConfig,
+    /// Final time.
+    pub t_end: f64,
+    /// State at `t_end`.
+    #[serde(rename = "final")]
+    pub final_state: FinalState,
+    /// Totals of fluid + bodies.
+    pub invariants: InvariantSummary,
+    /// Body-only parts.
+    pub body: BodySummary,
+    /// Work done.
+    pub stats: Stats,
+}
+
+/// The state at `t_end`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FinalState {
+    /// Time.
+    pub t: f64,
+    /// Full generalised coordinates.
+    pub q: Vec<f64>,
+    /// Their rates.
+    pub qdot: Vec<f64>,
+    /// Conjugate momenta.
+    pub p: Vec<f64>,
+    /// Centre of mass of the cylinders.
+    pub centre_of_mass: [f64; 2],
+    /// Geometric ring centre.
+    pub ring_centre: [f64; 2],
+}
+
+/// `max |E − E₀| / |E₀|`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RelDrift {
+    /// Relative energy deviation.
+    #[serde(rename = "E")]
+    pub energy: f64,
+}
+
+/// The total invariants at the start and end, and their largest deviations over every step.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct InvariantSummary {
+    /// At t = 0.
+    pub initial: Invariants,
+    /// At `t_end`.
+    #[serde(rename = "final")]
+    pub last: Invariants,
+    /// Largest absolute deviations.
+    pub max_abs_drift: Drift,
+    /// Largest relative energy deviation.
+    pub max_rel_drift: RelDrift,
+}
+
+/// Body-only parts at t = 0 and at the end.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct BodySummary {
+    /// At t = 0.
+    pub initial: Invariants,
+    /// At `t_end`.
+    #[serde(rename = "final")]
+    pub last: Invariants,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// What was run.
+    pub spec: RunSpec,
+    /// The driver's output (samples, drift, statistics).
+    pub output: RunOutput,
+    /// `summary.json`.
+    pub summary: Summary,
+}
+
+/// Run `spec`.
+pub fn execute(spec: &RunSpec) -> Result<RunResult> {
+    execute_observed(spec, Vec::new())
+}
+
+/// Run `spec` with extra observers of the driver (progress, monitors).
+pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
+    let sc = &spec.scenario;
+    let model = spec.added_mass.build(spec.order);
+    let sys = spec.variant.system(&sc.ring, &model);
+    let deformable = crate::model::System::new(sc.ring.clone(), model.clone());
+    let init = sc.initial_for(spec.variant, &model)?;
+    let y0 = init
+        .state(&sys, &deformable, spec.locked_momentum)
+        .map_err(|e| e.at_time(0.0))?;
+    let integrator = spec.method.integrator()?;
+    let cfg = RunConfig::new(spec.t_end, spec.samples);
+    cfg.observers.borrow_mut().extend(observers);
+    let out = integrator.integrate(&sys, &y0, &cfg)?;
+    let order = sys
+        .added_mass()
+        .order_used(&sc.ring.centres(&init.q), &sc.ring.radii);
+    let summary = summarise(spec, &out, order);
+    Ok(RunResult {
+        spec: spec.clone(),
+        output: out,
+        summary,
+    })
+}
+
+fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summary {
+    Summary {
+        scenario: spec.scenario.name.clone(),
+        variant: spec.variant,
+        added_mass: spec.model_used(),
+        order,
+        locked_momentum: (spec.variant == Variant::Locked).then_some(spec.locked_momentum),
+        method: spec.method.clone(),
+        t_end: spec.t_end,
+        final_state: FinalState {
+            t: spec.t_end,
+            q: out.last.q.clone(),
+            qdot: out.last.qdot.clone(),
+            p: out.last.p.clone(),
+            centre_of_mass: out.last.centre_of_mass,
+            ring_centre: out.last.ring_centre,
+        },
+        invariants: InvariantSummary {
+            initial: out.initial.total,
+            last: out.last.total,
+            max_abs_drift: out.drift,
+            max_rel_drift: RelDrift {
+                energy: out.drift.energy_rel,
+            },
+        },
+        body: BodySummary {
+            initial: out.initial.body,
+            last: out.last.body,
+        },
+        stats: out.stats,
+    }
+}

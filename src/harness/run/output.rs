@@ -1,0 +1,75 @@
+//! The files of `hydroring run`: `DIR/trajectory.csv` (one row per output sample) and
+//! `DIR/summary.json`, written whole or not at all (columns: `docs/interface.md`).
+
+use super::RunResult;
+use crate::error::Result;
+use crate::harness::files::{io_error, write_atomic};
+use crate::model::{Observation, RingKind};
+use std::path::Path;
+
+/// Column names of `trajectory.csv` for a ring.
+pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
+    let mut q: Vec<String> = Vec::new();
+    if kind == RingKind::Free {
+        q.push("x0".into());
+        q.push("y0".into());
+    }
+    q.extend((1..=n).map(|i| format!("theta{i}")));
+    let mut cols = vec!["t".to_string()];
+    cols.extend(q.iter().cloned());
+    cols.extend(q.iter().map(|c| format!("{c}_dot")));
+    let inv = |pre: &str| -> Vec<String> {
+        let mut v = vec![format!("E{pre}"), format!("h{pre}")];
+        if kind == RingKind::Free {
+            v.push(format!("px{pre}"));
+            v.push(format!("py{pre}"));
+        }
+        v
+    };
+    cols.extend(inv(""));
+    cols.extend(inv("_body"));
+    cols.extend(["com_x", "com_y", "ring_x", "ring_y"].map(String::from));
+    cols
+}
+
+fn csv_row(t: f64, o: &Observation, out: &mut String) {
+    use std::fmt::Write as _;
+    let mut vals = vec![t];
+    vals.extend(&o.q);
+    vals.extend(&o.qdot);
+    for inv in [&o.total, &o.body] {
+        vals.push(inv.energy);
+        vals.push(inv.h);
+        vals.extend(inv.px);
+        vals.extend(inv.py);
+    }
+    vals.extend(o.centre_of_mass);
+    vals.extend(o.ring_centre);
+    let s: Vec<String> = vals.iter().map(|v| format!("{v:.17e}")).collect();
+    let _ = writeln!(out, "{}", s.join(","));
+}
+
+/// The trajectory as CSV text (header row, one row per sample).
+pub fn trajectory_csv(r: &RunResult) -> String {
+    let ring = &r.spec.scenario.ring;
+    let mut s = csv_columns(ring.kind, ring.n).join(",");
+    s.push('\n');
+    for smp in &r.output.samples {
+        csv_row(smp.t, &smp.obs, &mut s);
+    }
+    s
+}
+
+/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither.
+pub fn write_outputs(dir: &Path, r: &RunResult) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    let csv = trajectory_csv(r);
+    let json = serde_json::to_string_pretty(&r.summary).expect("summary serialises") + "\n";
+    let (a, b) = (dir.join("trajectory.csv"), dir.join("summary.json"));
+    write_atomic(&a, csv.as_bytes())?;
+    if let Err(e) = write_atomic(&b, json.as_bytes()) {
+        let _ = std::fs::remove_file(&a);
+        return Err(e);
+    }
+    Ok(())
+}

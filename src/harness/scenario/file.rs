@@ -1,0 +1,107 @@
+//! The raw tables of a scenario file and the `base = "…"` merge: a file starts from its base's
+//! tables and overrides them key by key (top-level arrays such as `check` and `panels` replace
+//! the base's). Each file's own keys are checked before merging, so errors name the right file.
+
+use super::values::{Num, NumOrList, OrderSpec};
+use crate::error::{Error, Result};
+use crate::harness::files::{io_error, toml_error};
+use crate::model::{LockedMomentum, Variant};
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawScenario {
+    pub name: Option<String>,
+    pub title: Option<String>,
+    pub claim: Option<String>,
+    pub base: Option<String>,
+    pub system: Option<RawSystem>,
+    pub initial: Option<RawInitial>,
+    pub run: Option<RawRun>,
+    pub compare: Option<RawCompare>,
+    pub check: Option<Vec<toml::Table>>,
+    pub panels: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSystem {
+    pub n: Option<Num>,
+    pub epsilon: Option<Num>,
+    pub radii: Option<Vec<Num>>,
+    pub alpha: Option<Vec<Num>>,
+    pub springs: Option<NumOrList>,
+    pub ring: Option<String>,
+    pub added_mass: Option<String>,
+    pub order: Option<OrderSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawInitial {
+    pub theta: Option<Vec<Num>>,
+    pub theta_dot: Option<Vec<Num>>,
+    pub center: Option<Vec<Num>>,
+    pub center_dot: Option<Vec<Num>>,
+    pub gamma: Option<Vec<Num>>,
+    pub gamma_dot: Option<Vec<Num>>,
+    pub energy_from: Option<String>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawRun {
+    pub t_end: Option<Num>,
+    pub samples: Option<Num>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawCompare {
+    pub variants: Option<Vec<Variant>>,
+    pub locked_momentum: Option<Vec<LockedMomentum>>,
+}
+
+/// Longest chain of `base` (and `energy_from`) files.
+pub(super) const MAX_DEPTH: usize = 8;
+
+/// The merged table of `path` and its `base` chain.
+pub(super) fn read_table(path: &Path, depth: usize) -> Result<toml::Table> {
+    let file = path.display().to_string();
+    if depth > MAX_DEPTH {
+        return Err(Error::input(
+            &file,
+            "base",
+            "chain of `base` files is too deep (cycle?)",
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| toml_error(&file, e))?;
+    RawScenario::deserialize(toml::Value::Table(table.clone()))
+        .map_err(|e| toml_error(&file, e))?;
+    let Some(base) = table.get("base").and_then(|b| b.as_str()) else {
+        return Ok(table);
+    };
+    let base_path = path.parent().unwrap_or(Path::new(".")).join(base);
+    let mut merged = read_table(&base_path, depth + 1).map_err(|e| match e {
+        Error::Io { path: p, reason } => {
+            Error::input(&file, "base", format!("cannot read {p}: {reason}"))
+        }
+        e => e,
+    })?;
+    merged.remove("name");
+    for (k, v) in table {
+        match (merged.get_mut(&k), v) {
+            (Some(toml::Value::Table(dst)), toml::Value::Table(src)) => {
+                for (kk, vv) in src {
+                    dst.insert(kk, vv);
+                }
+            }
+            (_, v) => {
+                merged.insert(k, v);
+            }
+        }
+    }
+    Ok(merged)
+}

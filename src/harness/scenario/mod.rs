@@ -1,0 +1,348 @@
+//! Scenario files (`validation/figures/*.toml`, `docs/interface.md`): a ring, its initial state,
+//! the run, the variants compared, the claim as a list of checks and the panels drawn.
+//!
+//! Every number may be a TOML number or a string with an arithmetic expression ([`expr`]).
+//! Unknown keys, wrong lengths, non-finite values, n < 2, ε ≤ 0, overlapping cylinders and
+//! malformed checks or panels are errors naming the file, the key and the reason.
+//!
+//! - `base = "fig02.toml"` (path relative to this file): start from that scenario's tables and
+//!   override key by key ([`file`]);
+//! - `[initial] energy_from = "fig04a.toml"`: scale the initial displacement (the ring must start
+//!   at rest) so that E(0) equals that scenario's E(0) under the same variant and added-mass model;
+//!   the file is read and validated when this one loads;
+//! - `[system] added_mass`, `order`: the scenario's default added-mass model;
+//! - `[compare] locked_momentum = ["total", "bodies"]`: which locked mappings the report shows;
+//! - `[[check]]`: the claim ([`crate::harness::claims::checks`]); `panels = [...]`: the figure's
+//!   panels ([`crate::harness::plots::panels::Panel`]).
+
+pub mod expr;
+mod file;
+pub mod values;
+
+use crate::added_mass::{AddedMass, Model, Order};
+use crate::error::{Error, Result};
+use crate::harness::claims::checks::{parse_check, Check, Place};
+use crate::harness::plots::panels::Panel;
+use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
+use file::{RawInitial, RawScenario, RawSystem};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+pub use values::{FileValues, Num, NumOrList, OrderSpec};
+
+/// Largest number of output samples of a run (each holds a full observation in memory).
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// `name`, default the file stem.
+    pub name: String,
+    /// Title shown in the report.
+    pub title: String,
+    /// The caption's claim in words.
+    pub claim: String,
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// The `base` scenario this one extends, if any.
+    pub base: Option<PathBuf>,
+    /// The ring.
+    pub ring: Ring,
+    /// Default added-mass model of the scenario (`far-field` unless given).
+    pub added_mass: Model,
+    /// Truncation order of series models.
+    pub order: Order,
+    /// Initial state in the full coordinates (before any `energy_from` scaling).
+    pub initial: InitialCondition,
+    /// Scenario whose E(0) this one matches (see the module docs), loaded.
+    pub energy_from: Option<Box<Scenario>>,
+    /// Final time (scaled).
+    pub t_end: f64,
+    /// Output samples, 0 and `t_end` included.
+    pub samples: usize,
+    /// Variants the report runs.
+    pub variants: Vec<Variant>,
+    /// Locked mappings the report runs.
+    pub locked_momentum: Vec<LockedMomentum>,
+    /// The claim as checks (empty: "no rule").
+    pub checks: Vec<Check>,
+    /// Panels of the figure.
+    pub panels: Vec<Panel>,
+}
+
+fn ring_of(v: &FileValues, sys: &RawSystem) -> Result<Ring> {
+    let n = v.count(
+        "system.n",
+        sys.n.as_ref().ok_or_else(|| v.err("system.n", "missing"))?,
+    )?;
+    if n < 2 {
+        return Err(v.err("system.n", format!("need at least 2 cylinders, got {n}")));
+    }
+    let epsilon = v.required("system.epsilon", &sys.epsilon)?;
+    if epsilon <= 0.0 {
+        return Err(v.err("system.epsilon", format!("must be > 0, got {epsilon}")));
+    }
+    let radii = match &sys.radii {
+        Some(r) => v.list("system.radii", r, n)?,
+        None => vec![1.0; n],
+    };
+    let alpha = match &sys.alpha {
+        Some(a) => v.list("system.alpha", a, n)?,
+        None => (0..n)
+            .map(|i| 2.0 * std::f64::consts::PI * i as f64 / n as f64)
+            .collect(),
+    };
+    let springs = match &sys.springs {
+        Some(NumOrList::One(k)) => vec![v.num("system.springs", k)?; n],
+        Some(NumOrList::List(k)) => v.list("system.springs", k, n)?,
+        None => return Err(v.err("system.springs", "missing")),
+    };
+    let kind = match sys.ring.as_deref() {
+        Some("free") | None => RingKind::Free,
+        Some("fixed") => RingKind::Fixed,
+        Some(other) => {
+            return Err(v.err(
+                "system.ring",
+                format!("expected \"free\" or \"fixed\", got {other:?}"),
+            ))
+        }
+    };
+    Ring::new(epsilon, radii, alpha, springs, kind).map_err(|e| match e {
+        Error::Input { key, reason, .. } => v.err(&format!("system.{key}"), reason),
+        e => e,
+    })
+}
+
+fn model_of(v: &FileValues, sys: &RawSystem) -> Result<(Model, Order)> {
+    let model = match &sys.added_mass {
+        None => Model::FarField,
+        Some(name) => Model::parse(name).ok_or_else(|| {
+            v.err(
+                "system.added_mass",
+                format!("unknown model {name:?} (known: {})", Model::known()),
+            )
+        })?,
+    };
+    let max = crate::added_mass::multipole::MAX_ORDER;
+    let order = match &sys.order {
+        None => Order::Auto,
+        Some(OrderSpec::Named(s)) if s == "auto" => Order::Auto,
+        Some(OrderSpec::Fixed(k)) if (1..=max as i64).contains(k) => Order::Fixed(*k as usize),
+        Some(o) => {
+            return Err(v.err(
+                "system.order",
+                format!("expected \"auto\" or an integer in 1..={max}, got {o:?}"),
+            ))
+        }
+    };
+    Ok((model, order))
+}
+
+fn initial_of(v: &FileValues, ini: &RawInitial, ring: &Ring) -> Result<InitialCondition> {
+    let (n, o, kind) = (ring.n, ring.offset(), ring.kind);
+    let mut q = vec![0.0; ring.dof()];
+    let mut qdot = vec![0.0; ring.dof()];
+    if kind == RingKind::Fixed && (ini.center.is_some() || ini.center_dot.is_some()) {
+        return Err(v.err("initial.center", "a fixed ring has no centre coordinates"));
+    }
+    if kind == RingKind::Free {
+        q[..2].copy_from_slice(&v.opt_list("initial.center", &ini.center, 2)?);
+        qdot[..2].copy_from_slice(&v.opt_list("initial.center_dot", &ini.center_dot, 2)?);
+    }
+    if ini.gamma.is_some() || ini.gamma_dot.is_some() {
+        if kind == RingKind::Free {
+            return Err(v.err(
+                "initial.gamma",
+                "normal-mode coordinates are only for a fixed ring",
+            ));
+        }
+        if ini.theta.is_some() || ini.theta_dot.is_some() {
+            return Err(v.err(
+                "initial.gamma",
+                "give either theta/theta_dot or gamma/gamma_dot",
+            ));
+        }
+        let modes = ring.modes();
+        let g = nalgebra::DVector::from_vec(v.opt_list("initial.gamma", &ini.gamma, n)?);
+        let gd = nalgebra::DVector::from_vec(v.opt_list("initial.gamma_dot", &ini.gamma_dot, n)?);
+        q[o..].copy_from_slice((&modes * g).as_slice());
+        qdot[o..].copy_from_slice((&modes * gd).as_slice());
+    } else {
+        q[o..].copy_from_slice(&v.opt_list("initial.theta", &ini.theta, n)?);
+        qdot[o..].copy_from_slice(&v.opt_list("initial.theta_dot", &ini.theta_dot, n)?);
+    }
+    ring.check_overlap(&q)
+        .map_err(|e| v.err("initial", format!("at t = 0: {e}")))?;
+    Ok(InitialCondition { q, qdot })
+}
+
+fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize)> {
+    let run = raw.run.clone().unwrap_or_default();
+    let t_end = v.required("run.t_end", &run.t_end)?;
+    if t_end <= 0.0 {
+        return Err(v.err("run.t_end", format!("must be > 0, got {t_end}")));
+    }
+    let samples = match &run.samples {
+        Some(s) => v.count("run.samples", s)?,
+        None => 1001,
+    };
+    if !(2..=MAX_SAMPLES).contains(&samples) {
+        return Err(v.err(
+            "run.samples",
+            format!("need 2 to {MAX_SAMPLES}, got {samples}"),
+        ));
+    }
+    Ok((t_end, samples))
+}
+
+fn energy_source(
+    v: &FileValues,
+    path: &Path,
+    ini: &RawInitial,
+    qdot: &[f64],
+    depth: usize,
+) -> Result<Option<Box<Scenario>>> {
+    let Some(rel) = &ini.energy_from else {
+        return Ok(None);
+    };
+    if qdot.iter().any(|&x| x != 0.0) {
+        return Err(v.err(
+            "initial.energy_from",
+            "the ring must start at rest (zero velocities) to match an energy",
+        ));
+    }
+    let other = path.parent().unwrap_or(Path::new(".")).join(rel);
+    if depth >= file::MAX_DEPTH {
+        return Err(v.err(
+            "initial.energy_from",
+            "chain of `energy_from` files is too deep (cycle?)",
+        ));
+    }
+    let src = Scenario::load_at(&other, depth + 1).map_err(|e| {
+        v.err(
+            "initial.energy_from",
+            format!("cannot use {}: {e}", other.display()),
+        )
+    })?;
+    Ok(Some(Box::new(src)))
+}
+
+impl Scenario {
+    /// Read and validate a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scenario> {
+        Scenario::load_at(path.as_ref(), 0)
+    }
+
+    fn load_at(path: &Path, depth: usize) -> Result<Scenario> {
+        let file = path.display().to_string();
+        let table = file::read_table(path, 0)?;
+        let raw = RawScenario::deserialize(toml::Value::Table(table))
+            .map_err(|e| crate::harness::files::toml_error(&file, e))?;
+        let v = FileValues { file: &file };
+        let sys = raw.system.clone().unwrap_or_default();
+        let ring = ring_of(&v, &sys)?;
+        let (added_mass, order) = model_of(&v, &sys)?;
+        let ini = raw.initial.clone().unwrap_or_default();
+        let initial = initial_of(&v, &ini, &ring)?;
+        let energy_from = energy_source(&v, path, &ini, &initial.qdot, depth)?;
+        let (t_end, samples) = run_of(&v, &raw)?;
+        let cmp = raw.compare.clone().unwrap_or_default();
+        let variants = cmp.variants.unwrap_or_else(|| vec![Variant::Coupled]);
+        let locked_momentum = cmp
+            .locked_momentum
+            .unwrap_or_else(|| vec![LockedMomentum::Total, LockedMomentum::Bodies]);
+        let place = Place {
+            file: &file,
+            variants: &variants,
+            n: ring.n,
+        };
+        let checks = raw
+            .check
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .enumerate()
+            .map(|(k, t)| parse_check(&place, k, t))
+            .collect::<Result<Vec<_>>>()?;
+        let panels = match &raw.panels {
+            Some(list) => Panel::parse_list(&v, list, &ring)?,
+            None => Panel::defaults(&ring, &variants),
+        };
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Ok(Scenario {
+            name: raw.name.unwrap_or(stem),
+            title: raw.title.unwrap_or_default(),
+            claim: raw.claim.unwrap_or_default(),
+            path: path.to_path_buf(),
+            base: raw
+                .base
+                .map(|b| path.parent().unwrap_or(Path::new(".")).join(b)),
+            ring,
+            added_mass,
+            order,
+            initial,
+            energy_from,
+            t_end,
+            samples,
+            variants,
+            locked_momentum,
+            checks,
+            panels,
+        })
+    }
+
+    /// The initial condition for a run of `variant` with the coupled model `added_mass`, after
+    /// `energy_from` scaling: the displacement is multiplied by `√(E_target / U(q0))`.
+    pub fn initial_for(
+        &self,
+        variant: Variant,
+        added_mass: &Arc<dyn AddedMass>,
+    ) -> Result<InitialCondition> {
+        let Some(src) = &self.energy_from else {
+            return Ok(self.initial.clone());
+        };
+        let err = |reason: String| {
+            Error::input(
+                self.path.display().to_string(),
+                "initial.energy_from",
+                reason,
+            )
+        };
+        // The deformable system of the same kind: locked runs start from the coupled state.
+        let v = if variant == Variant::Locked {
+            Variant::Coupled
+        } else {
+            variant
+        };
+        let sys_src = v.system(&src.ring, added_mass);
+        let init_src = src.initial_for(v, added_mass)?;
+        let y = init_src.state(&sys_src, &sys_src, LockedMomentum::Total)?;
+        let d = sys_src.dof();
+        let target = sys_src.observe(&y[..d], &y[d..])?.total.energy;
+        let u0 = self.ring.potential(&self.initial.q);
+        if u0.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+            || target.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
+            return Err(err(format!(
+                "cannot match E = {target} with a displacement of spring energy {u0}"
+            )));
+        }
+        let s = (target / u0).sqrt();
+        let o = self.ring.offset();
+        let mut q = self.initial.q.clone();
+        for th in &mut q[o..] {
+            *th *= s;
+        }
+        let init = InitialCondition {
+            q,
+            qdot: self.initial.qdot.clone(),
+        };
+        self.ring
+            .check_overlap(&init.q)
+            .map_err(|e| err(format!("at t = 0: {e}")))?;
+        Ok(init)
+    }
+}
