@@ -10,8 +10,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criteri
 use hydroring::added_mass::{self, Order};
 use hydroring::harness::Scenario;
 use hydroring::integrators::fixed_step::{FixedStepMethod, FixedStepper, OneStep};
-use hydroring::integrators::gauss4::Gauss4;
-use hydroring::integrators::implicit_midpoint::ImplicitMidpoint;
+use hydroring::integrators::implicit_rk::{gauss, ImplicitRk};
 use hydroring::integrators::newton::NewtonOptions;
 use hydroring::integrators::variational::{Rule, Variational};
 use hydroring::integrators::{MethodConfig, RunConfig, Stepper};
@@ -81,10 +80,12 @@ fn steps_for(c: &mut Criterion, label: &str, sys: &System, y0: &[f64]) {
     let mut g = c.benchmark_group(format!("step/{label}"));
     let opts = NewtonOptions::default();
     let t_end = 1e6;
-    let mid = ImplicitMidpoint {
+    let gauss_rk = |s| ImplicitRk {
+        tableau: std::sync::Arc::new(gauss::tableau(s).expect("Gauss tableau")),
         dt: DT,
         newton: opts,
     };
+    let mid = gauss_rk(1);
     bench_step(&mut g, KINDS[0], sys, mid.stepper(sys, y0, t_end).unwrap());
     for (rule, kind) in [(Rule::Trapezoidal, KINDS[1]), (Rule::Midpoint, KINDS[2])] {
         let v = Variational {
@@ -94,10 +95,7 @@ fn steps_for(c: &mut Criterion, label: &str, sys: &System, y0: &[f64]) {
         };
         bench_step(&mut g, kind, sys, v.stepper(sys, y0, t_end).unwrap());
     }
-    let gl = Gauss4 {
-        dt: DT,
-        newton: opts,
-    };
+    let gl = gauss_rk(2);
     bench_step(&mut g, KINDS[3], sys, gl.stepper(sys, y0, t_end).unwrap());
     g.finish();
 }

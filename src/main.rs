@@ -113,6 +113,12 @@ struct RunArgs {
     /// Step size (fixed-step methods).
     #[arg(long, value_name = "X")]
     dt: Option<f64>,
+    /// Base method of --integrator compose (a symmetric kind, e.g. implicit-midpoint).
+    #[arg(long, value_name = "KIND")]
+    base: Option<String>,
+    /// Coefficient list of --integrator compose: triple-jump, suzuki5 or kahan-li9.
+    #[arg(long, value_name = "NAME")]
+    scheme: Option<String>,
     #[command(flatten)]
     model: ModelArgs,
     /// coupled | decoupled | locked.
@@ -226,6 +232,12 @@ fn method_of(a: &RunArgs) -> Result<MethodConfig> {
     }
     if a.dt.is_some() {
         m.dt = a.dt;
+    }
+    if a.base.is_some() {
+        m.base = a.base.clone();
+    }
+    if a.scheme.is_some() {
+        m.scheme = a.scheme.clone();
     }
     m.integrator().map_err(|e| match e {
         Error::Input { key, reason, .. } => usage(&format!("--{key}"), reason),

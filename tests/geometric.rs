@@ -5,16 +5,19 @@
 //! normal-mode solution of the linear decoupled fixed ring, and runs of every variant and
 //! added-mass model.
 
-use hydroring::added_mass::{self, Order};
+use hydroring::added_mass;
 use hydroring::error::Error;
 use hydroring::harness::method::load_method;
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
-use hydroring::integrators::implicit_midpoint::ImplicitMidpoint;
+use hydroring::integrators::implicit_rk::{gauss, ImplicitRk};
 use hydroring::integrators::newton::NewtonOptions;
 use hydroring::integrators::variational::{Rule, Variational};
-use hydroring::integrators::{gauss4::Gauss4, Integrator, MethodConfig, RunConfig};
-use hydroring::model::{LockedMomentum, System, Variant};
+use hydroring::integrators::{Integrator, MethodConfig, RunConfig};
+use hydroring::model::{System, Variant};
 use std::path::PathBuf;
+
+mod common;
+use common::{symplectic_defect, system};
 
 const KINDS: [&str; 4] = [
     "implicit-midpoint",
@@ -75,18 +78,6 @@ fn err_inf(a: &[f64], b: &[f64]) -> f64 {
 
 fn max_abs(a: &[f64]) -> f64 {
     a.iter().fold(0.0, |m, x| m.max(x.abs()))
-}
-
-/// The system of a scenario and its initial state (far-field model).
-fn system(sc: &Scenario, variant: Variant) -> (System, Vec<f64>) {
-    let model = added_mass::by_name("far-field", Order::Auto).unwrap();
-    let sys = variant.system(&sc.ring, &model);
-    let deformable = System::new(sc.ring.clone(), model.clone());
-    let init = sc.initial_for(variant, &model).unwrap();
-    let y0 = init
-        .state(&sys, &deformable, LockedMomentum::Total)
-        .unwrap();
-    (sys, y0)
 }
 
 /// p_x, p_y to round-off by every method; h to 1e-12 relative over 10⁴ steps (fig. 7, dt = 0.01,
@@ -226,30 +217,6 @@ fn convergence_order() {
             "{kind}: order {p} (expected {order})"
         );
     }
-}
-
-/// Central-difference Jacobian of the one-step map `y0 ↦ y1` (one step of `h` through the
-/// public integrator) and the defect `max |Jᵀ Ω J − Ω|`.
-fn symplectic_defect(map: &dyn Fn(&[f64]) -> Vec<f64>, y0: &[f64]) -> f64 {
-    let m = y0.len();
-    let d = m / 2;
-    let delta = 1e-5;
-    let mut jac = nalgebra::DMatrix::zeros(m, m);
-    for j in 0..m {
-        let (mut yp, mut ym) = (y0.to_vec(), y0.to_vec());
-        yp[j] += delta;
-        ym[j] -= delta;
-        let (fp, fm) = (map(&yp), map(&ym));
-        for i in 0..m {
-            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * delta);
-        }
-    }
-    let mut omega = nalgebra::DMatrix::zeros(m, m);
-    for i in 0..d {
-        omega[(i, d + i)] = 1.0;
-        omega[(d + i, i)] = -1.0;
-    }
-    (jac.transpose() * &omega * &jac - omega).amax()
 }
 
 /// Symplecticity: `Jᵀ Ω J = Ω` to 1e-8 for the one-step maps (q0, p0) ↦ (q1, p1) of all four
@@ -521,6 +488,19 @@ fn dt_is_required_and_method_files_load() {
     }
 }
 
+/// The `s`-stage Gauss method named `name`, dt = 0.01.
+fn gauss_rk(s: usize, name: &'static str, newton: NewtonOptions) -> ImplicitRk {
+    let tableau = gauss::tableau(s).expect("Gauss tableau");
+    ImplicitRk {
+        tableau: std::sync::Arc::new(hydroring::integrators::implicit_rk::tableau::Tableau {
+            name,
+            ..tableau
+        }),
+        dt: 0.01,
+        newton,
+    }
+}
+
 /// A nonlinear solve that cannot reach its tolerance within the iteration cap fails with
 /// `Error::Newton` carrying the time, the iterations, the residual and the tolerance.
 #[test]
@@ -536,7 +516,7 @@ fn failed_newton_solve_reports_numbers() {
     let methods: [(&str, Box<dyn Integrator>); 4] = [
         (
             "implicit-midpoint",
-            Box::new(ImplicitMidpoint { dt: 0.01, newton }),
+            Box::new(gauss_rk(1, "implicit-midpoint", newton)),
         ),
         (
             "variational",
@@ -554,7 +534,7 @@ fn failed_newton_solve_reports_numbers() {
                 newton,
             }),
         ),
-        ("gauss4", Box::new(Gauss4 { dt: 0.01, newton })),
+        ("gauss4", Box::new(gauss_rk(2, "gauss4", newton))),
     ];
     let cfg = RunConfig {
         t_end: 1.0,

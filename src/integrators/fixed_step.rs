@@ -12,6 +12,10 @@
 //! ```
 //!
 //! Its own error is `O(h⁴)`, below the `O(h²)` (or `O(h⁴)`) error of the schemes at the nodes.
+//! (For the Gauss methods it is also more accurate than their collocation polynomial, whose
+//! error between the steps is `O(h^{s+1})`: `O(h³)` for Gauss4.) On the harness's output grids
+//! the sample spacing is a multiple of the step, so samples fall on step ends and every method
+//! keeps its nodal order there.
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::error::{Error, Result};
@@ -37,6 +41,57 @@ impl<M: FixedStepMethod> Integrator for M {
     fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
         let mut s = self.stepper(sys, y0, cfg.t_end)?;
         drive(sys, &mut s, cfg)
+    }
+}
+
+/// The object-safe face of a [`FixedStepMethod`], so that methods can be held without knowing
+/// their scheme type (the registry, and compositions of any base method).
+pub trait DynFixedStep: Send + Sync {
+    /// Step size.
+    fn step_size(&self) -> f64;
+    /// A fresh one-step map for `sys`, boxed.
+    fn boxed_scheme(&self, sys: &System) -> Box<dyn OneStep>;
+}
+
+impl<M: FixedStepMethod> DynFixedStep for M
+where
+    M::Scheme: 'static,
+{
+    fn step_size(&self) -> f64 {
+        self.dt()
+    }
+    fn boxed_scheme(&self, sys: &System) -> Box<dyn OneStep> {
+        Box::new(self.scheme(sys))
+    }
+}
+
+impl FixedStepMethod for std::sync::Arc<dyn DynFixedStep> {
+    type Scheme = Box<dyn OneStep>;
+    fn dt(&self) -> f64 {
+        (**self).step_size()
+    }
+    fn scheme(&self, sys: &System) -> Box<dyn OneStep> {
+        (**self).boxed_scheme(sys)
+    }
+}
+
+impl OneStep for Box<dyn OneStep> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn advance(
+        &mut self,
+        sys: &System,
+        t: f64,
+        h: f64,
+        nominal: bool,
+        y0: &[f64],
+        y1: &mut [f64],
+    ) -> Result<()> {
+        (**self).advance(sys, t, h, nominal, y0, y1)
+    }
+    fn newton_iterations(&self) -> usize {
+        (**self).newton_iterations()
     }
 }
 

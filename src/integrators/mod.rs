@@ -5,10 +5,11 @@
 //! statistics. [`Integrator`] is the configured method (a [`MethodConfig`]) that builds a stepper
 //! for a run. The registry [`KINDS`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
 
+pub mod composition;
+pub mod discrete_gradient;
 pub mod driver;
 pub mod fixed_step;
-pub mod gauss4;
-pub mod implicit_midpoint;
+pub mod implicit_rk;
 pub mod newton;
 pub mod rk45;
 pub mod variational;
@@ -17,7 +18,10 @@ pub use driver::{drive, Drift, RunConfig, RunOutput, Sample, Stats};
 
 use crate::error::{Error, Result};
 use crate::model::System;
+use fixed_step::DynFixedStep;
+use implicit_rk::{gauss, lobatto, radau, ImplicitRk};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// One step at a time. `y = (q, p)` in the system's coordinates.
 pub trait Stepper {
@@ -51,7 +55,28 @@ pub const KINDS: &[&str] = &[
     "implicit-midpoint",
     "variational",
     "variational-midpoint",
+    "gauss2",
     "gauss4",
+    "gauss6",
+    "gauss8",
+    "radau3",
+    "radau5",
+    "lobatto3ab",
+    "compose",
+    "discrete-gradient",
+];
+
+/// Kinds that are symmetric one-step maps, usable as `base` of `integrator = "compose"`.
+pub const SYMMETRIC_KINDS: &[&str] = &[
+    "implicit-midpoint",
+    "variational",
+    "variational-midpoint",
+    "gauss2",
+    "gauss4",
+    "gauss6",
+    "gauss8",
+    "lobatto3ab",
+    "discrete-gradient",
 ];
 
 /// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
@@ -69,10 +94,17 @@ pub struct MethodConfig {
     /// Absolute tolerance of adaptive methods (default 1e-12).
     #[serde(default)]
     pub atol: Option<f64>,
-    /// Step of fixed-step methods (`implicit-midpoint`, `variational`, `variational-midpoint`,
-    /// `gauss4`: required, scaled time units 1/ω_n).
+    /// Step of fixed-step methods (every kind but `rk45`: required, scaled time units 1/ω_n;
+    /// for `compose`, the step of the composed method).
     #[serde(default)]
     pub dt: Option<f64>,
+    /// Base method of `integrator = "compose"`, one of [`SYMMETRIC_KINDS`] (required there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<String>,
+    /// Coefficient list of `integrator = "compose"`, one of [`composition::Scheme::ALL`]
+    /// (`triple-jump`, `suzuki5`, `kahan-li9`; required there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<String>,
     /// Newton residual tolerance of implicit methods, relative to `‖y0‖∞`
     /// (default: round-off, `max(8, dof)·ε_machine`; see [`newton::NewtonOptions`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -90,6 +122,8 @@ impl Default for MethodConfig {
             rtol: Some(1e-10),
             atol: Some(1e-12),
             dt: None,
+            base: None,
+            scheme: None,
             newton_tolerance: None,
             newton_max_iterations: None,
         }
@@ -127,27 +161,94 @@ impl MethodConfig {
         if self.newton_max_iterations == Some(0) {
             return Err(bad("newton_max_iterations", "must be at least 1".into()));
         }
+        if self.integrator != composition::KIND && (self.base.is_some() || self.scheme.is_some()) {
+            let key = if self.base.is_some() {
+                "base"
+            } else {
+                "scheme"
+            };
+            return Err(bad(key, "only for integrator = \"compose\"".into()));
+        }
         match self.integrator.as_str() {
             "rk45" => Ok(Box::new(rk45::Rk45 {
                 rtol: self.rtol.unwrap_or(1e-10),
                 atol: self.atol.unwrap_or(1e-12),
             })),
-            "implicit-midpoint" => Ok(Box::new(implicit_midpoint::ImplicitMidpoint::from_config(
-                self,
-            )?)),
-            "variational" => Ok(Box::new(variational::Variational::from_config(
-                variational::Rule::Trapezoidal,
-                self,
-            )?)),
-            "variational-midpoint" => Ok(Box::new(variational::Variational::from_config(
-                variational::Rule::Midpoint,
-                self,
-            )?)),
-            "gauss4" => Ok(Box::new(gauss4::Gauss4::from_config(self)?)),
-            other => Err(bad(
-                "integrator",
-                format!("unknown integrator {other:?} (known: {})", KINDS.join(", ")),
-            )),
+            "radau3" => Ok(Box::new(ImplicitRk::from_config(self, radau::radau3())?)),
+            "radau5" => Ok(Box::new(ImplicitRk::from_config(self, radau::radau5())?)),
+            composition::KIND => Ok(Box::new(self.composition()?)),
+            other => match self.symmetric()? {
+                Some(m) => Ok(Box::new(m)),
+                None => Err(bad(
+                    "integrator",
+                    format!("unknown integrator {other:?} (known: {})", KINDS.join(", ")),
+                )),
+            },
         }
+    }
+
+    /// The symmetric fixed-step method of this kind ([`SYMMETRIC_KINDS`]), `None` for others.
+    fn symmetric(&self) -> Result<Option<Arc<dyn DynFixedStep>>> {
+        let rk = |s| -> Result<Arc<dyn DynFixedStep>> {
+            Ok(Arc::new(ImplicitRk::from_config(self, gauss::tableau(s))?))
+        };
+        let vi = |rule| -> Result<Arc<dyn DynFixedStep>> {
+            Ok(Arc::new(variational::Variational::from_config(rule, self)?))
+        };
+        Ok(Some(match self.integrator.as_str() {
+            "implicit-midpoint" => Arc::new(ImplicitRk::from_config(
+                self,
+                gauss::tableau(1).map(|t| implicit_rk::tableau::Tableau {
+                    name: "implicit-midpoint",
+                    ..t
+                }),
+            )?),
+            "gauss2" => rk(1)?,
+            "gauss4" => rk(2)?,
+            "gauss6" => rk(3)?,
+            "gauss8" => rk(4)?,
+            "lobatto3ab" => Arc::new(ImplicitRk::from_config(self, lobatto::tableau())?),
+            "variational" => vi(variational::Rule::Trapezoidal)?,
+            "variational-midpoint" => vi(variational::Rule::Midpoint)?,
+            "discrete-gradient" => {
+                Arc::new(discrete_gradient::DiscreteGradient::from_config(self)?)
+            }
+            _ => return Ok(None),
+        }))
+    }
+
+    /// `integrator = "compose"`: `base` (a symmetric kind) composed by `scheme`.
+    fn composition(&self) -> Result<composition::Composition> {
+        let bad = |key: &str, reason: String| Error::input(&self.name, key, reason);
+        let scheme = composition::Composition::parse_scheme(&self.name, self.scheme.as_deref())?;
+        let kind = self.base.as_deref().ok_or_else(|| {
+            bad(
+                "base",
+                format!(
+                    "required for integrator = \"compose\" (one of {})",
+                    SYMMETRIC_KINDS.join(", ")
+                ),
+            )
+        })?;
+        let base_cfg = MethodConfig {
+            integrator: kind.to_string(),
+            base: None,
+            scheme: None,
+            ..self.clone()
+        };
+        let base = base_cfg.symmetric()?.ok_or_else(|| {
+            bad(
+                "base",
+                format!(
+                    "{kind:?} is not a symmetric one-step kind (known: {})",
+                    SYMMETRIC_KINDS.join(", ")
+                ),
+            )
+        })?;
+        Ok(composition::Composition {
+            base,
+            scheme,
+            dt: fixed_step::require_dt(&self.name, self.dt)?,
+        })
     }
 }

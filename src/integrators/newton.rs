@@ -1,5 +1,5 @@
 //! The nonlinear solver shared by the implicit fixed-step integrators
-//! ([`super::implicit_midpoint`], [`super::variational`], [`super::gauss4`]):
+//! ([`super::implicit_rk`], [`super::variational`], [`super::discrete_gradient`]):
 //!
 //! - [`Newton`]: a simplified Newton iteration `x ← x − J̃⁻¹ G(x)` for the step equations
 //!   `G(x) = 0`, with an *approximate* iteration matrix `J̃` that is factorised once and reused

@@ -4,7 +4,7 @@
 use hydroring::added_mass::{self, Order};
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
 use hydroring::integrators::MethodConfig;
-use hydroring::model::{LockedMomentum, Ring, RingKind, Variant};
+use hydroring::model::{LockedMomentum, Ring, RingKind, System, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
@@ -99,4 +99,54 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 
 pub fn bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_hydroring"))
+}
+
+/// Central-difference Jacobian of the one-step map `y0 ↦ y1` (one step of `h` through the
+/// public integrator) and the defect `max |Jᵀ Ω J − Ω|`.
+pub fn symplectic_defect(map: &dyn Fn(&[f64]) -> Vec<f64>, y0: &[f64]) -> f64 {
+    let m = y0.len();
+    let d = m / 2;
+    let delta = 1e-5;
+    let mut jac = nalgebra::DMatrix::zeros(m, m);
+    for j in 0..m {
+        let (mut yp, mut ym) = (y0.to_vec(), y0.to_vec());
+        yp[j] += delta;
+        ym[j] -= delta;
+        let (fp, fm) = (map(&yp), map(&ym));
+        for i in 0..m {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * delta);
+        }
+    }
+    let mut omega = nalgebra::DMatrix::zeros(m, m);
+    for i in 0..d {
+        omega[(i, d + i)] = 1.0;
+        omega[(d + i, i)] = -1.0;
+    }
+    (jac.transpose() * &omega * &jac - omega).amax()
+}
+
+/// The system of a scenario and its initial state (far-field model).
+pub fn system(sc: &Scenario, variant: Variant) -> (System, Vec<f64>) {
+    let model = added_mass::by_name("far-field", Order::Auto).unwrap();
+    let sys = variant.system(&sc.ring, &model);
+    let deformable = System::new(sc.ring.clone(), model.clone());
+    let init = sc.initial_for(variant, &model).unwrap();
+    let y0 = init
+        .state(&sys, &deformable, LockedMomentum::Total)
+        .unwrap();
+    (sys, y0)
+}
+
+/// A far-field run of `method` to `t_end` with `samples` output samples.
+pub fn run_until(
+    sc: &Scenario,
+    method: MethodConfig,
+    variant: Variant,
+    t_end: f64,
+    samples: usize,
+) -> RunResult {
+    let mut spec = RunSpec::new(sc.clone(), method.clone(), variant);
+    spec.t_end = t_end;
+    spec.samples = samples;
+    execute(&spec, None).unwrap_or_else(|e| panic!("{} {}: {e}", sc.name, method.name))
 }

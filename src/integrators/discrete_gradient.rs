@@ -1,0 +1,218 @@
+//! Gonzalez's midpoint discrete gradient method (Gonzalez, "Time integration and discrete
+//! Hamiltonian systems", J. Nonlinear Sci. 6, 1996; McLachlan, Quispel & Robidoux, Phil. Trans.
+//! R. Soc. A 357, 1999) on the canonical state `y = (q, p)`, `ẏ = S ∇H(y)`,
+//! `S = [[0, I], [−I, 0]]`, `H = ½ pᵀM(q)⁻¹p + U(q)` (MODEL.md §4):
+//!
+//! ```text
+//! y1 = y0 + h S ∇̄H(y0, y1),
+//! ∇̄H(y0, y1) = ∇H(ȳ) + [H(y1) − H(y0) − ∇H(ȳ)·Δy] / |Δy|² · Δy,   ȳ = (y0 + y1)/2, Δy = y1 − y0
+//! ```
+//!
+//! `∇̄H · Δy = H(y1) − H(y0)` and `S` is skew, so `H(y1) − H(y0) = h ∇̄Hᵀ S ∇̄H = 0`: the energy is
+//! conserved up to the residual of the nonlinear solve. The map is symmetric and of order 2, but
+//! not symplectic (Ge & Marsden 1988: a fixed-step method cannot be both for a generic `H`).
+//! With `S∇H(ȳ) = f(ȳ)` and `SΔy = (Δp, −Δq)`:
+//!
+//! ```text
+//! Δy = h [f(ȳ) + κ (Δp, −Δq)],   κ = [H(y1) − H(y0) − ∇H(ȳ)·Δy] / |Δy|²,   ∇H = (−ṗ, q̇)
+//! ```
+//!
+//! The correction `κ (Δp, −Δq)` has a component along the centre coordinates: `Δp_x = −h κ Δx`.
+//! `κ = O(|Δy|) = O(h)` (the midpoint rule's `O(|Δy|³)` error on `H(y1) − H(y0)`), a change
+//! `O(h³)` per step, so `p_x, p_y` (free ring) and `h` are **not** conserved: their errors are
+//! `O(h²)`, where the symplectic methods keep them to round-off. That is the trade-off the
+//! report shows.
+//!
+//! ## Nonlinear solve
+//!
+//! Unknown `Δy`; simplified Newton ([`super::newton::Newton`]) with the midpoint rule's iteration
+//! matrix `I − (h/2) J̃` (the `κ` term is neglected in the matrix, not in the residual); the first
+//! guess extrapolates `Δy` from the previous steps (`h f(y0)` at the start). Each residual costs
+//! one evaluation of `f` and one of `H` (a mass-matrix solve). Dense output: the shared cubic
+//! Hermite interpolant ([`super::fixed_step`]).
+
+use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
+use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
+use super::MethodConfig;
+use crate::error::Result;
+use crate::model::System;
+use nalgebra::DMatrix;
+
+/// Kind name in `methods/*.toml`.
+pub const KIND: &str = "discrete-gradient";
+
+/// The midpoint discrete gradient method with a fixed step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteGradient {
+    /// Step size (scaled time, units 1/ω_n); required, no default.
+    pub dt: f64,
+    /// Nonlinear solve (defaults: [`NewtonOptions::default`]).
+    pub newton: NewtonOptions,
+}
+
+impl DiscreteGradient {
+    /// From a method file: `dt` (an input error naming `dt` if missing) and the Newton options.
+    pub fn from_config(cfg: &MethodConfig) -> Result<DiscreteGradient> {
+        Ok(DiscreteGradient {
+            dt: require_dt(&cfg.name, cfg.dt)?,
+            newton: cfg.newton_options(),
+        })
+    }
+}
+
+impl FixedStepMethod for DiscreteGradient {
+    type Scheme = DgScheme;
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn scheme(&self, sys: &System) -> DgScheme {
+        let m = sys.state_len();
+        DgScheme {
+            newton: Newton::new(self.newton, sys.dof(), m),
+            predictor: Predictor::new(self.newton.predictor_points),
+            jac: None,
+            h_matrix: f64::NAN,
+            h_nom: f64::NAN,
+            d: vec![0.0; m],
+            w: vec![0.0; m],
+            f: vec![0.0; m],
+        }
+    }
+}
+
+/// One discrete-gradient step (see the module doc).
+#[derive(Debug, Clone)]
+pub struct DgScheme {
+    newton: Newton,
+    predictor: Predictor,
+    jac: Option<DMatrix<f64>>,
+    h_matrix: f64,
+    h_nom: f64,
+    /// `Δy`.
+    d: Vec<f64>,
+    w: Vec<f64>,
+    f: Vec<f64>,
+}
+
+/// `H(q, p) = ½ q̇·p + U(q)`, `q̇ = M(q)⁻¹p`; `qdot` is scratch of length `dof`.
+pub fn hamiltonian(sys: &System, y: &[f64], qdot: &mut [f64]) -> Result<f64> {
+    let (q, p) = y.split_at(sys.dof());
+    sys.velocity(q, p, qdot)?;
+    let kinetic: f64 = qdot.iter().zip(p).map(|(a, b)| a * b).sum();
+    Ok(0.5 * kinetic + sys.potential(q))
+}
+
+/// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc); `w`, `f` scratch of the state's length.
+#[allow(clippy::too_many_arguments)]
+fn residual(
+    sys: &System,
+    h: f64,
+    y0: &[f64],
+    h0: f64,
+    d: &[f64],
+    w: &mut [f64],
+    f: &mut [f64],
+    g: &mut [f64],
+) -> Result<()> {
+    let (m, dof) = (y0.len(), sys.dof());
+    for i in 0..m {
+        w[i] = y0[i] + d[i];
+    }
+    let h1 = hamiltonian(sys, w, &mut g[..dof])?;
+    for i in 0..m {
+        w[i] = y0[i] + 0.5 * d[i];
+    }
+    sys.rhs(w, f)?;
+    // ∇H(ȳ)·Δy with ∇H = (−ṗ, q̇).
+    let grad_dot: f64 = (0..dof)
+        .map(|i| -f[dof + i] * d[i] + f[i] * d[dof + i])
+        .sum();
+    let norm2: f64 = d.iter().map(|x| x * x).sum();
+    let kappa = if norm2 > 0.0 {
+        (h1 - h0 - grad_dot) / norm2
+    } else {
+        0.0
+    };
+    for i in 0..dof {
+        g[i] = d[i] - h * (f[i] + kappa * d[dof + i]);
+        g[dof + i] = d[dof + i] - h * (f[dof + i] - kappa * d[i]);
+    }
+    Ok(())
+}
+
+impl OneStep for DgScheme {
+    fn name(&self) -> &'static str {
+        KIND
+    }
+
+    fn advance(
+        &mut self,
+        sys: &System,
+        t: f64,
+        h: f64,
+        nominal: bool,
+        y0: &[f64],
+        y1: &mut [f64],
+    ) -> Result<()> {
+        let m = y0.len();
+        if self.predictor.predict(&mut self.d) {
+            if !nominal {
+                let r = h / self.h_nom;
+                self.d.iter_mut().for_each(|v| *v *= r);
+            }
+        } else {
+            sys.rhs(y0, &mut self.f)?;
+            for (d, f) in self.d.iter_mut().zip(&self.f) {
+                *d = h * f;
+            }
+        }
+        if h != self.h_matrix {
+            match &self.jac {
+                Some(j) => self.newton.set_matrix(shifted_identity(j, 0.5 * h)),
+                None => self.newton.invalidate(),
+            }
+            self.h_matrix = h;
+        }
+        let h0 = hamiltonian(sys, y0, &mut self.w[..sys.dof()])?;
+        let (w, f, jac) = (&mut self.w, &mut self.f, &mut self.jac);
+        self.newton.solve(
+            t,
+            KIND,
+            state_scale(y0),
+            &mut self.d,
+            |d, g| residual(sys, h, y0, h0, d, w, f, g),
+            |d| {
+                let ym: Vec<f64> = (0..m).map(|i| y0[i] + 0.5 * d[i]).collect();
+                let mut fm = vec![0.0; m];
+                sys.rhs(&ym, &mut fm)?;
+                let j = rhs_jacobian(sys, &ym, &fm)?;
+                let it = shifted_identity(&j, 0.5 * h);
+                *jac = Some(j);
+                Ok(it)
+            },
+        )?;
+        for i in 0..m {
+            y1[i] = y0[i] + self.d[i];
+        }
+        if nominal {
+            self.predictor.push(&self.d);
+            self.h_nom = h;
+        }
+        Ok(())
+    }
+
+    fn newton_iterations(&self) -> usize {
+        self.newton.iterations()
+    }
+}
+
+/// `I − c J`.
+fn shifted_identity(jac: &DMatrix<f64>, c: f64) -> DMatrix<f64> {
+    let mut m = jac * (-c);
+    for i in 0..m.nrows() {
+        m[(i, i)] += 1.0;
+    }
+    m
+}

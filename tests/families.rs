@@ -1,0 +1,346 @@
+//! The integrator families of issue 10 measured against theory, one table over the registry:
+//! tableau order conditions, composition coefficients, the observed convergence order on fig. 7,
+//! symplecticity of the one-step maps (and its failure for Radau IIA and the discrete gradient),
+//! and which invariants each method keeps.
+
+mod common;
+
+use common::{figure, run_until as run, symplectic_defect};
+use hydroring::harness::Scenario;
+use hydroring::integrators::composition::Scheme;
+use hydroring::integrators::implicit_rk::{gauss, lobatto, radau, tableau::Tableau};
+use hydroring::integrators::{MethodConfig, RunConfig, KINDS};
+use hydroring::model::Variant;
+
+/// What theory says about one method: its order on smooth problems, and whether it is
+/// symplectic.
+struct Theory {
+    /// Label (kind, or `compose:scheme`).
+    label: &'static str,
+    order: f64,
+    symplectic: bool,
+    /// Step sizes for the observed order: errors well above the reference, below the
+    /// asymptotic range's end.
+    dts: &'static [f64],
+}
+
+/// One row per registered kind (every composition scheme over the implicit midpoint rule).
+const THEORY: &[Theory] = &[
+    Theory {
+        label: "implicit-midpoint",
+        order: 2.0,
+        symplectic: true,
+        dts: &[0.02, 0.01, 0.005],
+    },
+    Theory {
+        label: "gauss2",
+        order: 2.0,
+        symplectic: true,
+        dts: &[0.02, 0.01, 0.005],
+    },
+    Theory {
+        label: "gauss4",
+        order: 4.0,
+        symplectic: true,
+        dts: &[0.1, 0.07, 0.05, 0.035],
+    },
+    Theory {
+        label: "gauss6",
+        order: 6.0,
+        symplectic: true,
+        dts: &[0.2, 0.14, 0.1, 0.07],
+    },
+    Theory {
+        label: "gauss8",
+        order: 8.0,
+        symplectic: true,
+        dts: &[0.4, 0.28, 0.2, 0.14],
+    },
+    Theory {
+        label: "radau3",
+        order: 3.0,
+        symplectic: false,
+        dts: &[0.04, 0.02, 0.01, 0.005],
+    },
+    Theory {
+        label: "radau5",
+        order: 5.0,
+        symplectic: false,
+        dts: &[0.2, 0.14, 0.1, 0.07],
+    },
+    Theory {
+        label: "lobatto3ab",
+        order: 4.0,
+        symplectic: true,
+        dts: &[0.1, 0.07, 0.05, 0.035],
+    },
+    Theory {
+        label: "compose:triple-jump",
+        order: 4.0,
+        symplectic: true,
+        dts: &[0.07, 0.05, 0.035, 0.025],
+    },
+    Theory {
+        label: "compose:suzuki5",
+        order: 4.0,
+        symplectic: true,
+        dts: &[0.2, 0.14, 0.1, 0.07],
+    },
+    Theory {
+        label: "compose:kahan-li9",
+        order: 6.0,
+        symplectic: true,
+        dts: &[0.14, 0.1, 0.07, 0.05],
+    },
+    Theory {
+        label: "discrete-gradient",
+        order: 2.0,
+        symplectic: false,
+        dts: &[0.02, 0.01, 0.005],
+    },
+    Theory {
+        label: "variational",
+        order: 2.0,
+        symplectic: true,
+        dts: &[0.02, 0.01, 0.005],
+    },
+    Theory {
+        label: "variational-midpoint",
+        order: 2.0,
+        symplectic: true,
+        dts: &[0.02, 0.01, 0.005],
+    },
+];
+
+fn config(label: &str, dt: f64) -> MethodConfig {
+    let (kind, scheme) = match label.split_once(':') {
+        Some((k, s)) => (k, Some(s.to_string())),
+        None => (label, None),
+    };
+    MethodConfig {
+        name: label.into(),
+        integrator: kind.into(),
+        dt: Some(dt),
+        base: scheme.as_ref().map(|_| "implicit-midpoint".to_string()),
+        scheme,
+        ..MethodConfig::default()
+    }
+}
+
+/// Every registered kind but the adaptive RK45, and every composition scheme, has a row.
+#[test]
+fn theory_table_covers_the_registry() {
+    for kind in KINDS.iter().filter(|k| **k != "rk45" && **k != "compose") {
+        assert!(THEORY.iter().any(|t| t.label == *kind), "{kind}: no row");
+    }
+    for s in Scheme::ALL {
+        let label = format!("compose:{}", s.name());
+        assert!(THEORY.iter().any(|t| t.label == label), "{label}: no row");
+    }
+}
+
+/// `Σ b_i c_i^(k−1) − 1/k` for `k ≤ p` and `Σ_j a_ij c_j^(k−1) − c_i^k/k` for `k ≤ q`, worst case.
+fn order_residuals(t: &Tableau, p: usize, q: usize) -> (f64, f64) {
+    let s = t.s;
+    let b = (1..=p)
+        .map(|k| {
+            let sum: f64 = (0..s).map(|i| t.b[i] * t.c[i].powi(k as i32 - 1)).sum();
+            (sum - 1.0 / k as f64).abs()
+        })
+        .fold(0.0, f64::max);
+    let mut c: f64 = 0.0;
+    for k in 1..=q {
+        for i in 0..s {
+            let sum: f64 = (0..s).map(|j| t.a(i, j) * t.c[j].powi(k as i32 - 1)).sum();
+            c = c.max((sum - t.c[i].powi(k as i32) / k as f64).abs());
+        }
+    }
+    (b, c)
+}
+
+/// Order conditions to 1e-15: Gauss `B(2s)`, `C(s)`; Radau IIA `B(2s − 1)`, `C(s)`, stiffly
+/// accurate; Lobatto IIIA `B(4)`, `C(3)`. Symplecticity `b_i a_ij + b_j ā_ji = b_i b_j` to 1e-15
+/// for Gauss and Lobatto IIIA–IIIB, violated for Radau. Spot checks (to 1e-15) against the closed forms:
+/// Gauss4 `a_12 = 1/4 − √3/6`, Radau5 `b_1 = (16 − √6)/36`, Lobatto `a_21 = 5/24`, `ā_12 = −1/6`.
+#[test]
+fn tableaux_satisfy_order_conditions() {
+    let mut cases = vec![];
+    for s in 1..=4 {
+        cases.push((gauss::tableau(s).unwrap(), 2 * s, s, true));
+    }
+    cases.push((radau::radau3().unwrap(), 3, 2, false));
+    cases.push((radau::radau5().unwrap(), 5, 3, false));
+    cases.push((lobatto::tableau().unwrap(), 4, 3, true));
+    for (t, p, q, symplectic) in &cases {
+        let (rb, rc) = order_residuals(t, *p, *q);
+        let defect = t.symplecticity_defect();
+        eprintln!(
+            "{}: B({p}) {rb:.1e}, C({q}) {rc:.1e}, symplecticity {defect:.1e}",
+            t.name
+        );
+        assert!(rb <= 1e-15 && rc <= 1e-15, "{}", t.name);
+        assert_eq!(
+            *symplectic,
+            defect <= 1e-15,
+            "{}: defect {defect:e}",
+            t.name
+        );
+    }
+    // B(p + 1) fails: the order is exactly p.
+    for (t, p, _, _) in &cases {
+        assert!(order_residuals(t, p + 1, 0).0 > 1e-6, "{}", t.name);
+    }
+    let g4 = gauss::tableau(2).unwrap();
+    assert!((g4.a(0, 1) - (0.25 - 3f64.sqrt() / 6.0)).abs() <= 1e-15);
+    let r5 = radau::radau5().unwrap();
+    assert!((r5.b[0] - (16.0 - 6f64.sqrt()) / 36.0).abs() <= 1e-15);
+    for j in 0..3 {
+        assert!((r5.a(2, j) - r5.b[j]).abs() <= 1e-15, "stiffly accurate");
+    }
+    let l = lobatto::tableau().unwrap();
+    assert!((l.a(1, 0) - 5.0 / 24.0).abs() <= 1e-15 && (l.a_bar(0, 1) + 1.0 / 6.0).abs() <= 1e-15);
+    assert!((0..3).all(|i| l.a(0, i) == 0.0 && l.a_bar(i, 2).abs() <= 1e-15));
+}
+
+/// Composition coefficients: symmetric, `Σγ = 1`, `Σγ³ = 0` (order 4), and `Σγ⁵ = 0` for
+/// Kahan–Li (a necessary condition of order 6), to 1e-14 relative to `Σ|γ|³`, `Σ|γ|⁵`.
+#[test]
+fn composition_coefficients_satisfy_order_conditions() {
+    for s in Scheme::ALL {
+        let g = s.coefficients();
+        let n = g.len();
+        assert!(
+            (0..n).all(|k| g[k] == g[n - 1 - k]),
+            "{}: symmetric",
+            s.name()
+        );
+        let power = |e: i32| {
+            let sum: f64 = g.iter().map(|x| x.powi(e)).sum();
+            let size: f64 = g.iter().map(|x| x.abs().powi(e)).sum();
+            sum.abs() / size
+        };
+        let sum: f64 = g.iter().sum();
+        eprintln!(
+            "{}: Σγ − 1 = {:.1e}, Σγ³ {:.1e}, Σγ⁵ {:.1e}",
+            s.name(),
+            sum - 1.0,
+            power(3),
+            power(5)
+        );
+        assert!((sum - 1.0).abs() <= 1e-15, "{}", s.name());
+        assert!(power(3) <= 1e-14, "{}", s.name());
+        assert_eq!(power(5) <= 1e-14, s.order() >= 6, "{}", s.name());
+    }
+}
+
+fn err_inf(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Least-squares slope of `log e` against `log dt`.
+fn slope(dts: &[f64], errs: &[f64]) -> f64 {
+    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
+    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Observed order on fig. 7 (coupled, far-field, t_end = 10): max-norm error of the final state
+/// against Gauss8 at dt = 0.01, whose own error (against dt = 0.02) is checked to be 1000x below
+/// every error used. Slopes within ±0.3 of the theory table.
+#[test]
+fn observed_order_on_fig07() {
+    let sc = figure("fig07");
+    let t_end = 10.0;
+    let final_state = |m: MethodConfig| run(&sc, m, Variant::Coupled, t_end, 2).output.final_state;
+    let yref = final_state(config("gauss8", 0.01));
+    let ref_err = err_inf(&yref, &final_state(config("gauss8", 0.02)));
+    eprintln!("reference: |gauss8(0.02) − gauss8(0.01)| = {ref_err:.2e}");
+    let mut failures = vec![];
+    for t in THEORY {
+        let errs: Vec<f64> = t
+            .dts
+            .iter()
+            .map(|&dt| err_inf(&final_state(config(t.label, dt)), &yref))
+            .collect();
+        let p = slope(t.dts, &errs);
+        let shown: Vec<String> = errs.iter().map(|e| format!("{e:.2e}")).collect();
+        eprintln!(
+            "{}: dt {:?} errors {shown:?} slope {p:.2} (theory {})",
+            t.label, t.dts, t.order
+        );
+        if !errs.iter().all(|&e| e > 1e3 * ref_err) || (p - t.order).abs() > 0.3 {
+            failures.push(t.label);
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// Symplecticity of the one-step maps at h = 0.1 on fig. 7 coupled: `max |JᵀΩJ − Ω| ≤ 1e-8` for
+/// the symplectic rows of the table; above 1e-6 for Radau IIA and the discrete gradient.
+#[test]
+fn symplecticity_where_theory_says() {
+    let h = 0.1;
+    let sc = figure("fig07");
+    let (sys, y0) = common::system(&sc, Variant::Coupled);
+    for t in THEORY {
+        let integ = config(t.label, h).integrator().unwrap();
+        let cfg = RunConfig {
+            t_end: h,
+            samples: 2,
+            progress: None,
+        };
+        let map = |y: &[f64]| integ.integrate(&sys, y, &cfg).unwrap().final_state;
+        let defect = symplectic_defect(&map, &y0);
+        eprintln!("{}: max |JᵀΩJ − Ω| = {defect:.2e}", t.label);
+        if t.symplectic {
+            assert!(defect <= 1e-8, "{}: {defect:e}", t.label);
+        } else {
+            assert!(defect > 1e-6, "{}: {defect:e}", t.label);
+        }
+    }
+}
+
+/// Invariants on fig. 7 (coupled, t = 20, the method files' steps): every Runge–Kutta method
+/// (Radau included) keeps `p_x, p_y` (linear) and — because `ṗ_x = ṗ_y = 0` holds exactly — `h`
+/// to round-off. The discrete gradient keeps the energy to the Newton tolerance (≤ 1e-12
+/// relative) but not `p_x, p_y` or `h` (its correction has a component along `x0, y0`): their
+/// errors are far above round-off, and shrink as `dt²`.
+#[test]
+fn invariants_where_theory_says() {
+    let sc: Scenario = figure("fig07");
+    let drift = |m: MethodConfig| {
+        let r = run(&sc, m, Variant::Coupled, 20.0, 201);
+        let s = &r.summary.invariants.max_abs_drift;
+        let e_rel = r.summary.invariants.max_rel_drift.energy;
+        (e_rel, s.h, s.px.unwrap(), s.py.unwrap())
+    };
+    for t in THEORY.iter().filter(|t| t.label != "discrete-gradient") {
+        let (_, h, px, py) = drift(config(t.label, t.dts[t.dts.len() - 1]));
+        eprintln!(
+            "{}: |Δh| {h:.1e}, |Δp_x| {px:.1e}, |Δp_y| {py:.1e}",
+            t.label
+        );
+        assert!(h <= 1e-12 && px <= 1e-13 && py <= 1e-13, "{}", t.label);
+    }
+    let (e1, h1, px1, py1) = drift(config("discrete-gradient", 0.02));
+    let (e2, h2, px2, py2) = drift(config("discrete-gradient", 0.01));
+    eprintln!(
+        "discrete-gradient dt 0.02: |ΔE|/E {e1:.1e}, |Δh| {h1:.1e}, |Δp| {px1:.1e} {py1:.1e}"
+    );
+    eprintln!(
+        "discrete-gradient dt 0.01: |ΔE|/E {e2:.1e}, |Δh| {h2:.1e}, |Δp| {px2:.1e} {py2:.1e}"
+    );
+    assert!(e1 <= 1e-12 && e2 <= 1e-12);
+    for (a, b) in [(h1, h2), (px1, px2), (py1, py2)] {
+        assert!(b > 1e-10, "not round-off");
+        assert!(
+            (a / b).log2() > 1.7 && (a / b).log2() < 2.3,
+            "O(dt²): ratio {}",
+            a / b
+        );
+    }
+}
