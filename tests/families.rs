@@ -5,111 +5,35 @@
 
 mod common;
 
-use common::{figure, run_until as run, symplectic_defect};
+use common::{figure, run_until as run, slope, symplectic_defect};
 use hydroring::harness::Scenario;
 use hydroring::integrators::composition::Scheme;
 use hydroring::integrators::implicit_rk::{gauss, lobatto, radau, tableau::Tableau};
 use hydroring::integrators::{MethodConfig, RunConfig, KINDS};
 use hydroring::model::Variant;
 
-/// What theory says about one method: its order on smooth problems, and whether it is
-/// symplectic.
-struct Theory {
-    /// Label (kind, or `compose:scheme`).
-    label: &'static str,
-    order: f64,
-    symplectic: bool,
-    /// Step sizes for the observed order: errors well above the reference, below the
-    /// asymptotic range's end.
-    dts: &'static [f64],
-}
+/// What theory says about one method: label (kind, or `compose:scheme` over the implicit
+/// midpoint rule), order on smooth problems, whether it is symplectic, and the steps of the
+/// observed-order test (errors well above the reference, inside the asymptotic range).
+type Theory = (&'static str, f64, bool, &'static [f64]);
 
-/// One row per registered kind (every composition scheme over the implicit midpoint rule).
+/// One row per registered kind and composition scheme.
+#[rustfmt::skip]
 const THEORY: &[Theory] = &[
-    Theory {
-        label: "implicit-midpoint",
-        order: 2.0,
-        symplectic: true,
-        dts: &[0.02, 0.01, 0.005],
-    },
-    Theory {
-        label: "gauss2",
-        order: 2.0,
-        symplectic: true,
-        dts: &[0.02, 0.01, 0.005],
-    },
-    Theory {
-        label: "gauss4",
-        order: 4.0,
-        symplectic: true,
-        dts: &[0.1, 0.07, 0.05, 0.035],
-    },
-    Theory {
-        label: "gauss6",
-        order: 6.0,
-        symplectic: true,
-        dts: &[0.2, 0.14, 0.1, 0.07],
-    },
-    Theory {
-        label: "gauss8",
-        order: 8.0,
-        symplectic: true,
-        dts: &[0.4, 0.28, 0.2, 0.14],
-    },
-    Theory {
-        label: "radau3",
-        order: 3.0,
-        symplectic: false,
-        dts: &[0.04, 0.02, 0.01, 0.005],
-    },
-    Theory {
-        label: "radau5",
-        order: 5.0,
-        symplectic: false,
-        dts: &[0.2, 0.14, 0.1, 0.07],
-    },
-    Theory {
-        label: "lobatto3ab",
-        order: 4.0,
-        symplectic: true,
-        dts: &[0.1, 0.07, 0.05, 0.035],
-    },
-    Theory {
-        label: "compose:triple-jump",
-        order: 4.0,
-        symplectic: true,
-        dts: &[0.07, 0.05, 0.035, 0.025],
-    },
-    Theory {
-        label: "compose:suzuki5",
-        order: 4.0,
-        symplectic: true,
-        dts: &[0.2, 0.14, 0.1, 0.07],
-    },
-    Theory {
-        label: "compose:kahan-li9",
-        order: 6.0,
-        symplectic: true,
-        dts: &[0.14, 0.1, 0.07, 0.05],
-    },
-    Theory {
-        label: "discrete-gradient",
-        order: 2.0,
-        symplectic: false,
-        dts: &[0.02, 0.01, 0.005],
-    },
-    Theory {
-        label: "variational",
-        order: 2.0,
-        symplectic: true,
-        dts: &[0.02, 0.01, 0.005],
-    },
-    Theory {
-        label: "variational-midpoint",
-        order: 2.0,
-        symplectic: true,
-        dts: &[0.02, 0.01, 0.005],
-    },
+    ("implicit-midpoint", 2.0, true, &[0.02, 0.01, 0.005]),
+    ("gauss2", 2.0, true, &[0.02, 0.01, 0.005]),
+    ("gauss4", 4.0, true, &[0.1, 0.07, 0.05, 0.035]),
+    ("gauss6", 6.0, true, &[0.2, 0.14, 0.1, 0.07]),
+    ("gauss8", 8.0, true, &[0.4, 0.28, 0.2, 0.14]),
+    ("radau3", 3.0, false, &[0.04, 0.02, 0.01, 0.005]),
+    ("radau5", 5.0, false, &[0.2, 0.14, 0.1, 0.07]),
+    ("lobatto3ab", 4.0, true, &[0.1, 0.07, 0.05, 0.035]),
+    ("compose:triple-jump", 4.0, true, &[0.07, 0.05, 0.035, 0.025]),
+    ("compose:suzuki5", 4.0, true, &[0.2, 0.14, 0.1, 0.07]),
+    ("compose:kahan-li9", 6.0, true, &[0.14, 0.1, 0.07, 0.05]),
+    ("discrete-gradient", 2.0, false, &[0.02, 0.01, 0.005]),
+    ("variational", 2.0, true, &[0.02, 0.01, 0.005]),
+    ("variational-midpoint", 2.0, true, &[0.02, 0.01, 0.005]),
 ];
 
 fn config(label: &str, dt: f64) -> MethodConfig {
@@ -131,11 +55,11 @@ fn config(label: &str, dt: f64) -> MethodConfig {
 #[test]
 fn theory_table_covers_the_registry() {
     for kind in KINDS.iter().filter(|k| **k != "rk45" && **k != "compose") {
-        assert!(THEORY.iter().any(|t| t.label == *kind), "{kind}: no row");
+        assert!(THEORY.iter().any(|t| t.0 == *kind), "{kind}: no row");
     }
     for s in Scheme::ALL {
         let label = format!("compose:{}", s.name());
-        assert!(THEORY.iter().any(|t| t.label == label), "{label}: no row");
+        assert!(THEORY.iter().any(|t| t.0 == label), "{label}: no row");
     }
 }
 
@@ -237,17 +161,6 @@ fn err_inf(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
 }
 
-/// Least-squares slope of `log e` against `log dt`.
-fn slope(dts: &[f64], errs: &[f64]) -> f64 {
-    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
-    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
-    let n = xs.len() as f64;
-    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
-    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
-    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
-    sxy / sxx
-}
-
 /// Observed order on fig. 7 (coupled, far-field, t_end = 10): max-norm error of the final state
 /// against Gauss8 at dt = 0.01, whose own error (against dt = 0.02) is checked to be 1000x below
 /// every error used. Slopes within ±0.3 of the theory table.
@@ -260,20 +173,19 @@ fn observed_order_on_fig07() {
     let ref_err = err_inf(&yref, &final_state(config("gauss8", 0.02)));
     eprintln!("reference: |gauss8(0.02) − gauss8(0.01)| = {ref_err:.2e}");
     let mut failures = vec![];
-    for t in THEORY {
-        let errs: Vec<f64> = t
-            .dts
+    for &(label, order, _, dts) in THEORY {
+        let errs: Vec<f64> = dts
             .iter()
-            .map(|&dt| err_inf(&final_state(config(t.label, dt)), &yref))
+            .map(|&dt| err_inf(&final_state(config(label, dt)), &yref))
             .collect();
-        let p = slope(t.dts, &errs);
+        let p = slope(dts, &errs);
         let shown: Vec<String> = errs.iter().map(|e| format!("{e:.2e}")).collect();
         eprintln!(
             "{}: dt {:?} errors {shown:?} slope {p:.2} (theory {})",
-            t.label, t.dts, t.order
+            label, dts, order
         );
-        if !errs.iter().all(|&e| e > 1e3 * ref_err) || (p - t.order).abs() > 0.3 {
-            failures.push(t.label);
+        if !errs.iter().all(|&e| e > 1e3 * ref_err) || (p - order).abs() > 0.3 {
+            failures.push(label);
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
@@ -286,8 +198,8 @@ fn symplecticity_where_theory_says() {
     let h = 0.1;
     let sc = figure("fig07");
     let (sys, y0) = common::system(&sc, Variant::Coupled);
-    for t in THEORY {
-        let integ = config(t.label, h).integrator().unwrap();
+    for &(label, _, symplectic, _) in THEORY {
+        let integ = config(label, h).integrator().unwrap();
         let cfg = RunConfig {
             t_end: h,
             samples: 2,
@@ -295,11 +207,11 @@ fn symplecticity_where_theory_says() {
         };
         let map = |y: &[f64]| integ.integrate(&sys, y, &cfg).unwrap().final_state;
         let defect = symplectic_defect(&map, &y0);
-        eprintln!("{}: max |JᵀΩJ − Ω| = {defect:.2e}", t.label);
-        if t.symplectic {
-            assert!(defect <= 1e-8, "{}: {defect:e}", t.label);
+        eprintln!("{}: max |JᵀΩJ − Ω| = {defect:.2e}", label);
+        if symplectic {
+            assert!(defect <= 1e-8, "{}: {defect:e}", label);
         } else {
-            assert!(defect > 1e-6, "{}: {defect:e}", t.label);
+            assert!(defect > 1e-6, "{}: {defect:e}", label);
         }
     }
 }
@@ -318,13 +230,10 @@ fn invariants_where_theory_says() {
         let e_rel = r.summary.invariants.max_rel_drift.energy;
         (e_rel, s.h, s.px.unwrap(), s.py.unwrap())
     };
-    for t in THEORY.iter().filter(|t| t.label != "discrete-gradient") {
-        let (_, h, px, py) = drift(config(t.label, t.dts[t.dts.len() - 1]));
-        eprintln!(
-            "{}: |Δh| {h:.1e}, |Δp_x| {px:.1e}, |Δp_y| {py:.1e}",
-            t.label
-        );
-        assert!(h <= 1e-12 && px <= 1e-13 && py <= 1e-13, "{}", t.label);
+    for &(label, _, _, dts) in THEORY.iter().filter(|t| t.0 != "discrete-gradient") {
+        let (_, h, px, py) = drift(config(label, dts[dts.len() - 1]));
+        eprintln!("{}: |Δh| {h:.1e}, |Δp_x| {px:.1e}, |Δp_y| {py:.1e}", label);
+        assert!(h <= 1e-12 && px <= 1e-13 && py <= 1e-13, "{}", label);
     }
     let (e1, h1, px1, py1) = drift(config("discrete-gradient", 0.02));
     let (e2, h2, px2, py2) = drift(config("discrete-gradient", 0.01));

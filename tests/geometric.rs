@@ -17,7 +17,7 @@ use hydroring::model::{System, Variant};
 use std::path::PathBuf;
 
 mod common;
-use common::{symplectic_defect, system};
+use common::{slope, symplectic_defect, system};
 
 const KINDS: [&str; 4] = [
     "implicit-midpoint",
@@ -164,17 +164,6 @@ fn energy_error_bounded_without_drift() {
             "control: RK45 energy error should grow ({a:e} -> {b:e})"
         );
     }
-}
-
-/// Least-squares slope of `log y` against `log x`.
-fn slope(x: &[f64], y: &[f64]) -> f64 {
-    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
-    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
-    let n = lx.len() as f64;
-    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
-    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
-    sxy / sxx
 }
 
 /// Convergence order on fig. 7 (coupled, far-field) at t_end = 10, kept short for speed (at

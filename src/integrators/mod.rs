@@ -66,18 +66,18 @@ pub const KINDS: &[&str] = &[
     "discrete-gradient",
 ];
 
-/// Kinds that are symmetric one-step maps, usable as `base` of `integrator = "compose"`.
-pub const SYMMETRIC_KINDS: &[&str] = &[
-    "implicit-midpoint",
-    "variational",
-    "variational-midpoint",
-    "gauss2",
-    "gauss4",
-    "gauss6",
-    "gauss8",
-    "lobatto3ab",
-    "discrete-gradient",
-];
+/// The kinds that are symmetric one-step maps, usable as `base` of `integrator = "compose"`.
+pub fn symmetric_kinds() -> Vec<&'static str> {
+    let symmetric = |k: &str| {
+        let m = MethodConfig {
+            integrator: k.into(),
+            dt: Some(1.0),
+            ..MethodConfig::default()
+        };
+        matches!(m.symmetric(), Ok(Some(_)))
+    };
+    KINDS.iter().copied().filter(|k| symmetric(k)).collect()
+}
 
 /// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,7 +98,8 @@ pub struct MethodConfig {
     /// for `compose`, the step of the composed method).
     #[serde(default)]
     pub dt: Option<f64>,
-    /// Base method of `integrator = "compose"`, one of [`SYMMETRIC_KINDS`] (required there).
+    /// Base method of `integrator = "compose"`, a symmetric kind ([`symmetric_kinds`];
+    /// required there).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub base: Option<String>,
     /// Coefficient list of `integrator = "compose"`, one of [`composition::Scheme::ALL`]
@@ -187,7 +188,7 @@ impl MethodConfig {
         }
     }
 
-    /// The symmetric fixed-step method of this kind ([`SYMMETRIC_KINDS`]), `None` for others.
+    /// The symmetric fixed-step method of this kind, `None` for the others.
     fn symmetric(&self) -> Result<Option<Arc<dyn DynFixedStep>>> {
         let rk = |s| -> Result<Arc<dyn DynFixedStep>> {
             Ok(Arc::new(ImplicitRk::from_config(self, gauss::tableau(s))?))
@@ -226,7 +227,7 @@ impl MethodConfig {
                 "base",
                 format!(
                     "required for integrator = \"compose\" (one of {})",
-                    SYMMETRIC_KINDS.join(", ")
+                    symmetric_kinds().join(", ")
                 ),
             )
         })?;
@@ -241,7 +242,7 @@ impl MethodConfig {
                 "base",
                 format!(
                     "{kind:?} is not a symmetric one-step kind (known: {})",
-                    SYMMETRIC_KINDS.join(", ")
+                    symmetric_kinds().join(", ")
                 ),
             )
         })?;

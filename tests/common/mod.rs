@@ -150,3 +150,14 @@ pub fn run_until(
     spec.samples = samples;
     execute(&spec, None).unwrap_or_else(|e| panic!("{} {}: {e}", sc.name, method.name))
 }
+
+/// Least-squares slope of `log y` against `log x`.
+pub fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
+    let n = lx.len() as f64;
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}

@@ -23,7 +23,7 @@
 //! The shared cubic Hermite interpolant ([`super::fixed_step`]), `O(h⁴)` between the steps. The
 //! collocation polynomial `u(t0 + θh) = y0 + h Σ_j b_j(θ) f(Y_j)` is only `O(h^{s+1})` there
 //! (HLW Theorem II.1.5): measured on fig. 7 at `dt = 0.01`, Gauss4's error on a sample grid
-//! between the steps was 2.5e-7 with it against 2.5e-8 with the Hermite interpolant.
+//! between the steps was 2.5e-7 with it against 1.2e-8 with the Hermite interpolant.
 
 pub mod gauss;
 pub mod lobatto;
