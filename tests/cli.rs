@@ -417,3 +417,74 @@ fn method_files_set_newton_options_and_reject_bad_ones() {
         );
     }
 }
+
+/// `integrator = "compose"` names its base and scheme; a missing or unknown one, a base that is
+/// not symmetric (Radau IIA, RK45), or `base` on another kind is bad input naming the file and
+/// the key (exit 2). The same keys as flags: `--integrator compose --base gauss4 --scheme
+/// triple-jump` runs.
+#[test]
+fn compose_method_files_name_base_and_scheme() {
+    let d = tmp("compose");
+    let f = d.join("s.toml");
+    std::fs::write(&f, GOOD).unwrap();
+    let methods = d.join("methods");
+    std::fs::create_dir_all(&methods).unwrap();
+    let cases = [
+        ("no-base", "scheme = \"suzuki5\"", "base"),
+        ("no-scheme", "base = \"gauss4\"", "scheme"),
+        (
+            "bad-scheme",
+            "base = \"gauss4\"\nscheme = \"yoshida8\"",
+            "scheme",
+        ),
+        (
+            "radau-base",
+            "base = \"radau3\"\nscheme = \"suzuki5\"",
+            "base",
+        ),
+        ("rk45-base", "base = \"rk45\"\nscheme = \"suzuki5\"", "base"),
+    ];
+    for (name, keys, _) in cases {
+        let body = format!("integrator = \"compose\"\ndt = 0.05\n{keys}\n");
+        std::fs::write(methods.join(format!("{name}.toml")), body).unwrap();
+    }
+    std::fs::write(
+        methods.join("stray.toml"),
+        "integrator = \"gauss4\"\ndt = 0.05\nbase = \"gauss4\"\n",
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        Command::new(common::bin())
+            .args(["run", f.to_str().unwrap(), "--json", "--methods-dir"])
+            .arg(&methods)
+            .arg("--out")
+            .arg(d.join("out"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    for (name, key) in cases.iter().map(|c| (c.0, c.2)).chain([("stray", "base")]) {
+        let o = run(&["--method", name]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(&format!("{name}.toml")) && err.contains(key),
+            "{name}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+    let o = run(&[
+        "--integrator",
+        "compose",
+        "--base",
+        "gauss4",
+        "--scheme",
+        "triple-jump",
+        "--dt",
+        "0.05",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let drift = v["invariants"]["max_abs_drift"]["h"].as_f64().unwrap();
+    assert!(drift < 1e-12, "triple jump of Gauss4 keeps h: {drift:e}");
+}
