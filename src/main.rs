@@ -6,7 +6,7 @@ use hydroring::added_mass::{self, Model, Order};
 use hydroring::error::{Error, Result};
 use hydroring::harness::run::progress::RunProgress;
 use hydroring::harness::{self, method::find_method, RunSpec, Scenario};
-use hydroring::integrators::{Kind, MethodConfig, Observer};
+use hydroring::integrators::{composition::Scheme, Kind, MethodConfig, Observer};
 use hydroring::model::{LockedMomentum, System, Variant};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -119,6 +119,12 @@ struct RunArgs {
     /// Step size (fixed-step methods only; an error with an adaptive method).
     #[arg(long, value_name = "X")]
     dt: Option<f64>,
+    /// Base method of --integrator compose (a symmetric kind, e.g. implicit-midpoint).
+    #[arg(long, value_name = "KIND", value_enum)]
+    base: Option<Kind>,
+    /// Coefficient list of --integrator compose.
+    #[arg(long, value_name = "NAME", value_enum)]
+    scheme: Option<Scheme>,
     #[command(flatten)]
     model: ModelArgs,
     /// Which variant to run.
@@ -219,6 +225,8 @@ fn method_of(a: &RunArgs) -> Result<MethodConfig> {
     m.rtol = a.rtol.or(m.rtol);
     m.atol = a.atol.or(m.atol);
     m.dt = a.dt.or(m.dt);
+    m.base = a.base.or(m.base);
+    m.scheme = a.scheme.or(m.scheme);
     let flag = |e: Error| match e {
         Error::Input { key, reason, .. } => usage(&format!("--{key}"), reason),
         e => e,

@@ -5,10 +5,11 @@
 //! statistics. [`Integrator`] is the configured method (a [`MethodConfig`]) that builds a stepper
 //! for a run. The registry [`Kind`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
 
+pub mod composition;
+pub mod discrete_gradient;
 pub mod driver;
 pub mod fixed_step;
-pub mod gauss4;
-pub mod implicit_midpoint;
+pub mod implicit_rk;
 pub mod newton;
 pub mod rk45;
 pub mod variational;
@@ -19,7 +20,10 @@ pub use driver::{
 
 use crate::error::{Error, Result};
 use crate::model::System;
+use fixed_step::DynFixedStep;
+use implicit_rk::{gauss, lobatto, radau, ImplicitRk};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// One step at a time. `y = (q, p)` in the system's coordinates.
 pub trait Stepper {
@@ -66,24 +70,48 @@ pub trait Integrator: Send + Sync {
 pub enum Kind {
     /// Dormand–Prince 5(4), adaptive (`rtol`, `atol`).
     Rk45,
-    /// Implicit midpoint rule, fixed step (`dt`).
+    /// Implicit midpoint rule (= `gauss2` under its usual name), fixed step (`dt`).
     ImplicitMidpoint,
     /// Variational integrator, trapezoidal discrete Lagrangian (`dt`).
     Variational,
     /// Variational integrator, midpoint discrete Lagrangian (`dt`).
     VariationalMidpoint,
-    /// Two-stage Gauss–Legendre collocation, order 4 (`dt`).
+    /// Gauss–Legendre collocation, 1 stage, order 2 (`dt`).
+    Gauss2,
+    /// Gauss–Legendre collocation, 2 stages, order 4 (`dt`).
     Gauss4,
+    /// Gauss–Legendre collocation, 3 stages, order 6 (`dt`).
+    Gauss6,
+    /// Gauss–Legendre collocation, 4 stages, order 8 (`dt`).
+    Gauss8,
+    /// Radau IIA, 2 stages, order 3: stiffly accurate, not symplectic (`dt`).
+    Radau3,
+    /// Radau IIA, 3 stages, order 5: stiffly accurate, not symplectic (`dt`).
+    Radau5,
+    /// Lobatto IIIA–IIIB partitioned pair, 3 stages, order 4, symplectic (`dt`).
+    Lobatto3ab,
+    /// Composition of a symmetric `base` kind by a coefficient list `scheme` (`dt`).
+    Compose,
+    /// Gonzalez's midpoint discrete gradient: conserves E to the solver tolerance (`dt`).
+    DiscreteGradient,
 }
 
 impl Kind {
     /// Every kind, in documentation order.
-    pub const ALL: [Kind; 5] = [
+    pub const ALL: [Kind; 13] = [
         Kind::Rk45,
         Kind::ImplicitMidpoint,
         Kind::Variational,
         Kind::VariationalMidpoint,
+        Kind::Gauss2,
         Kind::Gauss4,
+        Kind::Gauss6,
+        Kind::Gauss8,
+        Kind::Radau3,
+        Kind::Radau5,
+        Kind::Lobatto3ab,
+        Kind::Compose,
+        Kind::DiscreteGradient,
     ];
 
     /// The name in method files and on the command line.
@@ -93,8 +121,21 @@ impl Kind {
             Kind::ImplicitMidpoint => "implicit-midpoint",
             Kind::Variational => "variational",
             Kind::VariationalMidpoint => "variational-midpoint",
+            Kind::Gauss2 => "gauss2",
             Kind::Gauss4 => "gauss4",
+            Kind::Gauss6 => "gauss6",
+            Kind::Gauss8 => "gauss8",
+            Kind::Radau3 => "radau3",
+            Kind::Radau5 => "radau5",
+            Kind::Lobatto3ab => "lobatto3ab",
+            Kind::Compose => "compose",
+            Kind::DiscreteGradient => "discrete-gradient",
         }
+    }
+
+    /// The kind called `name` in files and on the command line, if any.
+    pub fn parse(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name)
     }
 
     /// Whether the kind takes a fixed step `dt` (else it is adaptive, with `rtol` and `atol`).
@@ -113,18 +154,19 @@ impl Kind {
                 rtol: cfg.rtol.unwrap_or(1e-10),
                 atol: cfg.atol.unwrap_or(1e-12),
             }),
-            Kind::ImplicitMidpoint => {
-                Box::new(implicit_midpoint::ImplicitMidpoint::from_config(cfg)?)
-            }
-            Kind::Variational => Box::new(variational::Variational::from_config(
-                variational::Rule::Trapezoidal,
-                cfg,
-            )?),
-            Kind::VariationalMidpoint => Box::new(variational::Variational::from_config(
-                variational::Rule::Midpoint,
-                cfg,
-            )?),
-            Kind::Gauss4 => Box::new(gauss4::Gauss4::from_config(cfg)?),
+            Kind::Radau3 => Box::new(ImplicitRk::from_config(cfg, radau::radau3())?),
+            Kind::Radau5 => Box::new(ImplicitRk::from_config(cfg, radau::radau5())?),
+            Kind::Compose => Box::new(cfg.composition()?),
+            k => match cfg.symmetric(k)? {
+                Some(m) => Box::new(m),
+                None => {
+                    return Err(Error::input(
+                        &cfg.name,
+                        "integrator",
+                        format!("{k} has no builder"),
+                    ))
+                }
+            },
         })
     }
 }
@@ -133,6 +175,26 @@ impl std::fmt::Display for Kind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
+}
+
+/// The kinds that are symmetric one-step maps, usable as `base` of `integrator = "compose"`.
+pub fn symmetric_kinds() -> Vec<Kind> {
+    let cfg = MethodConfig {
+        dt: Some(1.0),
+        ..MethodConfig::default()
+    };
+    Kind::ALL
+        .into_iter()
+        .filter(|&k| matches!(cfg.symmetric(k), Ok(Some(_))))
+        .collect()
+}
+
+fn kind_list(kinds: &[Kind]) -> String {
+    kinds
+        .iter()
+        .map(|k| k.name())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
@@ -150,10 +212,18 @@ pub struct MethodConfig {
     /// Absolute tolerance of adaptive methods (default 1e-12).
     #[serde(default)]
     pub atol: Option<f64>,
-    /// Step of fixed-step methods (`implicit-midpoint`, `variational`, `variational-midpoint`,
-    /// `gauss4`: required, scaled time units 1/ω_n).
+    /// Step of fixed-step methods (every kind but `rk45`: required, scaled time units 1/ω_n;
+    /// for `compose`, the step of the composed method).
     #[serde(default)]
     pub dt: Option<f64>,
+    /// Base method of `integrator = "compose"`, a symmetric kind ([`symmetric_kinds`];
+    /// required there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<Kind>,
+    /// Coefficient list of `integrator = "compose"`, one of [`composition::Scheme::ALL`]
+    /// (`triple-jump`, `suzuki5`, `kahan-li9`; required there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<composition::Scheme>,
     /// Newton residual tolerance of implicit methods, relative to `‖y0‖∞`
     /// (default: round-off, `max(8, dof)·ε_machine`; see [`newton::NewtonOptions`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -171,6 +241,8 @@ impl Default for MethodConfig {
             rtol: Some(1e-10),
             atol: Some(1e-12),
             dt: None,
+            base: None,
+            scheme: None,
             newton_tolerance: None,
             newton_max_iterations: None,
         }
@@ -186,6 +258,8 @@ impl MethodConfig {
             rtol: None,
             atol: None,
             dt: None,
+            base: None,
+            scheme: None,
             newton_tolerance: None,
             newton_max_iterations: None,
         }
@@ -255,6 +329,83 @@ impl MethodConfig {
         if self.newton_max_iterations == Some(0) {
             return Err(bad("newton_max_iterations", "must be at least 1".into()));
         }
+        if self.integrator != Kind::Compose && (self.base.is_some() || self.scheme.is_some()) {
+            let key = if self.base.is_some() {
+                "base"
+            } else {
+                "scheme"
+            };
+            return Err(bad(key, "only for integrator = \"compose\"".into()));
+        }
         self.integrator.build(self)
+    }
+
+    /// The symmetric fixed-step method of kind `kind` with this file's parameters, `None` for
+    /// the other kinds.
+    fn symmetric(&self, kind: Kind) -> Result<Option<Arc<dyn DynFixedStep>>> {
+        let rk = |s| -> Result<Arc<dyn DynFixedStep>> {
+            Ok(Arc::new(ImplicitRk::from_config(self, gauss::tableau(s))?))
+        };
+        let vi = |rule| -> Result<Arc<dyn DynFixedStep>> {
+            Ok(Arc::new(variational::Variational::from_config(rule, self)?))
+        };
+        Ok(Some(match kind {
+            Kind::ImplicitMidpoint => Arc::new(ImplicitRk::from_config(
+                self,
+                gauss::tableau(1).map(|t| implicit_rk::tableau::Tableau {
+                    name: "implicit-midpoint",
+                    ..t
+                }),
+            )?),
+            Kind::Gauss2 => rk(1)?,
+            Kind::Gauss4 => rk(2)?,
+            Kind::Gauss6 => rk(3)?,
+            Kind::Gauss8 => rk(4)?,
+            Kind::Lobatto3ab => Arc::new(ImplicitRk::from_config(self, lobatto::tableau())?),
+            Kind::Variational => vi(variational::Rule::Trapezoidal)?,
+            Kind::VariationalMidpoint => vi(variational::Rule::Midpoint)?,
+            Kind::DiscreteGradient => {
+                Arc::new(discrete_gradient::DiscreteGradient::from_config(self)?)
+            }
+            _ => return Ok(None),
+        }))
+    }
+
+    /// `integrator = "compose"`: `base` (a symmetric kind) composed by `scheme`.
+    fn composition(&self) -> Result<composition::Composition> {
+        let bad = |key: &str, reason: String| Error::input(&self.name, key, reason);
+        let symmetric = || kind_list(&symmetric_kinds());
+        let scheme = self.scheme.ok_or_else(|| {
+            bad(
+                "scheme",
+                format!(
+                    "required for integrator = \"compose\" (one of {})",
+                    composition::Scheme::ALL.map(|s| s.name()).join(", ")
+                ),
+            )
+        })?;
+        let kind = self.base.ok_or_else(|| {
+            bad(
+                "base",
+                format!(
+                    "required for integrator = \"compose\" (one of {})",
+                    symmetric()
+                ),
+            )
+        })?;
+        let base = self.symmetric(kind)?.ok_or_else(|| {
+            bad(
+                "base",
+                format!(
+                    "{kind} is not a symmetric one-step kind (known: {})",
+                    symmetric()
+                ),
+            )
+        })?;
+        Ok(composition::Composition {
+            base,
+            scheme,
+            dt: fixed_step::require_dt(&self.name, self.dt)?,
+        })
     }
 }
