@@ -9,61 +9,96 @@ pub enum Error {
     /// A scenario, method or layout file (or a command-line value) is not acceptable.
     #[error("{file}: {key}: {reason}")]
     Input {
+        /// The file (or `command line`).
         file: String,
+        /// The key, e.g. `system.epsilon` or `check[2].of`.
         key: String,
+        /// What is wrong.
         reason: String,
     },
     /// Two cylinders overlap or touch (at `t`, if during a run).
     #[error("{}cylinders {i} and {j} overlap: centre distance {distance:.6} <= a_{i} + a_{j} = {sum_radii:.6}{}",
         when(*t), config_note(centres))]
     Overlap {
+        /// Time (scaled), when during a run.
         t: Option<f64>,
+        /// First cylinder (1-based).
         i: usize,
+        /// Second cylinder (1-based).
         j: usize,
+        /// Centre distance.
         distance: f64,
+        /// Sum of the two radii.
         sum_radii: f64,
+        /// The configuration (centres).
         centres: Vec<[f64; 2]>,
     },
     /// A mass matrix is not symmetric positive definite (Cholesky failed).
     #[error("{}the {which} matrix is not positive definite (model {model}, smallest eigenvalue {min_eigenvalue:.3e}){}",
         when(*t), config_note(centres))]
     NotPositiveDefinite {
+        /// Time (scaled), when during a run.
         t: Option<f64>,
+        /// Which matrix.
         which: &'static str,
+        /// The added-mass model.
         model: String,
+        /// Its smallest eigenvalue.
         min_eigenvalue: f64,
+        /// The configuration (centres).
         centres: Vec<[f64; 2]>,
     },
     /// An added-mass model cannot evaluate this configuration (e.g. a series would need more
     /// terms than its cap because two cylinders nearly touch).
     #[error("{}{model} added mass: {reason}", when(*t))]
     Model {
+        /// Time (scaled), when during a run.
         t: Option<f64>,
+        /// The added-mass model.
         model: String,
+        /// What is wrong.
         reason: String,
     },
     /// A state or derivative became NaN or infinite.
     #[error("{}non-finite value in {what}", when(Some(*t)))]
-    NonFinite { t: f64, what: String },
+    NonFinite {
+        /// Time of the failure.
+        t: f64,
+        /// What became non-finite.
+        what: String,
+    },
     /// The time integrator gave up.
     #[error("{}integrator {method} failed: {reason}", when(Some(*t)))]
     Integrator {
+        /// Time (scaled).
         t: f64,
+        /// The method.
         method: String,
+        /// What is wrong.
         reason: String,
     },
     /// A Newton (or fixed-point) solve inside an implicit step did not converge.
     #[error("{}nonlinear solve of {method} did not converge after {iterations} iterations (residual {residual:.3e}, tolerance {tolerance:.3e})", when(Some(*t)))]
     Newton {
+        /// Time (scaled).
         t: f64,
+        /// The method.
         method: String,
+        /// Iterations done.
         iterations: usize,
+        /// Final residual (max norm).
         residual: f64,
+        /// The tolerance.
         tolerance: f64,
     },
     /// Reading or writing a file failed.
     #[error("{path}: {reason}")]
-    Io { path: String, reason: String },
+    Io {
+        /// The path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
 }
 
 fn when(t: Option<f64>) -> String {
@@ -151,4 +186,5 @@ impl Error {
     }
 }
 
+/// Result with the crate's error.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

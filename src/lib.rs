@@ -1,11 +1,15 @@
 //! hydroring: verification harness for Tiron, Kanso & Newton (J. Fluid Mech. 2011),
-//! "Hydrodynamically coupled oscillators". Conventions: `MODEL.md` (scaled variables, mass
-//! matrix, invariants); file formats and CLI: `INTERFACE.md`.
+//! "Hydrodynamically coupled oscillators". Conventions: `docs/model.md` (scaled variables, mass
+//! matrix, invariants); file formats and CLI: `docs/interface.md`.
 //!
 //! - [`model`]: the ring, its mass matrix, Hamiltonian right-hand side and invariants;
 //! - [`added_mass`]: added-mass models behind the [`added_mass::AddedMass`] trait;
 //! - [`integrators`]: time integrators behind [`integrators::Integrator`], one shared driver loop;
-//! - [`harness`]: scenario and method files, runs, output.
+//! - [`harness`]: scenario and method files, runs, claims, plots, the report and the gate.
+//!
+//! `examples/custom_ring.rs` builds a ring in Rust and integrates it with an observer.
+
+#![warn(missing_docs)]
 
 pub mod added_mass;
 pub mod error;

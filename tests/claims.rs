@@ -222,3 +222,25 @@ fn flags_the_method_does_not_read_are_usage_errors() {
         assert!(err.contains("does not apply"), "{args:?}: {err}");
     }
 }
+
+/// Every measure and every panel of the registries is documented in `docs/interface.md`.
+#[test]
+fn every_measure_is_documented() {
+    let doc = std::fs::read_to_string(root().join("docs/interface.md")).unwrap();
+    for m in hydroring::harness::claims::measures::Measure::all() {
+        assert!(
+            doc.contains(&format!("| `{}` |", m.name())),
+            "docs/interface.md lacks measure {}",
+            m.name()
+        );
+    }
+    for m in Model::ALL {
+        assert!(doc.contains(m.name()), "docs/interface.md lacks model {m}");
+    }
+    for k in Kind::ALL {
+        assert!(
+            doc.contains(k.name()),
+            "docs/interface.md lacks integrator {k}"
+        );
+    }
+}

@@ -318,7 +318,7 @@ fn added_mass_calculator_one_and_two_cylinders() {
     assert_eq!(m[0][0].as_f64(), Some(4.0));
     assert_eq!(m[1][1].as_f64(), Some(4.0));
     assert_eq!(m[0][1].as_f64(), Some(0.0));
-    // Two equal cylinders at d/a = 2.1 along x: MODEL.md's table, m11 = 1.2245831726,
+    // Two equal cylinders at d/a = 2.1 along x: docs/model.md's table, m11 = 1.2245831726,
     // m12 (xx) = −0.5587113437, and +0.5587113437 across the line of centres.
     let (code, err, v) = added_mass_json("cylinders = [{x = 0, y = 0}, {x = \"2.1\", y = 0}]", &[]);
     assert_eq!(code, 0, "{err}");

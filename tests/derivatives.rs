@@ -145,7 +145,7 @@ fn lagrangian_force_matches_finite_differences_of_l() {
 
 #[test]
 fn fixed_ring_mass_matrix_matches_paper_formula() {
-    // MODEL.md §3: on the ring the fixed-ring mass matrix is 2a_i² on the diagonal and
+    // docs/model.md §3: on the ring the fixed-ring mass matrix is 2a_i² on the diagonal and
     // −ε² a_i² a_j² / (1 − cos(φ_i − φ_j)) off it.
     let mut r = rng(3);
     for n in 2..=6 {

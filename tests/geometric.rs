@@ -296,7 +296,7 @@ fn one_step_maps_are_symplectic() {
 }
 
 /// The decoupled fixed ring of fig. 2 (n = 3, k = 1, M = 2I) is linear: with the normal modes of
-/// MODEL.md §6 (`Γ1 = ΣΘ/√3`, `Γ2 = (2Θ1 − Θ2 − Θ3)/√6`, `Γ3 = (Θ2 − Θ3)/√2`) and
+/// docs/model.md §6 (`Γ1 = ΣΘ/√3`, `Γ2 = (2Θ1 − Θ2 − Θ3)/√6`, `Γ3 = (Θ2 − Θ3)/√2`) and
 /// `ω_i² = λ_i = k(1 − cos(2π(i−1)/n))`, `Γ_i = Γ_i(0) cos ω_i t + Γ̇_i(0)/ω_i sin ω_i t`.
 /// Each method maps a harmonic oscillator to a rotation by `θ(hω)` per step, so its error has a
 /// known leading form (`δω = θ/h − ω`):

@@ -1,9 +1,9 @@
-//! The multipole added-mass model (`src/added_mass/multipole.rs`, MODEL.md §3) against
+//! The multipole added-mass model (`src/added_mass/multipole.rs`, docs/model.md §3) against
 //! independent expectations: the isolated cylinder, the closed-form two-cylinder series and the
-//! MODEL.md table, the far-field asymptotics (fitted exponents), a much higher truncation order,
+//! docs/model.md table, the far-field asymptotics (fitted exponents), a much higher truncation order,
 //! symmetry / positive definiteness / invariance identities, central finite differences, the
 //! far-field positive-definiteness threshold on rings (`docs/added_mass.md`), and whole runs of
-//! figs. 5 and 7 with the multipole model (conservation, MODEL.md §5).
+//! figs. 5 and 7 with the multipole model (conservation, docs/model.md §5).
 //!
 //! Run `cargo test --release --test multipole -- --nocapture` to see the measured numbers.
 
@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 // Helpers (independent of the code under test)
 // ---------------------------------------------------------------------------------------------
 
-/// Closed-form two-cylinder added mass (MODEL.md §3, "Exact values for two cylinders"): the
+/// Closed-form two-cylinder added mass (docs/model.md §3, "Exact values for two cylinders"): the
 /// bipolar-coordinate image series, summed until the terms are below 1e-18 of the sum.
 fn exact_two(a1: f64, a2: f64, d: f64, beta: f64) -> DMatrix<f64> {
     let c2 = (d * d - (a1 + a2).powi(2)) * (d * d - (a1 - a2).powi(2)) / (4.0 * d * d);
@@ -224,7 +224,7 @@ fn two_cylinders_match_closed_form_series() {
 
 #[test]
 fn two_cylinder_table_values_of_model_md() {
-    // MODEL.md §3 table: d/a, m11, m12 (along the line of centres), far field −2(a/d)².
+    // docs/model.md §3 table: d/a, m11, m12 (along the line of centres), far field −2(a/d)².
     let table = [
         (2.1, 1.2245831726, -0.5587113437),
         (2.5, 1.0772584876, -0.3388886767),
@@ -515,7 +515,7 @@ fn symmetric_positive_definite_and_anisotropic() {
                 let m = matrix(&Multipole::new(order), &c, &a);
                 let asym = (&m - m.transpose()).amax() / m.amax();
                 worst_asym = worst_asym.max(asym);
-                // The truncated matrix is symmetric at every N (MODEL.md §3).
+                // The truncated matrix is symmetric at every N (docs/model.md §3).
                 assert!(
                     asym < 1e-13,
                     "n = {n}, gap {gap}, {order:?}: asymmetry {asym:e}"
@@ -766,7 +766,7 @@ fn far_field_loses_positive_definiteness_before_touching() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Whole runs (MODEL.md §5 invariants) with the multipole model
+// Whole runs (docs/model.md §5 invariants) with the multipole model
 // ---------------------------------------------------------------------------------------------
 
 fn figure(name: &str) -> hydroring::harness::Scenario {

@@ -6,7 +6,7 @@ mod common;
 use common::{assert_mass_spd_along, figure, rk45, run};
 use hydroring::model::{LockedMomentum, Variant};
 
-/// Decoupled fixed ring, equal radii (MODEL.md §6): M = 2I, Γ̈_i + λ_i Γ_i = 0.
+/// Decoupled fixed ring, equal radii (docs/model.md §6): M = 2I, Γ̈_i + λ_i Γ_i = 0.
 #[test]
 fn decoupled_fixed_ring_matches_closed_form_normal_modes() {
     let dir = tempdir();
@@ -86,7 +86,7 @@ fn coupled_free_ring_conserves_invariants_at_tight_tolerance() {
     }
 }
 
-/// MODEL.md §5 convention check: fig. 11's initial data give total momentum near zero.
+/// docs/model.md §5 convention check: fig. 11's initial data give total momentum near zero.
 #[test]
 fn fig11_total_linear_momentum_is_near_zero() {
     let sc = figure("fig11");
@@ -96,7 +96,7 @@ fn fig11_total_linear_momentum_is_near_zero() {
     let d = sys.dof();
     let o = sys.observe(&y[..d], &y[d..]).unwrap();
     let p = o.total.px.unwrap().hypot(o.total.py.unwrap());
-    // Fluid part = total − bodies; the fluid's impulse balances the bodies' (MODEL.md §5).
+    // Fluid part = total − bodies; the fluid's impulse balances the bodies' (docs/model.md §5).
     let f = o.fluid();
     assert!((f.px.unwrap() + o.body.px.unwrap() - o.total.px.unwrap()).abs() < 1e-15);
     assert!(f.energy > 0.0, "fluid kinetic energy {}", f.energy);
@@ -226,7 +226,7 @@ fn far_field_lambda_min(n: usize, eps: f64) -> f64 {
 }
 
 /// The far-field matrix losing positive definiteness stops a run with an error that says when
-/// and where (MODEL.md §3), both at t = 0 and during a run.
+/// and where (docs/model.md §3), both at t = 0 and during a run.
 #[test]
 fn far_field_loss_of_positive_definiteness_is_reported() {
     let n = 8;

@@ -1,5 +1,5 @@
 //! Decoupled added mass: self blocks `a_i² I₂` only (the ε → 0 limit of the coupling,
-//! MODEL.md §3 "Added mass, decoupled"). Independent of the positions.
+//! docs/model.md §3 "Added mass, decoupled"). Independent of the positions.
 
 use super::{fill_self_blocks, zeroed, AddedMass};
 use crate::error::Result;

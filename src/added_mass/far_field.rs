@@ -1,4 +1,4 @@
-//! Far-field pairwise added mass, the paper's eqs. (4.1)–(4.3) (MODEL.md §3):
+//! Far-field pairwise added mass, the paper's eqs. (4.1)–(4.3) (docs/model.md §3):
 //!
 //! `(M_add)_ii = a_i² I₂`, and for `i ≠ j`, `d = r_j − r_i`,
 //! `(M_add)_ij = −(2 a_i² a_j² / |d|²) [[c, s], [s, −c]]`, `c = (dx² − dy²)/|d|²`, `s = 2 dx dy/|d|²`.

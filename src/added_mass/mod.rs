@@ -1,5 +1,5 @@
 //! Added-mass models: the Cartesian `2n × 2n` matrix `M_add(X)` of n circular cylinders in an
-//! ideal fluid (units ρπa², MODEL.md §3) and its exact derivatives with respect to the centre
+//! ideal fluid (units ρπa², docs/model.md §3) and its exact derivatives with respect to the centre
 //! coordinates `X = (x_1, y_1, …, x_n, y_n)`.
 //!
 //! Models work for arbitrary non-overlapping centres, not only rings. The registry

@@ -1,4 +1,4 @@
-//! Exact added mass of n circular cylinders by the multipole series (MODEL.md §3, "Added mass,
+//! Exact added mass of n circular cylinders by the multipole series (docs/model.md §3, "Added mass,
 //! exact: multipole series"), truncated at `N` modes per cylinder, with the exact derivatives of
 //! the **truncated** matrix with respect to every centre coordinate. Units ρπa² (radii in units
 //! of the reference radius). Formulas and the auto-order rule: `docs/added_mass.md`.
@@ -66,7 +66,7 @@ pub const AUTO_TOLERANCE: f64 = 1e-12;
 /// automatic order that would exceed [`MAX_ORDER`] (cylinders nearly touching), gives
 /// [`Error::Input`] with key `order`.
 ///
-/// Reference: MODEL.md §3; `docs/added_mass.md`.
+/// Reference: docs/model.md §3; `docs/added_mass.md`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Multipole {
     /// Truncation order; default [`Order::Auto`] (error below [`AUTO_TOLERANCE`]).
@@ -98,7 +98,7 @@ impl Multipole {
 /// `a2` at centre distance `d > a1 + a2`: `q = e^(−2 ξ_min)`, `ξ_min = asinh(c / max(a1, a2))`,
 /// `c² = [d² − (a1+a2)²][d² − (a1−a2)²]/(4d²)` (bipolar coordinates of the pair: the circles are
 /// `ξ = ξ_1, −ξ_2` with foci at distance `a_i e^(−ξ_i)` from centre i). For equal radii
-/// `cosh ξ = d/(2a)` and this is MODEL.md's `e^(−2ξ)`. For unequal radii the larger circle
+/// `cosh ξ = d/(2a)` and this is docs/model.md's `e^(−2ξ)`. For unequal radii the larger circle
 /// (smaller `ξ`) sets the rate: its multipole coefficients decay like `e^(−ξ_i m)` and the
 /// re-expanded field on it like `e^(−ξ_i n)`; the measured rate matches this, not `e^(−ξ_1−ξ_2)`
 /// (see `docs/added_mass.md`).

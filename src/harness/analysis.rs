@@ -1,9 +1,9 @@
 //! Derived quantities of a run, shared by the claims ([`super::claims`]) and the plots
-//! ([`super::plots`]). Units are the scaled ones of MODEL.md §1 (lengths in `a`, time in `1/ω_n`).
+//! ([`super::plots`]). Units are the scaled ones of docs/model.md §1 (lengths in `a`, time in `1/ω_n`).
 //!
-//! - normal-mode projections `Γ = Vᵀ Θ`, `Γ̇ = Vᵀ Θ̇` (MODEL.md §6, the paper's eq. 6.1);
+//! - normal-mode projections `Γ = Vᵀ Θ`, `Γ̇ = Vᵀ Θ̇` (docs/model.md §6, the paper's eq. 6.1);
 //! - the fig. 3 split of the angular momentum `h_Γ = ∂L/∂Γ̇1 = (Vᵀ p_Θ)₁` into the rotational part
-//!   `h_rot = (VᵀMV)₁₁ Γ̇1` and the rest (paper eq. 6.3; note `h_Γ = ε h / √n` with MODEL.md's `h`);
+//!   `h_rot = (VᵀMV)₁₁ Γ̇1` and the rest (paper eq. 6.3; note `h_Γ = ε h / √n` with docs/model.md's `h`);
 //! - the forward running mean `h̄(t) = (1/T) ∫_t^{t+T} h(s) ds` of the paper's fig. 3;
 //! - window means, least-squares lines, and the path statistics the verdicts rest on: the net
 //!   displacement and the turning angle of a path smoothed over windows of a tenth of the run.

@@ -49,7 +49,9 @@ pub fn fingerprint(spec: &RunSpec) -> String {
 /// A run to execute, with the label the progress bar shows.
 #[derive(Debug, Clone)]
 pub struct Task {
+    /// Shown by the progress bar.
     pub label: String,
+    /// The run.
     pub spec: RunSpec,
 }
 

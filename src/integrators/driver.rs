@@ -151,7 +151,7 @@ impl Observer for DriftMonitor {
     }
 }
 
-/// Counters of one run (INTERFACE.md `stats`).
+/// Counters of one run (docs/interface.md `stats`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Stats {
     /// Accepted steps.
@@ -171,11 +171,15 @@ pub struct Stats {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Drift {
     #[serde(rename = "E")]
+    /// Energy `E`.
     pub energy: f64,
+    /// Angular momentum `h`.
     pub h: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Linear momentum `p_x` (free ring).
     pub px: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Linear momentum `p_y` (free ring).
     pub py: Option<f64>,
     /// `max |E − E0| / |E0|`.
     #[serde(skip)]
@@ -185,7 +189,9 @@ pub struct Drift {
 /// One output time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
+    /// Time (scaled).
     pub t: f64,
+    /// The observation.
     pub obs: Observation,
 }
 
@@ -196,10 +202,13 @@ pub struct RunOutput {
     pub samples: Vec<Sample>,
     /// State at t = 0 and at the end (`t_end`).
     pub initial: Observation,
+    /// State at the end (`t_end`).
     pub last: Observation,
     /// Final state `y = (q, p)` in the system's coordinates.
     pub final_state: Vec<f64>,
+    /// Largest deviations of the invariants.
     pub drift: Drift,
+    /// Work done.
     pub stats: Stats,
 }
 

@@ -1,5 +1,5 @@
 //! Two-stage Gauss–Legendre Runge–Kutta method (order 4) on the canonical state `y = (q, p)`
-//! (Hamilton's equations, MODEL.md §4). Butcher tableau (Butcher, "Implicit Runge–Kutta
+//! (Hamilton's equations, docs/model.md §4). Butcher tableau (Butcher, "Implicit Runge–Kutta
 //! processes", Math. Comp. 18, 1964; Hairer, Lubich & Wanner, *Geometric Numerical
 //! Integration*, 2nd ed. 2006, Table II.1.1):
 //!

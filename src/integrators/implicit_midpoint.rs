@@ -1,4 +1,4 @@
-//! Implicit midpoint rule on the canonical state `y = (q, p)` (Hamilton's equations, MODEL.md §4):
+//! Implicit midpoint rule on the canonical state `y = (q, p)` (Hamilton's equations, docs/model.md §4):
 //!
 //! ```text
 //! y1 = y0 + h f((y0 + y1)/2)
@@ -6,7 +6,7 @@
 //!
 //! Symplectic, symmetric, order 2; conserves every quadratic first integral exactly — here the
 //! linear momenta `p_x, p_y` and the angular momentum `h = ε⁻¹ Σ p_Θ + x0 p_y − y0 p_x`
-//! (MODEL.md §5); the energy error stays bounded, `O(h²)`, without drift (Hairer, Lubich &
+//! (docs/model.md §5); the energy error stays bounded, `O(h²)`, without drift (Hairer, Lubich &
 //! Wanner, *Geometric Numerical Integration*, 2nd ed. 2006, §VI.3 and §IV.2).
 //!
 //! ## Step equations

@@ -64,7 +64,7 @@ pub trait Integrator: Send + Sync {
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Kind {
-    /// Dormand–Prince 5(4), adaptive (`rtol`, `atol`).
+    /// Explicit Runge–Kutta 5(4) (Tsitouras, diffsol), adaptive (`rtol`, `atol`).
     Rk45,
     /// Implicit midpoint rule, fixed step (`dt`).
     ImplicitMidpoint,
@@ -135,7 +135,7 @@ impl std::fmt::Display for Kind {
     }
 }
 
-/// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
+/// A method file (`methods/*.toml`, docs/interface.md) after command-line overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodConfig {

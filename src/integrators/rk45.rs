@@ -1,6 +1,6 @@
 //! Adaptive explicit Runge–Kutta 5(4): diffsol's Tsit45 (Tsitouras, "Runge–Kutta pairs of order
 //! 5(4) satisfying only the first column simplifying assumption", Comput. Math. Appl. 62, 2011),
-//! on Hamilton's equations `y = (q, p)` (MODEL.md §4). Error control with `rtol`/`atol`; dense
+//! on Hamilton's equations `y = (q, p)` (docs/model.md §4). Error control with `rtol`/`atol`; dense
 //! output from diffsol's interpolant. Not structure preserving: energy and h drift in proportion
 //! to the tolerance.
 

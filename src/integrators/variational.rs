@@ -1,5 +1,5 @@
 //! Variational integrators (Marsden & West, "Discrete mechanics and variational integrators",
-//! Acta Numerica 10, 2001, §1.3, §2.1) for `L(q, q̇) = ½ q̇ᵀ M(q) q̇ − U(q)` (MODEL.md §4), in
+//! Acta Numerica 10, 2001, §1.3, §2.1) for `L(q, q̇) = ½ q̇ᵀ M(q) q̇ − U(q)` (docs/model.md §4), in
 //! position–momentum form on the state `(q, p)`:
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! The physical model (MODEL.md): ring kinematics and springs ([`ring`]), the mechanical system
+//! The physical model (docs/model.md): ring kinematics and springs ([`ring`]), the mechanical system
 //! with its mass matrix, Hamiltonian right-hand side and invariants ([`system`]), and the three
 //! variants the paper compares ([`variant`]).
 

@@ -1,4 +1,4 @@
-//! The ring of n cylinders: geometry, kinematics and springs (MODEL.md §1–3).
+//! The ring of n cylinders: geometry, kinematics and springs (docs/model.md §1–3).
 //!
 //! Scaled variables: lengths in units of the reference radius `a`, `ε = a/R` (ring radius `1/ε`),
 //! `Θ_i` the arc displacement of cylinder i (physical angle `εΘ_i`).
@@ -200,7 +200,7 @@ impl Ring {
     }
 
     /// Orthonormal normal-mode basis `V` (n × n, column j = mode j+1) of the uniform-spring ring,
-    /// `Θ = V Γ` (MODEL.md §6): column 1 is `(1,…,1)/√n`, then the real Fourier pairs
+    /// `Θ = V Γ` (docs/model.md §6): column 1 is `(1,…,1)/√n`, then the real Fourier pairs
     /// `√(2/n) cos(2πjm/n)`, `√(2/n) sin(2πjm/n)`, and for even n the alternating mode. For n = 3
     /// this is `Γ1 = ΣΘ/√3`, `Γ2 = (2Θ1 − Θ2 − Θ3)/√6`, `Γ3 = (Θ2 − Θ3)/√2`.
     pub fn modes(&self) -> nalgebra::DMatrix<f64> {

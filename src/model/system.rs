@@ -1,10 +1,10 @@
 //! The mechanical system: a [`Ring`], an added-mass model and an optional rigid lock
-//! (MODEL.md §3–6). Everything an integrator needs goes through here:
+//! (docs/model.md §3–6). Everything an integrator needs goes through here:
 //!
 //! ```text
 //! M(q) = Jᵀ (M_cyl + M_add(X)) J                  mass matrix (units ρπa²)
 //! L(q, q̇) = ½ q̇ᵀ M(q) q̇ − U(q)                     Lagrangian
-//! q̇ = M(q)⁻¹ p,   ṗ = ∂L/∂q (q, q̇)                 Hamilton's equations (MODEL.md §4)
+//! q̇ = M(q)⁻¹ p,   ṗ = ∂L/∂q (q, q̇)                 Hamilton's equations (docs/model.md §4)
 //! ∂L/∂Θ_m = (GẊ)_m·(−ε n_m Θ̇_m) + ½ Ẋᵀ (∂M_add/∂r_m · t_m) Ẋ − ∂U/∂Θ_m,   ∂L/∂x0 = ∂L/∂y0 = 0
 //! ```
 //!
@@ -63,15 +63,19 @@ impl Clone for System {
     }
 }
 
-/// Total, body-only parts of the invariants (MODEL.md §5). `px`, `py` are `None` for a fixed ring.
+/// Total, body-only parts of the invariants (docs/model.md §5). `px`, `py` are `None` for a fixed ring.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Invariants {
     #[serde(rename = "E")]
+    /// Energy `E`.
     pub energy: f64,
+    /// Angular momentum `h`.
     pub h: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Linear momentum `p_x` (free ring).
     pub px: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Linear momentum `p_y` (free ring).
     pub py: Option<f64>,
 }
 
@@ -95,7 +99,7 @@ pub struct Observation {
 }
 
 impl Observation {
-    /// Fluid parts of the invariants: total minus bodies (MODEL.md §5).
+    /// Fluid parts of the invariants: total minus bodies (docs/model.md §5).
     pub fn fluid(&self) -> Invariants {
         let d = |a: Option<f64>, b: Option<f64>| Some(a? - b?);
         Invariants {
@@ -137,7 +141,7 @@ impl System {
         }
     }
 
-    /// The locked ring (all `Θ_i` equal, MODEL.md §6): coordinates `(x0, y0, Θ)` or `(Θ)`.
+    /// The locked ring (all `Θ_i` equal, docs/model.md §6): coordinates `(x0, y0, Θ)` or `(Θ)`.
     pub fn locked(ring: Ring, added_mass: Arc<dyn AddedMass>) -> System {
         let o = ring.offset();
         let mut b = DMatrix::zeros(ring.dof(), o + 1);
@@ -154,10 +158,12 @@ impl System {
         s
     }
 
+    /// The ring.
     pub fn ring(&self) -> &Ring {
         &self.ring
     }
 
+    /// The added-mass model.
     pub fn added_mass(&self) -> &Arc<dyn AddedMass> {
         &self.added_mass
     }
@@ -240,7 +246,7 @@ impl System {
     }
 
     /// `M_full = Jᵀ G J` with `G = M_cyl + madd` (pass `madd = None` for `M_cyl` alone), using
-    /// the block structure of `J` (MODEL.md §2).
+    /// the block structure of `J` (docs/model.md §2).
     fn assemble(
         ring: &Ring,
         tangents: &[[f64; 2]],
@@ -330,7 +336,7 @@ impl System {
         self.reduce_matrix(&m)
     }
 
-    /// Exact `∂M/∂q_k` for every system coordinate k (MODEL.md §4):
+    /// Exact `∂M/∂q_k` for every system coordinate k (docs/model.md §4):
     /// `∂M/∂Θ_m = ∂Jᵀ G J + Jᵀ G ∂J + Jᵀ (∂G/∂Θ_m) J`, `∂J/∂Θ_m` = `−ε n_m` in block row m,
     /// `∂G/∂Θ_m = t_m · ∂M_add/∂r_m`; `∂M/∂x0 = ∂M/∂y0 = 0`. Locked: `Σ_l B_lk Bᵀ ∂M/∂Q_l B`.
     pub fn mass_matrix_derivatives(&self, q: &[f64]) -> Result<Vec<DMatrix<f64>>> {
@@ -471,7 +477,7 @@ impl System {
         Ok((m * DVector::from_column_slice(qdot)).as_slice().to_vec())
     }
 
-    /// `∂L/∂q (q, q̇)` in the system's coordinates (the generalised force, MODEL.md §4). Counts
+    /// `∂L/∂q (q, q̇)` in the system's coordinates (the generalised force, docs/model.md §4). Counts
     /// one evaluation (see [`System::rhs_evals`]).
     pub fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Result<()> {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
@@ -536,7 +542,7 @@ impl System {
         }
     }
 
-    /// Invariants and diagnostics of the state `(q, p)` (system coordinates), MODEL.md §5.
+    /// Invariants and diagnostics of the state `(q, p)` (system coordinates), docs/model.md §5.
     pub fn observe(&self, q: &[f64], p: &[f64]) -> Result<Observation> {
         let ws = &mut *self.ws.borrow_mut();
         self.prepare(ws, q)?;

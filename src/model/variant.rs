@@ -1,4 +1,4 @@
-//! The variants compared in the paper (MODEL.md §6) and their initial states.
+//! The variants compared in the paper (docs/model.md §6) and their initial states.
 //!
 //! - `coupled`: the ring with the chosen added-mass model;
 //! - `decoupled`: self blocks only;
@@ -87,7 +87,9 @@ impl LockedMomentum {
 /// Initial configuration and velocity in the full coordinates of the deformable ring.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InitialCondition {
+    /// Full generalised coordinates.
     pub q: Vec<f64>,
+    /// Their rates.
     pub qdot: Vec<f64>,
 }
 

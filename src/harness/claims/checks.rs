@@ -32,10 +32,13 @@ use serde::Deserialize;
 /// Which number: a measure with its parameters, of one variant of one scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Selector {
+    /// The measure.
     pub measure: Measure,
+    /// The run it reads.
     pub variant: Variant,
     /// Another scenario (by name); `None` for the scenario being judged.
     pub scenario: Option<String>,
+    /// Its parameters.
     pub args: MeasureArgs,
 }
 
@@ -89,7 +92,9 @@ pub enum Bound {
 /// One comparison.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Condition {
+    /// The number compared.
     pub selector: Selector,
+    /// What it is compared with.
     pub bound: Bound,
 }
 
@@ -131,6 +136,7 @@ struct RawSelector {
 
 /// Where a check is read from, for error messages.
 pub struct Place<'a> {
+    /// The file (or `command line`).
     pub file: &'a str,
     /// Variants the scenario runs.
     pub variants: &'a [Variant],

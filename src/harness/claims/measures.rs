@@ -51,6 +51,8 @@ pub enum Measure {
     HRotMeanAbs,
     /// Fraction of the time the running mean of `h_rot` over `window` has the sign of its average.
     HRotSignFraction,
+    /// The average of the running mean of `h_rot` over `window` (signed).
+    HRotRunningMean,
     /// Largest deviation of the total `quantity` over every step (relative to `|E(0)|` for `E`).
     TotalDeviation,
     /// `max(1, |total quantity(0)|)` (1 for `E`): the scale of its conservation bound.
@@ -162,7 +164,7 @@ impl Measure {
             Displacement | Turning | PathLength | XDrift | XFitR2 => &[Param::Point],
             PathDifference => &[Param::Point, Param::Against],
             GammaLast | GammaGrowth | GammaDrift | GammaRange | GammaMaxAbs => &[Param::Mode],
-            HRotSignFraction => &[Param::Window],
+            HRotSignFraction | HRotRunningMean => &[Param::Window],
             TotalDeviation | TotalScale | BodyExchange | InitialValue => &[Param::Quantity],
             BodyDifference => &[Param::Quantity, Param::Against],
             _ => &[],
@@ -190,6 +192,7 @@ impl Measure {
             HRotHalfRange => "half of max h_rot − min h_rot",
             HRotMeanAbs => "|mean of h_rot over the samples|",
             HRotSignFraction => "fraction of the time the forward running mean h̄_rot(t) = (1/T)∫_t^{t+T} h_rot over T = `window` has the sign of its average (0 when the average is 0)",
+            HRotRunningMean => "average over t of the forward running mean h̄_rot(t) over T = `window` (signed; units ρπa³ω_n)",
             TotalDeviation => "largest deviation of the total (fluid + bodies) `quantity` from its initial value over every accepted step (divided by |E(0)| for E)",
             TotalScale => "max(1, |total `quantity` at t = 0|), and 1 for E: the scale of a conservation bound",
             BodyExchange => "range of the body-only part of `quantity` over the samples divided by its scale max(|total(0)|, max |body part|, 1e-12)",
@@ -221,6 +224,7 @@ impl Measure {
             HRotHalfRange => "half range of h_rot".into(),
             HRotMeanAbs => "|⟨h_rot⟩|".into(),
             HRotSignFraction => "fraction of t with sign h̄_rot = sign ⟨h̄_rot⟩".into(),
+            HRotRunningMean => "⟨h̄_rot⟩".into(),
             TotalDeviation if quantity == Some(Quantity::Energy) => "max |ΔE|/E₀".into(),
             TotalDeviation => format!("max |Δ{q}|"),
             TotalScale => format!("scale of {q}"),
@@ -291,9 +295,8 @@ pub fn evaluate(
             let (last, first) = (window(r, &th, 0.9, 1.0), window(r, &th, 0.0, 0.1));
             (r.spec.scenario.ring.epsilon * (last - first)).abs()
         }
-        HGammaMaxAbs | HRotMaxAbs | HRotHalfRange | HRotMeanAbs | HRotSignFraction => {
-            h_split(m, a, r, &*split(r)?)
-        }
+        HGammaMaxAbs | HRotMaxAbs | HRotHalfRange | HRotMeanAbs | HRotSignFraction
+        | HRotRunningMean => h_split(m, a, r, &*split(r)?),
         TotalDeviation | TotalScale | BodyExchange | BodyDifference | InitialValue => {
             invariant(m, a, r, other)?
         }
@@ -339,6 +342,9 @@ fn h_split(m: Measure, a: &MeasureArgs, r: &RunResult, split: &(Vec<f64>, Vec<f6
         _ => {
             let rm = analysis::running_mean(&analysis::times(r), hr, a.window.unwrap_or(1.0));
             let avg = rm.iter().map(|p| p.1).sum::<f64>() / rm.len().max(1) as f64;
+            if m == Measure::HRotRunningMean {
+                return avg;
+            }
             rm.iter().filter(|p| p.1 * avg > 0.0).count() as f64 / rm.len().max(1) as f64
         }
     }

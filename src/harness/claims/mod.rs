@@ -135,10 +135,15 @@ use measures::Split;
 
 /// The runs a claim reads: one scenario under one method, coupled model and locked mapping.
 pub struct ClaimRuns<'a> {
+    /// The outcomes of the matrix.
     pub results: &'a Results<'a>,
+    /// The scenario judged.
     pub scenario: &'a Scenario,
+    /// The method.
     pub method: &'a str,
+    /// The added-mass model.
     pub added_mass: Model,
+    /// Locked mapping of the locked runs.
     pub mapping: LockedMomentum,
     /// Angular-momentum splits already computed, by run.
     splits: RefCell<HashMap<*const RunResult, Split>>,

@@ -20,15 +20,20 @@ pub const MAX_POINTS: usize = 1600;
 /// One line of a chart.
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// Legend label (empty: no legend entry).
     pub label: String,
+    /// `(x, y)` points.
     pub points: Vec<(f64, f64)>,
+    /// Line colour.
     pub color: RGBColor,
+    /// Line width (pixels).
     pub width: u32,
     /// Draw a marker at every point (work–precision curves).
     pub markers: bool,
 }
 
 impl Series {
+    /// A line series.
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Series {
         Series {
             label: label.into(),
@@ -43,20 +48,28 @@ impl Series {
 /// A chart to draw.
 #[derive(Debug, Clone)]
 pub struct Chart {
+    /// Title.
     pub title: String,
+    /// x-axis label.
     pub x_label: String,
+    /// y-axis label.
     pub y_label: String,
+    /// Lines with legend entries.
     pub series: Vec<Series>,
     /// Closed outlines drawn without legend entries (cylinders, the ring), in data coordinates.
     pub shapes: Vec<Series>,
+    /// Logarithmic x axis.
     pub x_log: bool,
+    /// Logarithmic y axis.
     pub y_log: bool,
     /// Same scale on both axes (paths in the plane).
     pub equal_aspect: bool,
+    /// Width and height (pixels).
     pub size: (u32, u32),
 }
 
 impl Chart {
+    /// Charts written under `root`.
     pub fn new(
         title: impl Into<String>,
         x_label: impl Into<String>,
@@ -371,6 +384,7 @@ pub fn render(chart: &Chart) -> Result<String> {
 pub struct Written {
     /// Path relative to the report directory.
     pub file: String,
+    /// Title.
     pub title: String,
     /// `(label, number of points)` of every series and shape, in drawing order.
     pub series: Vec<(String, usize)>,
@@ -380,10 +394,12 @@ pub struct Written {
 #[derive(Debug)]
 pub struct PlotSink {
     root: PathBuf,
+    /// What was written, in order.
     pub written: Vec<Written>,
 }
 
 impl PlotSink {
+    /// Charts written under `root`.
     pub fn new(root: &Path) -> PlotSink {
         PlotSink {
             root: root.to_path_buf(),

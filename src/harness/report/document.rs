@@ -13,6 +13,7 @@ pub const WALL_TEXT: &str = "wall time";
 /// A table cell.
 #[derive(Debug, Clone)]
 pub struct Cell {
+    /// The text.
     pub text: String,
     /// The cell holds a wall-clock time.
     pub wall: bool,
@@ -38,12 +39,17 @@ impl From<&str> for Cell {
 pub enum Block {
     /// Heading of level 1–4 with an anchor id.
     Heading(u8, String, String),
+    /// A paragraph.
     Para(String),
     /// A paragraph with a leading bold label.
     Labelled(String, String),
+    /// A bulleted list.
     List(Vec<String>),
+    /// A table.
     Table {
+        /// Column headers.
         header: Vec<String>,
+        /// Rows of cells.
         rows: Vec<Vec<Cell>>,
     },
     /// Images (relative paths) shown side by side when they fit.
@@ -55,6 +61,7 @@ pub enum Block {
 /// A document.
 #[derive(Debug, Clone, Default)]
 pub struct Doc {
+    /// The blocks, in order.
     pub blocks: Vec<Block>,
 }
 
@@ -70,22 +77,27 @@ fn html(s: &str) -> String {
 }
 
 impl Doc {
+    /// Append a block.
     pub fn push(&mut self, b: Block) {
         self.blocks.push(b);
     }
 
+    /// Append a heading of `level` with anchor `id`.
     pub fn heading(&mut self, level: u8, id: &str, text: impl Into<String>) {
         self.push(Block::Heading(level, id.into(), text.into()));
     }
 
+    /// Append a paragraph.
     pub fn para(&mut self, text: impl Into<String>) {
         self.push(Block::Para(text.into()));
     }
 
+    /// Append a paragraph that starts with a bold label.
     pub fn labelled(&mut self, label: impl Into<String>, text: impl Into<String>) {
         self.push(Block::Labelled(label.into(), text.into()));
     }
 
+    /// Append a table.
     pub fn table(&mut self, header: &[&str], rows: Vec<Vec<Cell>>) {
         self.push(Block::Table {
             header: header.iter().map(|s| s.to_string()).collect(),

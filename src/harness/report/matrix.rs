@@ -215,7 +215,9 @@ pub fn variant_label(v: Variant, locked: Option<LockedMomentum>) -> String {
 /// One run of the matrix, with any budget note (quick mode, cap).
 #[derive(Debug, Clone)]
 pub struct Job {
+    /// What identifies the run.
     pub key: RunKey,
+    /// The run as executed (after budget and quick mode).
     pub spec: RunSpec,
     /// Set when the run was shortened or coarsened.
     pub note: Option<String>,
@@ -226,11 +228,15 @@ pub struct Job {
 /// A finished run of the matrix: the result or the error message.
 #[derive(Debug, Clone)]
 pub struct Outcome {
+    /// What identifies the run.
     pub key: RunKey,
+    /// The run as executed (after budget and quick mode).
     pub spec: RunSpec,
+    /// Set when the run was shortened or coarsened.
     pub note: Option<String>,
     /// The budget cap's `t_end`, when a cap shortened the run.
     pub capped: Option<f64>,
+    /// The shared result or the error message.
     pub result: std::result::Result<Arc<RunResult>, String>,
     /// The first run of the batch with the same fingerprint, when this one reused it.
     pub reused_from: Option<RunKey>,
@@ -371,6 +377,7 @@ pub struct Results<'a> {
 }
 
 impl<'a> Results<'a> {
+    /// Look-up over `outcomes`.
     pub fn new(outcomes: &'a [Outcome]) -> Results<'a> {
         Results {
             map: outcomes.iter().map(|o| (&o.key, o)).collect(),

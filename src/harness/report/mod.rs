@@ -80,22 +80,35 @@ pub fn load_methods(dir: &Path) -> Result<Vec<MethodConfig>> {
 
 /// Everything the document and the JSON are written from.
 pub struct ReportData<'a> {
+    /// What was asked.
     pub opts: &'a ReportOptions,
+    /// The settings.
     pub settings: ReportSettings,
+    /// Where the settings came from.
     pub settings_source: String,
+    /// Scenario files.
     pub scenarios: Vec<Scenario>,
+    /// Method files.
     pub methods: Vec<MethodConfig>,
+    /// Coupled added-mass models swept.
     pub models: Vec<Model>,
+    /// The reference method.
     pub reference: String,
+    /// Every run of the matrix.
     pub outcomes: Vec<Outcome>,
+    /// Every verdict (every method).
     pub assessments: Vec<Assessment>,
     /// `(scenario, model, files)` of the figure panels.
     pub panels: Vec<(String, Model, Vec<String>)>,
+    /// The conservation plots.
     pub conservation_files: Vec<String>,
+    /// The work–precision points.
     pub wp: Vec<PointResult>,
     /// `(scenario, model, files)` of the work–precision charts.
     pub wp_files: Vec<(String, Model, Vec<String>)>,
+    /// Notes shown in the setup list.
     pub notes: Vec<String>,
+    /// Distinct computations.
     pub distinct: usize,
 }
 

@@ -56,8 +56,10 @@ pub struct WorkPrecisionSettings {
 #[serde(deny_unknown_fields)]
 pub struct QuickWorkPrecision {
     #[serde(default = "QuickWorkPrecision::default_rtol")]
+    /// Tolerances of the adaptive sweep.
     pub rtol: Vec<f64>,
     #[serde(default = "QuickWorkPrecision::default_dt_factors")]
+    /// Multipliers of each fixed-step method's `dt`.
     pub dt_factors: Vec<f64>,
 }
 

@@ -1,4 +1,4 @@
-//! Arithmetic expressions in scenario files (INTERFACE.md): numbers, `pi`, `+ - * / ^`,
+//! Arithmetic expressions in scenario files (docs/interface.md): numbers, `pi`, `+ - * / ^`,
 //! parentheses and the functions `sin cos tan sec csc cot asin acos atan sqrt exp ln abs`.
 //! `^` binds tighter than unary minus and is right-associative (`-2^2 = -4`, `2^3^2 = 512`).
 
