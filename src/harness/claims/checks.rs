@@ -159,19 +159,8 @@ fn deserialize<T: serde::de::DeserializeOwned>(
         .map_err(|e| place.err(key, e.to_string().trim_end().to_string()))
 }
 
-fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selector> {
-    let raw: RawSelector = deserialize(place, key, t)?;
-    let measure = Measure::parse(&raw.measure).ok_or_else(|| {
-        let known: Vec<String> = Measure::all().iter().map(|m| m.name()).collect();
-        place.err(
-            &format!("{key}.measure"),
-            format!(
-                "unknown measure {:?} (known: {})",
-                raw.measure,
-                known.join(", ")
-            ),
-        )
-    })?;
+/// A parameter the measure does not read, or a required one missing, is an error.
+fn check_params(place: &Place, key: &str, measure: Measure, raw: &RawSelector) -> Result<()> {
     let given = [
         (Param::Point, raw.point.is_some()),
         (Param::Mode, raw.mode.is_some()),
@@ -195,6 +184,23 @@ fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selec
             ));
         }
     }
+    Ok(())
+}
+
+fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selector> {
+    let raw: RawSelector = deserialize(place, key, t)?;
+    let measure = Measure::parse(&raw.measure).ok_or_else(|| {
+        let known: Vec<String> = Measure::all().iter().map(|m| m.name()).collect();
+        place.err(
+            &format!("{key}.measure"),
+            format!(
+                "unknown measure {:?} (known: {})",
+                raw.measure,
+                known.join(", ")
+            ),
+        )
+    })?;
+    check_params(place, key, measure, &raw)?;
     let mode = raw.mode.unwrap_or(1);
     if mode < 1 || mode > place.n {
         return Err(place.err(

@@ -216,25 +216,7 @@ impl Doc {
                     }
                     s.push_str("</ul>\n");
                 }
-                Block::Table { header, rows } => {
-                    s.push_str("<table>\n<tr>");
-                    for h in header {
-                        s.push_str(&format!("<th>{}</th>", html(h)));
-                    }
-                    s.push_str("</tr>\n");
-                    for r in rows {
-                        s.push_str("<tr>");
-                        for c in r {
-                            if c.wall {
-                                s.push_str(&format!("<td class=\"wall\">{}</td>", html(&c.text)));
-                            } else {
-                                s.push_str(&format!("<td>{}</td>", html(&c.text)));
-                            }
-                        }
-                        s.push_str("</tr>\n");
-                    }
-                    s.push_str("</table>\n");
-                }
+                Block::Table { header, rows } => html_table(&mut s, header, rows),
                 Block::Images(srcs) => {
                     s.push_str("<div class=\"imgs\">\n");
                     for src in srcs {
@@ -254,4 +236,25 @@ impl Doc {
         s.push_str("</body>\n</html>\n");
         s
     }
+}
+
+/// An HTML table; wall-clock cells carry `class="wall"`.
+fn html_table(s: &mut String, header: &[String], rows: &[Vec<Cell>]) {
+    s.push_str("<table>\n<tr>");
+    for h in header {
+        s.push_str(&format!("<th>{}</th>", html(h)));
+    }
+    s.push_str("</tr>\n");
+    for r in rows {
+        s.push_str("<tr>");
+        for c in r {
+            if c.wall {
+                s.push_str(&format!("<td class=\"wall\">{}</td>", html(&c.text)));
+            } else {
+                s.push_str(&format!("<td>{}</td>", html(&c.text)));
+            }
+        }
+        s.push_str("</tr>\n");
+    }
+    s.push_str("</table>\n");
 }

@@ -2,9 +2,37 @@
 //! model, with the table of every point and the charts.
 
 use super::{sci, wall};
-use crate::harness::report::document::{Block, Doc, WALL_HEADER};
+use crate::harness::report::document::{Block, Cell, Doc, WALL_HEADER};
 use crate::harness::report::workprec::{PointResult, Role};
 use crate::harness::report::ReportData;
+
+fn count(x: Option<usize>) -> Cell {
+    x.map(|x| x.to_string()).unwrap_or("—".into()).into()
+}
+
+/// One row of the table of a study: series, parameter, cost, errors, failure.
+fn point_row(p: &PointResult) -> Vec<Cell> {
+    let series = match &p.role {
+        Role::Reference => "reference".to_string(),
+        Role::ReferenceCheck => "reference check".to_string(),
+        Role::Curve(l) => l.clone(),
+    };
+    vec![
+        series.into(),
+        p.parameter.clone().into(),
+        count(p.steps),
+        count(p.rhs_evals),
+        count(p.newton_iterations),
+        wall(p.wall_seconds),
+        sci(p.error).into(),
+        sci(p.energy_error).into(),
+        p.failure
+            .clone()
+            .map(|f| format!("FAILED: {f}"))
+            .unwrap_or_default()
+            .into(),
+    ]
+}
 
 /// `## Work–precision`.
 pub fn workprec_section(d: &mut Doc, c: &ReportData) {
@@ -61,37 +89,7 @@ pub fn workprec_section(d: &mut Doc, c: &ReportData) {
                 sci(chk.error)
             ));
         }
-        let rows = mine
-            .iter()
-            .map(|p| {
-                vec![
-                    match &p.role {
-                        Role::Reference => "reference".to_string(),
-                        Role::ReferenceCheck => "reference check".to_string(),
-                        Role::Curve(l) => l.clone(),
-                    }
-                    .into(),
-                    p.parameter.clone().into(),
-                    p.steps.map(|x| x.to_string()).unwrap_or("—".into()).into(),
-                    p.rhs_evals
-                        .map(|x| x.to_string())
-                        .unwrap_or("—".into())
-                        .into(),
-                    p.newton_iterations
-                        .map(|x| x.to_string())
-                        .unwrap_or("—".into())
-                        .into(),
-                    wall(p.wall_seconds),
-                    sci(p.error).into(),
-                    sci(p.energy_error).into(),
-                    p.failure
-                        .clone()
-                        .map(|f| format!("FAILED: {f}"))
-                        .unwrap_or_default()
-                        .into(),
-                ]
-            })
-            .collect();
+        let rows = mine.iter().map(|p| point_row(p)).collect();
         d.table(
             &[
                 "series",
