@@ -1,7 +1,7 @@
 //! Gonzalez's midpoint discrete gradient method (Gonzalez, "Time integration and discrete
 //! Hamiltonian systems", J. Nonlinear Sci. 6, 1996; McLachlan, Quispel & Robidoux, Phil. Trans.
 //! R. Soc. A 357, 1999) on the canonical state `y = (q, p)`, `ẏ = S ∇H(y)`,
-//! `S = [[0, I], [−I, 0]]`, `H = ½ pᵀM(q)⁻¹p + U(q)` (MODEL.md §4):
+//! `S = [[0, I], [−I, 0]]`, `H = ½ pᵀM(q)⁻¹p + U(q)` (docs/model.md §4):
 //!
 //! ```text
 //! y1 = y0 + h S ∇̄H(y0, y1),

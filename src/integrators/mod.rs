@@ -68,7 +68,7 @@ pub trait Integrator: Send + Sync {
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Kind {
-    /// Dormand–Prince 5(4), adaptive (`rtol`, `atol`).
+    /// Explicit Runge–Kutta 5(4) (Tsitouras, diffsol), adaptive (`rtol`, `atol`).
     Rk45,
     /// Implicit midpoint rule (= `gauss2` under its usual name), fixed step (`dt`).
     ImplicitMidpoint,
@@ -197,7 +197,7 @@ fn kind_list(kinds: &[Kind]) -> String {
         .join(", ")
 }
 
-/// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
+/// A method file (`methods/*.toml`, docs/interface.md) after command-line overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodConfig {

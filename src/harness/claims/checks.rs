@@ -32,10 +32,13 @@ use serde::Deserialize;
 /// Which number: a measure with its parameters, of one variant of one scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Selector {
+    /// The measure.
     pub measure: Measure,
+    /// The run it reads.
     pub variant: Variant,
     /// Another scenario (by name); `None` for the scenario being judged.
     pub scenario: Option<String>,
+    /// Its parameters.
     pub args: MeasureArgs,
 }
 
@@ -89,7 +92,9 @@ pub enum Bound {
 /// One comparison.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Condition {
+    /// The number compared.
     pub selector: Selector,
+    /// What it is compared with.
     pub bound: Bound,
 }
 
@@ -131,6 +136,7 @@ struct RawSelector {
 
 /// Where a check is read from, for error messages.
 pub struct Place<'a> {
+    /// The file (or `command line`).
     pub file: &'a str,
     /// Variants the scenario runs.
     pub variants: &'a [Variant],
@@ -153,19 +159,8 @@ fn deserialize<T: serde::de::DeserializeOwned>(
         .map_err(|e| place.err(key, e.to_string().trim_end().to_string()))
 }
 
-fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selector> {
-    let raw: RawSelector = deserialize(place, key, t)?;
-    let measure = Measure::parse(&raw.measure).ok_or_else(|| {
-        let known: Vec<String> = Measure::all().iter().map(|m| m.name()).collect();
-        place.err(
-            &format!("{key}.measure"),
-            format!(
-                "unknown measure {:?} (known: {})",
-                raw.measure,
-                known.join(", ")
-            ),
-        )
-    })?;
+/// A parameter the measure does not read, or a required one missing, is an error.
+fn check_params(place: &Place, key: &str, measure: Measure, raw: &RawSelector) -> Result<()> {
     let given = [
         (Param::Point, raw.point.is_some()),
         (Param::Mode, raw.mode.is_some()),
@@ -189,6 +184,23 @@ fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selec
             ));
         }
     }
+    Ok(())
+}
+
+fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selector> {
+    let raw: RawSelector = deserialize(place, key, t)?;
+    let measure = Measure::parse(&raw.measure).ok_or_else(|| {
+        let known: Vec<String> = Measure::all().iter().map(|m| m.name()).collect();
+        place.err(
+            &format!("{key}.measure"),
+            format!(
+                "unknown measure {:?} (known: {})",
+                raw.measure,
+                known.join(", ")
+            ),
+        )
+    })?;
+    check_params(place, key, measure, &raw)?;
     let mode = raw.mode.unwrap_or(1);
     if mode < 1 || mode > place.n {
         return Err(place.err(

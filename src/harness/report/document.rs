@@ -13,6 +13,7 @@ pub const WALL_TEXT: &str = "wall time";
 /// A table cell.
 #[derive(Debug, Clone)]
 pub struct Cell {
+    /// The text.
     pub text: String,
     /// The cell holds a wall-clock time.
     pub wall: bool,
@@ -38,12 +39,17 @@ impl From<&str> for Cell {
 pub enum Block {
     /// Heading of level 1–4 with an anchor id.
     Heading(u8, String, String),
+    /// A paragraph.
     Para(String),
     /// A paragraph with a leading bold label.
     Labelled(String, String),
+    /// A bulleted list.
     List(Vec<String>),
+    /// A table.
     Table {
+        /// Column headers.
         header: Vec<String>,
+        /// Rows of cells.
         rows: Vec<Vec<Cell>>,
     },
     /// Images (relative paths) shown side by side when they fit.
@@ -55,6 +61,7 @@ pub enum Block {
 /// A document.
 #[derive(Debug, Clone, Default)]
 pub struct Doc {
+    /// The blocks, in order.
     pub blocks: Vec<Block>,
 }
 
@@ -70,22 +77,27 @@ fn html(s: &str) -> String {
 }
 
 impl Doc {
+    /// Append a block.
     pub fn push(&mut self, b: Block) {
         self.blocks.push(b);
     }
 
+    /// Append a heading of `level` with anchor `id`.
     pub fn heading(&mut self, level: u8, id: &str, text: impl Into<String>) {
         self.push(Block::Heading(level, id.into(), text.into()));
     }
 
+    /// Append a paragraph.
     pub fn para(&mut self, text: impl Into<String>) {
         self.push(Block::Para(text.into()));
     }
 
+    /// Append a paragraph that starts with a bold label.
     pub fn labelled(&mut self, label: impl Into<String>, text: impl Into<String>) {
         self.push(Block::Labelled(label.into(), text.into()));
     }
 
+    /// Append a table.
     pub fn table(&mut self, header: &[&str], rows: Vec<Vec<Cell>>) {
         self.push(Block::Table {
             header: header.iter().map(|s| s.to_string()).collect(),
@@ -204,25 +216,7 @@ impl Doc {
                     }
                     s.push_str("</ul>\n");
                 }
-                Block::Table { header, rows } => {
-                    s.push_str("<table>\n<tr>");
-                    for h in header {
-                        s.push_str(&format!("<th>{}</th>", html(h)));
-                    }
-                    s.push_str("</tr>\n");
-                    for r in rows {
-                        s.push_str("<tr>");
-                        for c in r {
-                            if c.wall {
-                                s.push_str(&format!("<td class=\"wall\">{}</td>", html(&c.text)));
-                            } else {
-                                s.push_str(&format!("<td>{}</td>", html(&c.text)));
-                            }
-                        }
-                        s.push_str("</tr>\n");
-                    }
-                    s.push_str("</table>\n");
-                }
+                Block::Table { header, rows } => html_table(&mut s, header, rows),
                 Block::Images(srcs) => {
                     s.push_str("<div class=\"imgs\">\n");
                     for src in srcs {
@@ -242,4 +236,25 @@ impl Doc {
         s.push_str("</body>\n</html>\n");
         s
     }
+}
+
+/// An HTML table; wall-clock cells carry `class="wall"`.
+fn html_table(s: &mut String, header: &[String], rows: &[Vec<Cell>]) {
+    s.push_str("<table>\n<tr>");
+    for h in header {
+        s.push_str(&format!("<th>{}</th>", html(h)));
+    }
+    s.push_str("</tr>\n");
+    for r in rows {
+        s.push_str("<tr>");
+        for c in r {
+            if c.wall {
+                s.push_str(&format!("<td class=\"wall\">{}</td>", html(&c.text)));
+            } else {
+                s.push_str(&format!("<td>{}</td>", html(&c.text)));
+            }
+        }
+        s.push_str("</tr>\n");
+    }
+    s.push_str("</table>\n");
 }

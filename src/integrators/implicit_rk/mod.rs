@@ -1,7 +1,7 @@
 //! One implicit Runge–Kutta core for every tableau ([`tableau::Tableau`]): Gauss–Legendre
 //! ([`gauss`], `gauss2` = implicit midpoint … `gauss8`), Radau IIA ([`radau`]) and the
 //! partitioned Lobatto IIIA–IIIB pair ([`lobatto`]), on the canonical state `y = (q, p)`
-//! (Hamilton's equations, MODEL.md §4).
+//! (Hamilton's equations, docs/model.md §4).
 //!
 //! ## Step equations
 //!

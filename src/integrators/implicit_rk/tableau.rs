@@ -27,18 +27,27 @@ pub enum TableauError {
     /// The arrays do not have `s`, `s × s` entries.
     #[error("tableau {name}: {what} has {got} entries, expected {expected}")]
     Shape {
+        /// The tableau.
         name: &'static str,
+        /// Which array (`c`, `b`, `a`, `a_p`).
         what: &'static str,
+        /// Its number of entries.
         got: usize,
+        /// `s` or `s²`.
         expected: usize,
     },
     /// A simplifying assumption or the row-sum condition is violated.
     #[error("tableau {name}: {condition} fails at k = {k}, row {row}: residual {residual:.3e}")]
     Condition {
+        /// The tableau.
         name: &'static str,
+        /// `B(p)`, `C(q)` or the row-sum condition.
         condition: &'static str,
+        /// The power `k` of the condition.
         k: usize,
+        /// The stage row (0 for `B`).
         row: usize,
+        /// `|Σ … − 1/k|`, the residual.
         residual: f64,
     },
 }
