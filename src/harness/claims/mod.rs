@@ -63,7 +63,7 @@ pub struct CheckResult {
 
 /// A named number a verdict rests on (compared between added-mass models in the report).
 #[derive(Debug, Clone, Serialize)]
-pub struct Metric {
+pub struct NamedValue {
     /// The measure's label.
     pub name: String,
     /// Its value.
@@ -86,7 +86,7 @@ pub struct Assessment {
     /// Every check, in the scenario's order (empty when not testable).
     pub checks: Vec<CheckResult>,
     /// The numbers the checks compared.
-    pub metrics: Vec<Metric>,
+    pub metrics: Vec<NamedValue>,
     /// Why the claim could not be tested.
     pub error: Option<String>,
 }
@@ -222,7 +222,7 @@ fn evaluate(
     check: &Check,
     runs: &ClaimRuns,
     mapping: Option<LockedMomentum>,
-    metrics: &mut Vec<Metric>,
+    metrics: &mut Vec<NamedValue>,
 ) -> R<CheckResult> {
     let (mut values, mut rules, mut pass) = (Vec::new(), Vec::new(), true);
     for c in &check.conditions {
@@ -237,7 +237,7 @@ fn evaluate(
         }
         for (name, value) in named {
             if !metrics.iter().any(|m| m.name == name) {
-                metrics.push(Metric { name, value });
+                metrics.push(NamedValue { name, value });
             }
         }
         rules.push(rule);
@@ -247,7 +247,7 @@ fn evaluate(
         let (name, value) = (sel.label(mapping), runs.value(sel)?);
         values.push(format!("{name} = {}", num(value)));
         if !metrics.iter().any(|m| m.name == name) {
-            metrics.push(Metric { name, value });
+            metrics.push(NamedValue { name, value });
         }
     }
     Ok(CheckResult {
