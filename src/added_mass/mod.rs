@@ -88,11 +88,11 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Model {
-    /// Far-field (dipole) closed form, the paper's model ([`FarField`]).
+    /// Far-field pairwise closed form, the paper's eqs. 4.1–4.3 (`FarField`).
     FarField,
-    /// Self blocks `a_i² I₂` only: no hydrodynamic coupling ([`Decoupled`]).
+    /// Self blocks `a_i² I₂` only: no hydrodynamic coupling (`Decoupled`).
     Decoupled,
-    /// The exact multipole series truncated at an order ([`Multipole`]).
+    /// The exact potential-flow added mass, multipole series truncated at an order (`Multipole`).
     Multipole,
 }
 
