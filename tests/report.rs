@@ -157,11 +157,11 @@ fn gate_rejects_unknown_methods_and_bless_keeps_thresholds() {
         )
     };
     let gpath = dir.join("gates.toml");
-    std::fs::write(&gpath, gates("gauss8")).unwrap();
+    std::fs::write(&gpath, gates("gauss10")).unwrap();
     let o = run(&["gate", "--gates", gpath.to_str().unwrap()]);
     assert_eq!(code(&o), 2, "{}", text(&o));
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("gauss8"),
+        String::from_utf8_lossy(&o.stderr).contains("gauss10"),
         "{}",
         text(&o)
     );
