@@ -219,7 +219,7 @@ fn symplecticity_where_theory_says() {
 /// Invariants on fig. 7 (coupled, t = 20, the method files' steps): every Runge–Kutta method
 /// (Radau included) keeps `p_x, p_y` (linear) and — because `ṗ_x = ṗ_y = 0` holds exactly — `h`
 /// to round-off. The discrete gradient keeps the energy to the Newton tolerance (≤ 1e-12
-/// relative) but not `p_x, p_y` or `h` (its correction has a component along `x0, y0`): their
+/// relative at the default round-off tolerance, ~tol for a looser one) but not `p_x, p_y` or `h` (its correction has a component along `x0, y0`): their
 /// errors are far above round-off, and shrink as `dt²`.
 #[test]
 fn invariants_where_theory_says() {
@@ -244,6 +244,17 @@ fn invariants_where_theory_says() {
         "discrete-gradient dt 0.01: |ΔE|/E {e2:.1e}, |Δh| {h2:.1e}, |Δp| {px2:.1e} {py2:.1e}"
     );
     assert!(e1 <= 1e-12 && e2 <= 1e-12);
+    // The energy error is the solver's: with a residual tolerance `tol` (relative to ‖y0‖) it
+    // follows `tol` (measured 9.6 tol at 1e-8, 3.0 tol at 1e-10), not the step.
+    for tol in [1e-8, 1e-10] {
+        let m = MethodConfig {
+            newton_tolerance: Some(tol),
+            ..config("discrete-gradient", 0.01)
+        };
+        let (e, ..) = drift(m);
+        eprintln!("discrete-gradient newton_tolerance {tol:e}: |ΔE|/E {e:.1e}");
+        assert!(e >= 1e-2 * tol && e <= 1e2 * tol, "{tol:e}: {e:e}");
+    }
     for (a, b) in [(h1, h2), (px1, px2), (py1, py2)] {
         assert!(b > 1e-10, "not round-off");
         assert!(
