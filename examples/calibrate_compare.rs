@@ -5,7 +5,7 @@
 //! the final coordinates against the reference is at most 1e-6, 1e-8, 1e-10. Reference: Gauss8
 //! at dt = 0.01, whose own error (against dt = 0.02) is printed and written to the file.
 //!
-//! Run: `cargo run --release --example calibrate_compare` (a few minutes on one core).
+//! Run: `cargo run --release --example calibrate_compare` (6 min measured on a shared machine).
 
 #[path = "../benches/compare/data.rs"]
 mod compare_data;
