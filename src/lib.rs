@@ -12,5 +12,6 @@ pub mod error;
 pub mod harness;
 pub mod integrators;
 pub mod model;
+pub mod stability;
 
 pub use error::{Error, Result};

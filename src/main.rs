@@ -41,6 +41,9 @@ enum Command {
     /// Run the gated subset, compare each metric with its threshold and baseline; exit 1 on any
     /// violation.
     Gate(GateArgs),
+    /// Periodic orbit, Floquet multipliers and Lyapunov exponents of a scenario; optionally a
+    /// Poincaré section (--section) and the long-time study of Γ1 (--long).
+    Stability(Box<hydroring::stability::cli::StabilityArgs>),
 }
 
 #[derive(Args)]
@@ -457,6 +460,7 @@ fn main() -> ExitCode {
         Command::Mass(a) => cmd_mass(a),
         Command::AddedMass(a) => cmd_added_mass(a),
         Command::Report(a) => cmd_report(a),
+        Command::Stability(a) => hydroring::stability::cli::run(a),
         Command::Gate(a) => match cmd_gate(a) {
             Ok(0) => Ok(()),
             Ok(_) => return ExitCode::from(1),

@@ -4,9 +4,16 @@
 
 /// Evaluate `src`. The error says what is wrong and at which character.
 pub fn eval(src: &str) -> Result<f64, String> {
+    eval_with(src, &|_| None)
+}
+
+/// Evaluate `src` with named variables (`vars(name)`, consulted before the built-in names;
+/// names may contain `_`), e.g. a Poincaré section condition `gamma2_dot`.
+pub fn eval_with(src: &str, vars: &dyn Fn(&str) -> Option<f64>) -> Result<f64, String> {
     let mut p = Parser {
         s: src.as_bytes(),
         i: 0,
+        vars,
     };
     let v = p.sum()?;
     p.ws();
@@ -22,6 +29,7 @@ pub fn eval(src: &str) -> Result<f64, String> {
 struct Parser<'a> {
     s: &'a [u8],
     i: usize,
+    vars: &'a dyn Fn(&str) -> Option<f64>,
 }
 
 impl Parser<'_> {
@@ -138,10 +146,15 @@ impl Parser<'_> {
                 })
             }
             Some(c) if c.is_ascii_alphabetic() => {
-                while self.i < self.s.len() && self.s[self.i].is_ascii_alphanumeric() {
+                while self.i < self.s.len()
+                    && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_')
+                {
                     self.i += 1;
                 }
                 let name = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
+                if let Some(v) = (self.vars)(name) {
+                    return Ok(v);
+                }
                 if name == "pi" {
                     return Ok(std::f64::consts::PI);
                 }

@@ -98,6 +98,7 @@ struct RawInitial {
 struct RawRun {
     t_end: Option<Num>,
     samples: Option<Num>,
+    long_t_end: Option<Num>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -129,6 +130,8 @@ pub struct Scenario {
     pub energy_from: Option<PathBuf>,
     pub t_end: f64,
     pub samples: usize,
+    /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]).
+    pub long_t_end: Option<f64>,
     pub variants: Vec<Variant>,
     pub locked_momentum: Vec<LockedMomentum>,
 }
@@ -379,6 +382,15 @@ impl Scenario {
                 format!("need 2 to {MAX_SAMPLES}, got {samples}"),
             ));
         }
+        let long_t_end = match &run.long_t_end {
+            Some(v) => Some(cx.num("run.long_t_end", v)?)
+                .filter(|t| *t > t_end)
+                .map_or_else(
+                    || Err(cx.err("run.long_t_end", format!("must exceed run.t_end = {t_end}"))),
+                    |t| Ok(Some(t)),
+                )?,
+            None => None,
+        };
         let cmp = raw.compare.unwrap_or_default();
         let variants = match &cmp.variants {
             None => vec![Variant::Coupled],
@@ -427,6 +439,7 @@ impl Scenario {
             energy_from,
             t_end,
             samples,
+            long_t_end,
             variants,
             locked_momentum,
         })

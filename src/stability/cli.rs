@@ -1,0 +1,330 @@
+//! `hydroring stability SCENARIO`: periodic orbit, Floquet multipliers and Lyapunov exponents
+//! of the scenario's motion; optionally a Poincaré section (`--section`) and the long-time
+//! study (`--long`). JSON on standard output with `--json` (fields `period`, `residual`,
+//! `multipliers` as `[re, im]`, `growth_rates`, `max_growth_rate`, `lyapunov`, …).
+
+use super::flow::Tolerances;
+use super::long_time::{self, LongTimeOptions};
+use super::lyapunov::{self, LyapunovOptions};
+use super::poincare::{self, Direction, Section};
+use super::{floquet, shooting};
+use crate::added_mass::{self, Order};
+use crate::error::{Error, Result};
+use crate::harness::method::find_method;
+use crate::harness::Scenario;
+use crate::model::{LockedMomentum, System, Variant};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Command-line arguments of `hydroring stability`.
+#[derive(clap::Args, Debug)]
+pub struct StabilityArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// coupled | decoupled | locked.
+    #[arg(long, default_value = "coupled")]
+    pub variant: String,
+    /// Added-mass model (default: the scenario's).
+    #[arg(long, value_name = "MODEL")]
+    pub added_mass: Option<String>,
+    /// Truncation order of series models: a positive integer or "auto".
+    #[arg(long, value_name = "N|auto")]
+    pub order: Option<String>,
+    /// Locked initial velocity mapping: total | bodies.
+    #[arg(long, default_value = "total")]
+    pub locked_momentum: String,
+    /// Length of the Lyapunov run [default: the scenario's t_end, at most 1000]; 0 skips it.
+    #[arg(long, value_name = "T")]
+    pub lyapunov_t: Option<f64>,
+    /// Poincaré section condition (expression, zero on the section), e.g. "gamma2_dot".
+    #[arg(long, value_name = "EXPR")]
+    pub section: Option<String>,
+    /// Keep only crossings where this expression is > 0, e.g. "gamma2".
+    #[arg(long, value_name = "EXPR")]
+    pub section_where: Option<String>,
+    /// Crossing direction of the condition: up | down | both.
+    #[arg(long, default_value = "down")]
+    pub section_direction: String,
+    /// Length of the section run [default: the scenario's t_end].
+    #[arg(long, value_name = "T")]
+    pub section_t: Option<f64>,
+    /// Long-time study: window means of Γ1 to long_t_end with each of --long-methods.
+    #[arg(long)]
+    pub long: bool,
+    /// Horizon of the long-time study [default: the scenario's long_t_end, else 30000].
+    #[arg(long, value_name = "T")]
+    pub long_t_end: Option<f64>,
+    /// Methods of the long-time study (comma-separated names in --methods-dir).
+    #[arg(long, default_value = "rk45-tight,gauss4")]
+    pub long_methods: String,
+    /// Window of the long-time means.
+    #[arg(long, default_value_t = 50.0)]
+    pub window: f64,
+    /// Directory holding the method files.
+    #[arg(long, value_name = "DIR", default_value = "methods")]
+    pub methods_dir: PathBuf,
+    /// Output directory of section.csv and long_time.* [default: runs/SCENARIO-stability].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the result as JSON on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn usage(key: &str, reason: impl Into<String>) -> Error {
+    Error::input("command line", key, reason)
+}
+
+fn positive(key: &str, v: Option<f64>, zero_ok: bool) -> Result<()> {
+    match v {
+        Some(x) if !(x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0))) => {
+            Err(usage(key, format!("must be finite and > 0, got {x}")))
+        }
+        _ => Ok(()),
+    }
+}
+
+fn order_of(s: &Option<String>, default: Order) -> Result<Order> {
+    match s.as_deref() {
+        None => Ok(default),
+        Some("auto") => Ok(Order::Auto),
+        Some(v) => match v.parse::<usize>() {
+            Ok(n) if (1..=added_mass::multipole::MAX_ORDER).contains(&n) => Ok(Order::Fixed(n)),
+            _ => Err(usage(
+                "--order",
+                format!("expected a positive integer or \"auto\", got {v:?}"),
+            )),
+        },
+    }
+}
+
+/// The system and its initial state for the arguments.
+fn setup(a: &StabilityArgs, sc: &Scenario) -> Result<(System, Vec<f64>, String)> {
+    let name = a
+        .added_mass
+        .clone()
+        .unwrap_or_else(|| sc.added_mass.clone());
+    if !added_mass::NAMES.contains(&name.as_str()) {
+        return Err(usage(
+            "--added-mass",
+            format!(
+                "unknown model {name:?} (known: {})",
+                added_mass::NAMES.join(", ")
+            ),
+        ));
+    }
+    let model = added_mass::by_name(&name, order_of(&a.order, sc.order)?)?;
+    let variant = Variant::parse(&a.variant).ok_or_else(|| {
+        usage(
+            "--variant",
+            format!("expected coupled, decoupled or locked, got {:?}", a.variant),
+        )
+    })?;
+    let mapping = LockedMomentum::parse(&a.locked_momentum).ok_or_else(|| {
+        usage(
+            "--locked-momentum",
+            format!("expected total or bodies, got {:?}", a.locked_momentum),
+        )
+    })?;
+    let sys = variant.system(&sc.ring, &model);
+    let deformable = System::new(sc.ring.clone(), model.clone());
+    let y0 = sc
+        .initial_for(variant, &model)?
+        .state(&sys, &deformable, mapping)
+        .map_err(|e| e.at_time(0.0))?;
+    Ok((sys, y0, name))
+}
+
+fn complex_list(v: &[nalgebra::Complex<f64>]) -> Value {
+    json!(v.iter().map(|m| [m.re, m.im]).collect::<Vec<_>>())
+}
+
+/// Orbit and Floquet fields (or the error of the shooting).
+fn orbit_json(sys: &System, y0: &[f64]) -> (Value, Option<f64>, Option<Error>) {
+    let opts = shooting::ShootingOptions::default();
+    let clock = Instant::now();
+    let r = shooting::find(sys, y0, &opts).and_then(|o| {
+        let t_orbit = clock.elapsed().as_secs_f64();
+        let f = floquet::analyse(sys, &o, &opts.jacobian, &opts.tol)?;
+        Ok((o, f, t_orbit))
+    });
+    let (o, f, t_orbit) = match r {
+        Ok(x) => x,
+        Err(e) => return (json!({ "orbit_error": e.to_string() }), None, Some(e)),
+    };
+    let v = json!({
+        "formulation": o.formulation,
+        "period": o.period,
+        "residual": o.residual,
+        "equations_residual": o.equations_residual,
+        "newton_history": o.history,
+        "distance": o.distance,
+        "shift": o.shift,
+        "orbit_initial_state": o.y0,
+        "multipliers": complex_list(&f.multipliers),
+        "growth_rates": f.growth_rates,
+        "nontrivial_multipliers": f.nontrivial.as_deref().map(complex_list),
+        "max_growth_rate": f.max_growth_rate,
+        "symplectic_defect": f.symplectic_defect,
+        "reciprocal_defect": f.reciprocal_defect,
+        "nontrivial_reciprocal_defect": f.nontrivial_reciprocal_defect,
+        "unit_deviations": f.unit_deviations,
+        "jacobian_check": f.jacobian_check,
+        "seconds_orbit": t_orbit,
+        "seconds_orbit_and_monodromy": clock.elapsed().as_secs_f64(),
+    });
+    (v, Some(f.max_growth_rate), None)
+}
+
+fn section_json(
+    a: &StabilityArgs,
+    sc: &Scenario,
+    sys: &System,
+    y0: &[f64],
+    out: &Path,
+) -> Result<Value> {
+    let Some(cond) = &a.section else {
+        return Ok(Value::Null);
+    };
+    let direction = Direction::parse(&a.section_direction).ok_or_else(|| {
+        usage(
+            "--section-direction",
+            format!("expected up, down or both, got {:?}", a.section_direction),
+        )
+    })?;
+    let section = Section {
+        condition: cond.clone(),
+        direction,
+        restrict: a.section_where.clone(),
+    };
+    let t = a.section_t.unwrap_or(sc.t_end);
+    let tol = Tolerances {
+        rtol: 1e-10,
+        atol: 1e-10,
+        ..Tolerances::default()
+    };
+    let det = poincare::section_run(sys, y0, t, section, &tol)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::Io {
+        path: out.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    let file = out.join("section.csv");
+    crate::harness::run::write_atomic(&file, det.csv().as_bytes())?;
+    Ok(json!({ "file": file.display().to_string(), "crossings": det.crossings.len(), "t_end": t }))
+}
+
+fn long_json(
+    a: &StabilityArgs,
+    sc: &Scenario,
+    model: &str,
+    rate: Option<f64>,
+    out: &Path,
+) -> Result<Value> {
+    if !a.long {
+        return Ok(Value::Null);
+    }
+    let opts = LongTimeOptions {
+        t_end: a.long_t_end.or(sc.long_t_end).unwrap_or(30000.0),
+        window: a.window,
+        samples_per_unit: 2.0,
+    };
+    let mut runs = Vec::new();
+    for name in a
+        .long_methods
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+    {
+        let m = find_method(&a.methods_dir, name)?;
+        runs.push(long_time::study(sc, m, model, &opts)?);
+    }
+    long_time::write(out, sc, &runs, rate)?;
+    Ok(json!({
+        "dir": out.display().to_string(),
+        "t_end": opts.t_end,
+        "window": opts.window,
+        "floquet_rate": rate,
+        "fits": runs.iter().map(|r| json!({ "method": r.method, "fit": r.fit, "wall_seconds": r.wall_seconds })).collect::<Vec<_>>(),
+    }))
+}
+
+/// Run the command; the JSON (or a summary) is printed. A failed shooting is reported and
+/// returned as the error after everything else has been computed.
+pub fn run(a: &StabilityArgs) -> Result<()> {
+    positive("--lyapunov-t", a.lyapunov_t, true)?;
+    positive("--section-t", a.section_t, false)?;
+    positive("--long-t-end", a.long_t_end, false)?;
+    positive("--window", Some(a.window), false)?;
+    let sc = Scenario::load(&a.scenario)?;
+    let (sys, y0, model) = setup(a, &sc)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(format!("{}-stability", sc.name)));
+    let (mut v, rate, orbit_err) = orbit_json(&sys, &y0);
+    let lt = a.lyapunov_t.unwrap_or(sc.t_end.min(1000.0));
+    if lt > 0.0 {
+        let clock = Instant::now();
+        let l = lyapunov::exponents(&sys, &y0, &LyapunovOptions::new(lt))?;
+        v["lyapunov"] = json!(l.exponents);
+        v["lyapunov_std_errors"] = json!(l.std_errors);
+        v["lyapunov_sum"] = json!(l.sum);
+        v["lyapunov_sum_std_error"] = json!(l.sum_std_error);
+        v["lyapunov_t"] = json!(l.t_end);
+        v["seconds_lyapunov"] = json!(clock.elapsed().as_secs_f64());
+    }
+    v["section"] = section_json(a, &sc, &sys, &y0, &out)?;
+    v["long_time"] = long_json(a, &sc, &model, rate, &out)?;
+    v["scenario"] = json!(sc.name);
+    v["variant"] = json!(a.variant);
+    v["added_mass"] = json!(sys.added_mass().name());
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v).expect("serialises"));
+    } else {
+        print_summary(&v);
+    }
+    orbit_err.map_or(Ok(()), Err)
+}
+
+fn print_summary(v: &Value) {
+    let g = |k: &str| v.get(k).cloned().unwrap_or(Value::Null);
+    println!("{} ({}, {}):", g("scenario"), g("variant"), g("added_mass"));
+    if let Some(e) = v.get("orbit_error") {
+        println!("  no periodic orbit: {e}");
+    } else {
+        println!(
+            "  {} orbit: period {}, residual {}, distance from the initial data {}",
+            g("formulation"),
+            g("period"),
+            g("residual"),
+            g("distance")
+        );
+        println!("  multipliers {}", g("multipliers"));
+        println!(
+            "  nontrivial {}, max growth rate {}",
+            g("nontrivial_multipliers"),
+            g("max_growth_rate")
+        );
+        println!(
+            "  symplectic defect {}, reciprocal defect {}, |mu - 1| of the trivial ones {}",
+            g("symplectic_defect"),
+            g("reciprocal_defect"),
+            g("unit_deviations")
+        );
+    }
+    if v.get("lyapunov").is_some() {
+        println!(
+            "  Lyapunov exponents (t = {}): {} (sum {} +- {})",
+            g("lyapunov_t"),
+            g("lyapunov"),
+            g("lyapunov_sum"),
+            g("lyapunov_sum_std_error")
+        );
+    }
+    for k in ["section", "long_time"] {
+        if !g(k).is_null() {
+            println!("  {k}: {}", g(k));
+        }
+    }
+}

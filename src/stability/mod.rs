@@ -1,0 +1,25 @@
+//! Stability of the ring's motion: periodic orbits, Floquet multipliers, Lyapunov exponents,
+//! Poincaré sections and long runs. The paper's time windows can hide an instability (fig. 4b's
+//! bounded rotation holds for t ≤ 2500 and not beyond); these tools measure it.
+//!
+//! - [`flow`]: adaptive Dormand–Prince 5(4) for the fields below, with per-step observers;
+//! - [`jacobian`]: `∂f/∂y` of Hamilton's equations (Richardson central differences, checked);
+//! - [`variational`]: tangent dynamics `Ẇ = J(y) W`;
+//! - [`symmetry`]: rotations / Euclidean motions and their momenta;
+//! - [`shooting`]: (relative) periodic orbits by Gauss–Newton, brake-orbit form at rest;
+//! - [`floquet`]: monodromy, multipliers, growth rates and symplectic checks;
+//! - [`lyapunov`]: finite-time Lyapunov exponents with QR re-orthonormalisation;
+//! - [`poincare`]: section detection as a step observer, CSV output;
+//! - [`long_time`]: window means of Γ1 over long runs and their exponential growth rate;
+//! - [`cli`]: the `hydroring stability` command.
+
+pub mod cli;
+pub mod floquet;
+pub mod flow;
+pub mod jacobian;
+pub mod long_time;
+pub mod lyapunov;
+pub mod poincare;
+pub mod shooting;
+pub mod symmetry;
+pub mod variational;
