@@ -102,30 +102,31 @@ impl FdJacobian {
         self.matrix_at(sys, y, 1.0)
     }
 
-    fn matrix_at(&self, sys: &System, y: &[f64], scale: f64) -> Result<DMatrix<f64>> {
+    /// Column by column with `column(e_c, step)`: extrapolated or plain central differences.
+    fn columns(
+        &self,
+        y: &[f64],
+        scale: f64,
+        mut column: impl FnMut(&[f64], f64, &mut [f64]) -> Result<()>,
+    ) -> Result<DMatrix<f64>> {
         let n = y.len();
         let mut j = DMatrix::zeros(n, n);
         let (mut e, mut col) = (vec![0.0; n], vec![0.0; n]);
         for c in 0..n {
             e.fill(0.0);
             e[c] = 1.0;
-            self.extrapolated(sys, y, &e, scale * self.base_step(y, &e), &mut col)?;
+            column(&e, scale * self.base_step(y, &e), &mut col)?;
             j.set_column(c, &nalgebra::DVector::from_column_slice(&col));
         }
         Ok(j)
     }
 
+    fn matrix_at(&self, sys: &System, y: &[f64], scale: f64) -> Result<DMatrix<f64>> {
+        self.columns(y, scale, |e, h, out| self.extrapolated(sys, y, e, h, out))
+    }
+
     fn central_matrix(&self, sys: &System, y: &[f64], scale: f64) -> Result<DMatrix<f64>> {
-        let n = y.len();
-        let mut j = DMatrix::zeros(n, n);
-        let (mut e, mut col) = (vec![0.0; n], vec![0.0; n]);
-        for c in 0..n {
-            e.fill(0.0);
-            e[c] = 1.0;
-            self.central(sys, y, &e, scale * self.base_step(y, &e), &mut col)?;
-            j.set_column(c, &nalgebra::DVector::from_column_slice(&col));
-        }
-        Ok(j)
+        self.columns(y, scale, |e, h, out| self.central(sys, y, e, h, out))
     }
 
     /// The convergence check of the module doc at `y`.

@@ -1,15 +1,18 @@
 //! Long runs: window means of the net rotation Γ1 beyond the paper's window, and the rate of
-//! exponential growth of their departure from the initial mean,
+//! exponential growth of their drift,
 //!
 //! ```text
-//! ⟨Γ1⟩_k = (1/W) ∫_{kW}^{(k+1)W} Γ1 dt,    |⟨Γ1⟩_k − ⟨Γ1⟩_0| ≈ C e^{λ t_k}
+//! ⟨Γ1⟩_k = (1/W) ∫_{kW}^{(k+1)W} Γ1 dt = b + c e^{λ t_k} + (small oscillating rest)
+//! D_k = |⟨Γ1⟩_{k+L} − ⟨Γ1⟩_k| = |c| (e^{λ L W} − 1) e^{λ t_k}          (L = 10 windows)
 //! ```
 //!
-//! `λ` is fitted by least squares on `ln|⟨Γ1⟩_k − ⟨Γ1⟩_0|` over the windows after the
-//! departure exceeds ten times the spread of the first five windows and before it first reaches
-//! a fifth of its maximum (the linear regime of an instability); a Floquet growth rate
-//! ([`super::floquet`]) predicts the same λ when the run starts near an unstable periodic
-//! orbit. Window means are computed from the run's output samples (trapezoidal rule).
+//! `λ` is the least-squares slope of `ln D_k` against `t_k`: lagged differences remove the
+//! unknown baseline `b` exactly (a fit of `ln|⟨Γ1⟩_k − ⟨Γ1⟩_0|` is biased upwards while
+//! `e^{λ t_0}` is not negligible). The fit uses the windows with `D_k` above ten times its
+//! first five values and before `D_k` first reaches a fifth of its maximum (the linear regime
+//! of an instability). A Floquet growth rate ([`super::floquet`]) predicts the same λ when the
+//! run starts near an unstable periodic orbit. Window means are computed from the run's output
+//! samples (trapezoidal rule).
 
 use crate::error::Result;
 use crate::harness::analysis;
@@ -41,8 +44,6 @@ pub struct GrowthFit {
     /// Time range of the fit (window centres).
     pub t_from: f64,
     pub t_to: f64,
-    /// `⟨Γ1⟩_0`.
-    pub baseline: f64,
     pub windows: usize,
 }
 
@@ -58,14 +59,18 @@ pub struct LongTimeSeries {
     pub wall_seconds: f64,
 }
 
+/// Lag of the differences of [`fit_growth`], in windows.
+pub const LAG: usize = 10;
+
 /// The fit of the module doc; `None` without a clear linear regime (at least 5 windows).
 pub fn fit_growth(t: &[f64], m: &[f64]) -> Option<GrowthFit> {
-    if m.len() < 10 {
+    if m.len() < LAG + 10 {
         return None;
     }
-    let base = m[0];
-    let dev: Vec<f64> = m.iter().map(|x| (x - base).abs()).collect();
-    let floor = 10.0 * dev[1..5].iter().copied().fold(0.0, f64::max);
+    let dev: Vec<f64> = (0..m.len() - LAG)
+        .map(|k| (m[k + LAG] - m[k]).abs())
+        .collect();
+    let floor = 10.0 * dev[..5].iter().copied().fold(0.0, f64::max);
     let top = 0.2 * dev.iter().copied().fold(0.0, f64::max);
     let end = dev.iter().position(|d| *d >= top)?;
     let (mut tt, mut ll) = (Vec::new(), Vec::new());
@@ -84,7 +89,6 @@ pub fn fit_growth(t: &[f64], m: &[f64]) -> Option<GrowthFit> {
         r_squared: r2,
         t_from: tt[0],
         t_to: *tt.last().unwrap_or(&tt[0]),
-        baseline: base,
         windows: tt.len(),
     })
 }
