@@ -26,8 +26,10 @@ fn ring(n: usize) -> (System, Vec<f64>) {
 }
 
 fn rhs(c: &mut Criterion) {
+    // n ≤ 8 runs on the fixed-size fast path (issue 8 target: n = 3 under 170 ns), n = 32 on the
+    // general one.
     let mut g = c.benchmark_group("rhs");
-    for n in [3, 8, 32] {
+    for n in [3, 5, 8, 32] {
         let (sys, y) = ring(n);
         let mut dy = vec![0.0; y.len()];
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {

@@ -1,7 +1,7 @@
 //! Decoupled added mass: self blocks `a_i² I₂` only (the ε → 0 limit of the coupling,
 //! MODEL.md §3 "Added mass, decoupled"). Independent of the positions.
 
-use super::{fill_self_blocks, zeroed, AddedMass};
+use super::{fill_self_blocks, zeroed, AddedMass, Pairwise};
 use crate::error::Result;
 use nalgebra::DMatrix;
 
@@ -12,6 +12,10 @@ pub struct Decoupled;
 impl AddedMass for Decoupled {
     fn name(&self) -> &'static str {
         "decoupled"
+    }
+
+    fn pairwise(&self) -> Option<Pairwise> {
+        Some(Pairwise::SelfOnly)
     }
 
     fn matrix(&self, _centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()> {

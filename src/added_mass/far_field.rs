@@ -11,7 +11,7 @@
 //! Only the leading term of the exact multipole series; it can lose positive definiteness before
 //! the cylinders touch (checked by the caller, see `model::System`).
 
-use super::{fill_self_blocks, zeroed, AddedMass};
+use super::{fill_self_blocks, zeroed, AddedMass, Pairwise};
 use crate::error::Result;
 use nalgebra::DMatrix;
 
@@ -42,19 +42,46 @@ fn put_block(m: &mut DMatrix<f64>, i: usize, j: usize, z: (f64, f64), s: f64) {
 /// For the pair (i, j): `d = r_j − r_i`, `w = 1/conj(d)` and the prefactor `−2 a_i² a_j²`.
 #[inline]
 fn pair(centres: &[[f64; 2]], radii: &[f64], i: usize, j: usize) -> ((f64, f64), f64) {
-    let dx = centres[j][0] - centres[i][0];
-    let dy = centres[j][1] - centres[i][1];
-    let r2 = dx * dx + dy * dy;
-    // 1/conj(d) = d/|d|²
-    let w = (dx / r2, dy / r2);
-    let ai2 = radii[i] * radii[i];
-    let aj2 = radii[j] * radii[j];
-    (w, -2.0 * ai2 * aj2)
+    let d = [centres[j][0] - centres[i][0], centres[j][1] - centres[i][1]];
+    pair_terms(d, radii[i] * radii[i], radii[j] * radii[j])
+}
+
+/// The pair terms of eqs. (4.1)–(4.3) from `d = r_j − r_i` and the squared radii:
+/// `w = 1/conj(d) = d/|d|²` and `s = −2 a_i² a_j²`. The block `(M_add)_ij` is `s R(w²)`
+/// ([`pair_block`]), its gradient term [`pair_gradient`]. Shared with the fixed-size fast path
+/// (`model::small`), so both evaluate one formula.
+#[inline(always)]
+pub(crate) fn pair_terms(d: [f64; 2], ai2: f64, aj2: f64) -> ((f64, f64), f64) {
+    let r2 = d[0] * d[0] + d[1] * d[1];
+    ((d[0] / r2, d[1] / r2), -2.0 * ai2 * aj2)
+}
+
+/// `(re, im)` of the block `(M_add)_ij = R(s w²)`.
+#[inline(always)]
+pub(crate) fn pair_block(w: (f64, f64), s: f64) -> (f64, f64) {
+    let w2 = cmul(w, w);
+    (s * w2.0, s * w2.1)
+}
+
+/// The gradient of `−2 a_i² a_j² Re(U_i U_j / d²)` with respect to `d = r_j − r_i` (added to
+/// `r_j`, subtracted from `r_i`): `(Re(−2C/d³), Im(2C/d³))`, `C = s U_i U_j`.
+#[inline(always)]
+pub(crate) fn pair_gradient(w: (f64, f64), s: f64, ui: (f64, f64), uj: (f64, f64)) -> (f64, f64) {
+    let w3 = cmul(cmul(w, w), w);
+    // 1/d = conj(w); 1/d³ = conj(w³)
+    let inv_d3 = (w3.0, -w3.1);
+    let c = cmul(ui, uj);
+    let c2d3 = cmul((2.0 * s * c.0, 2.0 * s * c.1), inv_d3);
+    (-c2d3.0, c2d3.1)
 }
 
 impl AddedMass for FarField {
     fn name(&self) -> &'static str {
         "far-field"
+    }
+
+    fn pairwise(&self) -> Option<Pairwise> {
+        Some(Pairwise::FarField)
     }
 
     fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
@@ -63,7 +90,7 @@ impl AddedMass for FarField {
         for i in 0..n {
             for j in i + 1..n {
                 let (w, s) = pair(centres, radii, i, j);
-                put_block(m, i, j, cmul(w, w), s);
+                put_block(m, i, j, pair_block(w, s), 1.0);
             }
         }
         Ok(())
@@ -110,14 +137,8 @@ impl AddedMass for FarField {
             let ui = (v[2 * i], v[2 * i + 1]);
             for j in i + 1..n {
                 let (w, s) = pair(centres, radii, i, j);
-                let w2 = cmul(w, w);
                 let uj = (v[2 * j], v[2 * j + 1]);
-                // 1/d = conj(w); 1/d³ = conj(w³)
-                let w3 = cmul(w2, w);
-                let inv_d3 = (w3.0, -w3.1);
-                let c = cmul(ui, uj);
-                let c2d3 = cmul((2.0 * s * c.0, 2.0 * s * c.1), inv_d3);
-                let (gx, gy) = (-c2d3.0, c2d3.1);
+                let (gx, gy) = pair_gradient(w, s, ui, uj);
                 g[2 * j] += gx;
                 g[2 * j + 1] += gy;
                 g[2 * i] -= gx;

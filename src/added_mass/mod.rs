@@ -6,7 +6,7 @@
 //! ([`by_name`], [`NAMES`]) is how the CLI and the harness find them.
 
 mod decoupled;
-mod far_field;
+pub(crate) mod far_field;
 pub mod multipole;
 
 pub use decoupled::Decoupled;
@@ -68,6 +68,22 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
     fn order_used(&self, _centres: &[[f64; 2]], _radii: &[f64]) -> Option<usize> {
         None
     }
+
+    /// The closed-form pairwise structure of this model, if it has one. `model::System` then
+    /// evaluates small rings (n ≤ 8) on its fixed-size path, which calls the same pair formulas
+    /// (`far_field::pair_terms`, …). `None` (the default): the general path above.
+    fn pairwise(&self) -> Option<Pairwise> {
+        None
+    }
+}
+
+/// Pairwise models with a closed form, see [`AddedMass::pairwise`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pairwise {
+    /// Self blocks `a_i² I₂` only ([`Decoupled`]).
+    SelfOnly,
+    /// Self blocks plus the far-field pair blocks, eqs. (4.1)–(4.3) ([`FarField`]).
+    FarField,
 }
 
 /// Names accepted by [`by_name`], in the order the harness reports them.

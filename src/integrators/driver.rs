@@ -1,6 +1,7 @@
 //! The one time loop every integrator runs through. It takes steps, checks each accepted state
 //! (finite, no overlap, positive-definite added mass), monitors the invariants at every step,
-//! samples the uniform output grid by dense output, and counts the statistics.
+//! samples the uniform output grid by dense output, and counts the statistics. What is checked
+//! when, and what it costs: docs/monitoring.md.
 
 use super::Stepper;
 use crate::error::{Error, Result};
@@ -110,7 +111,6 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
     };
     let e0 = initial.total.energy;
     let mut steps = 0;
-    let mut last = initial.clone();
     let mut buf = vec![0.0; y0.len()];
     while stepper.time() < t_end {
         let t_prev = stepper.time();
@@ -132,29 +132,33 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
             });
         }
         sys.check_configuration(&y[..d]).map_err(|e| e.at_time(t))?;
-        let obs = sys.observe(&y[..d], &y[d..]).map_err(|e| e.at_time(t))?;
-        let tot = &obs.total;
+        let qdot = stepper.derivative().map(|f| &f[..d]);
+        let tot = sys.invariants(y, qdot).map_err(|e| e.at_time(t))?;
         drift.energy = drift.energy.max((tot.energy - e0).abs());
         drift.h = drift.h.max((tot.h - initial.total.h).abs());
         drift.px = max_opt(drift.px, deviation(tot.px, initial.total.px));
         drift.py = max_opt(drift.py, deviation(tot.py, initial.total.py));
         while next < n_samples && grid(next) <= t * (1.0 + 1e-14) {
             let ts = grid(next);
-            let o = if (ts - t).abs() <= 1e-12 * t.abs().max(1.0) {
-                obs.clone()
+            if (ts - t).abs() <= 1e-12 * t.abs().max(1.0) {
+                buf.copy_from_slice(y);
             } else {
                 stepper.interpolate(sys, ts, &mut buf)?;
-                sys.observe(&buf[..d], &buf[d..])
-                    .map_err(|e| e.at_time(ts))?
-            };
+            }
+            let o = sys
+                .observe(&buf[..d], &buf[d..])
+                .map_err(|e| e.at_time(ts))?;
             samples.push(Sample { t: ts, obs: o });
             next += 1;
         }
         if let Some(pb) = &cfg.progress {
-            pb.set_position((1000.0 * t / t_end) as u64);
+            pb.set_position((1000.0 * stepper.time() / t_end) as u64);
         }
-        last = obs;
     }
+    let y = stepper.state();
+    let last = sys
+        .observe(&y[..d], &y[d..])
+        .map_err(|e| e.at_time(stepper.time()))?;
     drift.energy_rel = if e0 != 0.0 {
         drift.energy / e0.abs()
     } else {

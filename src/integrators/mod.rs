@@ -29,6 +29,11 @@ pub trait Stepper {
     fn state(&self) -> &[f64];
     /// The state at `t` in `[t_previous, t_now]` (dense output of the last step).
     fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()>;
+    /// `f(y)` at the current state if the method already has it (the first-same-as-last stage
+    /// of an explicit step): the driver reads `q̇` from it to monitor the energy without a solve.
+    fn derivative(&self) -> Option<&[f64]> {
+        None
+    }
     /// Rejected steps so far (adaptive methods).
     fn rejected(&self) -> usize {
         0

@@ -77,6 +77,11 @@ where
         Ok(())
     }
 
+    /// Tsit45 is first-same-as-last: diffsol keeps `f(t, y)` of the accepted state in `dy`.
+    fn derivative(&self) -> Option<&[f64]> {
+        Some(self.solver.state().dy.inner().as_slice())
+    }
+
     fn rejected(&self) -> usize {
         self.solver.get_statistics().number_of_error_test_failures - self.rejected0
     }

@@ -14,6 +14,7 @@
 //! ones; observations ([`Observation`]) are always in the full coordinates of the ring.
 
 use super::ring::{Ring, RingKind};
+use super::small::Small;
 use crate::added_mass::{check_overlap, AddedMass};
 use crate::error::{Error, Result};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
@@ -47,6 +48,8 @@ pub struct System {
     added_mass: Arc<dyn AddedMass>,
     /// `Q = B q` for the locked ring (`dof_full × dof`), `None` for the deformable ring.
     lock: Option<DMatrix<f64>>,
+    /// Fixed-size path for small rings with a pairwise model (`model::small`), else `None`.
+    small: Option<Small>,
     ws: RefCell<Workspace>,
     rhs_evals: Cell<usize>,
 }
@@ -57,6 +60,7 @@ impl Clone for System {
             ring: self.ring.clone(),
             added_mass: self.added_mass.clone(),
             lock: self.lock.clone(),
+            small: self.small.clone(),
             ws: RefCell::new(self.ws.borrow().clone()),
             rhs_evals: Cell::new(0),
         }
@@ -129,6 +133,7 @@ impl System {
             rhs: DVector::zeros(dof),
         };
         System {
+            small: Small::new(&ring, added_mass.pairwise(), false),
             ring,
             added_mass,
             lock: None,
@@ -147,7 +152,9 @@ impl System {
         for i in 0..ring.n {
             b[(o + i, o)] = 1.0;
         }
+        let small = Small::new(&ring, added_mass.pairwise(), true);
         let mut s = System::new(ring, added_mass);
+        s.small = small;
         s.ws.get_mut().chol = Some(DMatrix::zeros(o + 1, o + 1));
         s.ws.get_mut().rhs = DVector::zeros(o + 1);
         s.lock = Some(b);
@@ -457,6 +464,9 @@ impl System {
 
     /// `q̇ = M(q)⁻¹ p`.
     pub fn velocity(&self, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Result<()> {
+        if let Some(()) = self.small.as_ref().and_then(|s| s.velocity(q, p, qdot)) {
+            return Ok(());
+        }
         let ws = &mut *self.ws.borrow_mut();
         self.prepare(ws, q)?;
         ws.rhs.copy_from_slice(p);
@@ -475,6 +485,13 @@ impl System {
     /// one evaluation (see [`System::rhs_evals`]).
     pub fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Result<()> {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
+        if let Some(()) = self
+            .small
+            .as_ref()
+            .and_then(|s| s.lagrangian_force(q, qdot, f))
+        {
+            return Ok(());
+        }
         let ws = &mut *self.ws.borrow_mut();
         self.prepare(ws, q)?;
         let mut qd = std::mem::take(&mut ws.qdot_full);
@@ -488,6 +505,9 @@ impl System {
     /// Hamilton's equations: `y = (q, p)`, `dy = (M⁻¹p, ∂L/∂q)`. Counts one evaluation.
     pub fn rhs(&self, y: &[f64], dy: &mut [f64]) -> Result<()> {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
+        if let Some(()) = self.small.as_ref().and_then(|s| s.rhs(y, dy)) {
+            return Ok(());
+        }
         let d = self.dof();
         let (q, p) = y.split_at(d);
         let ws = &mut *self.ws.borrow_mut();
@@ -506,8 +526,13 @@ impl System {
 
     /// Configuration checks done at every accepted step: no overlap, and the Cartesian added-mass
     /// matrix positive definite (the fluid kinetic energy ½ẊᵀM_addẊ must be positive; the
-    /// far-field formula can violate this before the cylinders touch).
+    /// far-field formula can violate this before the cylinders touch). On the fast path a cheap
+    /// sufficient condition decides first (`model::small`, docs/monitoring.md); only when it is
+    /// inconclusive is `M_add` factorised.
     pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
+        if let Some(()) = self.small.as_ref().and_then(|s| s.configuration_ok(q)) {
+            return Ok(());
+        }
         let ws = &mut *self.ws.borrow_mut();
         self.expand_into(q, &mut ws.qfull);
         self.ring
@@ -534,6 +559,43 @@ impl System {
                 centres: ws.centres.clone(),
             }),
         }
+    }
+
+    /// The total invariants of `y = (q, p)` (MODEL.md §5) without a second factorisation when the
+    /// caller has the rates `q̇ = M⁻¹p` (e.g. the first-same-as-last stage of an explicit step):
+    /// `E = ½ q̇·p + U(q)`, `h = ε⁻¹ Σ p_Θ + x0 p_y − y0 p_x`, `(p_x, p_y) = (p_0, p_1)` (free ring).
+    /// The same quantities as [`System::observe`]`.total`, which goes through `M q̇`.
+    pub fn invariants(&self, y: &[f64], qdot: Option<&[f64]>) -> Result<Invariants> {
+        let d = self.dof();
+        let (q, p) = y.split_at(d);
+        let tmp;
+        let qd = match qdot {
+            Some(v) => v,
+            None => {
+                let mut v = vec![0.0; d];
+                self.velocity(q, p, &mut v)?;
+                tmp = v;
+                &tmp
+            }
+        };
+        let o = self.ring.offset();
+        // Locked: all Θ_i equal, the springs are unstretched.
+        let u = if self.is_locked() {
+            0.0
+        } else {
+            self.ring.potential(q)
+        };
+        let kinetic = 0.5 * qd.iter().zip(p).map(|(a, b)| a * b).sum::<f64>();
+        let free = self.ring.kind == RingKind::Free;
+        let (px, py) = if free { (p[0], p[1]) } else { (0.0, 0.0) };
+        let r0 = self.ring.centre(q);
+        let h = p[o..].iter().sum::<f64>() / self.ring.epsilon + r0[0] * py - r0[1] * px;
+        Ok(Invariants {
+            energy: kinetic + u,
+            h,
+            px: free.then_some(px),
+            py: free.then_some(py),
+        })
     }
 
     /// Invariants and diagnostics of the state `(q, p)` (system coordinates), MODEL.md §5.

@@ -1,0 +1,425 @@
+//! Fixed-size fast path of [`super::System`] for small rings (n ≤ [`MAX_N`]) with a pairwise
+//! added-mass model ([`Pairwise`]): the same equations as the general path (MODEL.md §4), on
+//! stack arrays whose sizes are compile-time constants, with no allocation and no dynamic
+//! dispatch. The pair terms `w = 1/conj(d)`, `s = −2a_i²a_j²` of eqs. (4.1)–(4.3) come from
+//! `far_field::pair_terms` and are computed once per evaluation, then shared by the mass matrix
+//! (`s w²`) and the configuration force (`∂M/∂q` through `far_field::pair_gradient`).
+//!
+//! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
+//! Cholesky factorisation, or the cheap positive-definiteness test was inconclusive); the
+//! caller then runs the general path, which produces the error with its numbers.
+
+use super::ring::{Ring, RingKind};
+use crate::added_mass::far_field::{pair_block, pair_gradient, pair_terms};
+use crate::added_mass::Pairwise;
+
+/// Largest ring on the fast path.
+pub(crate) const MAX_N: usize = 8;
+
+/// The ring's parameters in fixed arrays, and which variant is evaluated.
+#[derive(Debug, Clone)]
+pub(crate) struct Small {
+    model: Pairwise,
+    n: usize,
+    free: bool,
+    locked: bool,
+    eps: f64,
+    a: [f64; MAX_N],
+    a2: [f64; MAX_N],
+    alpha: [f64; MAX_N],
+    k: [f64; MAX_N],
+}
+
+/// Kinematics and pair terms at one configuration (`N` cylinders, `D` full coordinates).
+struct Frame<const N: usize, const D: usize> {
+    /// Full coordinates `Q` (locked: `Θ` repeated).
+    q: [f64; D],
+    centres: [[f64; 2]; N],
+    tangents: [[f64; 2]; N],
+    /// `(w, s)` of pair (i, j), i < j.
+    pairs: [[((f64, f64), f64); N]; N],
+    /// `R(s w²)` of pair (i, j) as `(re, im)`, symmetric in (i, j).
+    blocks: [[(f64, f64); N]; N],
+}
+
+macro_rules! dispatch {
+    ($self:ident, $f:ident ( $($arg:expr),* )) => {
+        match ($self.n, $self.free) {
+            (2, true) => $self.$f::<2, 2, 4>($($arg),*),
+            (3, true) => $self.$f::<3, 2, 5>($($arg),*),
+            (4, true) => $self.$f::<4, 2, 6>($($arg),*),
+            (5, true) => $self.$f::<5, 2, 7>($($arg),*),
+            (6, true) => $self.$f::<6, 2, 8>($($arg),*),
+            (7, true) => $self.$f::<7, 2, 9>($($arg),*),
+            (8, true) => $self.$f::<8, 2, 10>($($arg),*),
+            (2, false) => $self.$f::<2, 0, 2>($($arg),*),
+            (3, false) => $self.$f::<3, 0, 3>($($arg),*),
+            (4, false) => $self.$f::<4, 0, 4>($($arg),*),
+            (5, false) => $self.$f::<5, 0, 5>($($arg),*),
+            (6, false) => $self.$f::<6, 0, 6>($($arg),*),
+            (7, false) => $self.$f::<7, 0, 7>($($arg),*),
+            (8, false) => $self.$f::<8, 0, 8>($($arg),*),
+            _ => None,
+        }
+    };
+}
+
+impl Small {
+    /// The fast path for `ring` with `model`, if the ring is small enough.
+    pub(crate) fn new(ring: &Ring, model: Option<Pairwise>, locked: bool) -> Option<Small> {
+        let model = model?;
+        let n = ring.n;
+        if n > MAX_N {
+            return None;
+        }
+        let fill = |v: &[f64]| {
+            let mut out = [0.0; MAX_N];
+            out[..n].copy_from_slice(v);
+            out
+        };
+        Some(Small {
+            model,
+            n,
+            free: ring.kind == RingKind::Free,
+            locked,
+            eps: ring.epsilon,
+            a: fill(&ring.radii),
+            a2: fill(&ring.radii.iter().map(|a| a * a).collect::<Vec<_>>()),
+            alpha: fill(&ring.alpha),
+            k: fill(&ring.springs),
+        })
+    }
+
+    /// Hamilton's equations `dy = (M⁻¹p, ∂L/∂q)` at `y = (q, p)` (system coordinates).
+    pub(crate) fn rhs(&self, y: &[f64], dy: &mut [f64]) -> Option<()> {
+        dispatch!(self, rhs_n(y, dy))
+    }
+
+    /// `q̇ = M(q)⁻¹ p`.
+    pub(crate) fn velocity(&self, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Option<()> {
+        dispatch!(self, velocity_n(q, p, qdot))
+    }
+
+    /// `∂L/∂q (q, q̇)` (system coordinates).
+    pub(crate) fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Option<()> {
+        dispatch!(self, force_n(q, qdot, f))
+    }
+
+    /// `Some(())` when the configuration certainly passes the per-step checks: no two circles
+    /// touch (`|d|² > (a_i + a_j)²`) and `M_add` is positive definite by the sufficient
+    /// block-Gershgorin condition on `D^{-1/2} M_add D^{-1/2}`, `D = diag(a_i² I₂)`:
+    /// `Σ_{j≠i} 2 a_i a_j / |d_ij|² < 1` for every i (the scaled pair block has spectral norm
+    /// `2 a_i a_j / |d|²`). `None`: inconclusive, run the full check.
+    pub(crate) fn configuration_ok(&self, q: &[f64]) -> Option<()> {
+        dispatch!(self, check_n(q))
+    }
+
+    fn dof_sys<const N: usize, const O: usize, const D: usize>(&self) -> usize {
+        if self.locked {
+            O + 1
+        } else {
+            N + O
+        }
+    }
+
+    /// Full coordinates from the system's (`Θ` repeated when locked).
+    #[inline(always)]
+    fn expand<const N: usize, const O: usize, const D: usize>(&self, q: &[f64]) -> [f64; D] {
+        let mut out = [0.0; D];
+        out[..O].copy_from_slice(&q[..O]);
+        for i in 0..N {
+            out[O + i] = if self.locked { q[O] } else { q[O + i] };
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn frame<const N: usize, const O: usize, const D: usize>(&self, q: &[f64]) -> Frame<N, D> {
+        let qf = self.expand::<N, O, D>(q);
+        let r0 = if O == 2 { [qf[0], qf[1]] } else { [0.0; 2] };
+        let inv_eps = 1.0 / self.eps;
+        let mut f = Frame {
+            q: qf,
+            centres: [[0.0; 2]; N],
+            tangents: [[0.0; 2]; N],
+            pairs: [[((0.0, 0.0), 0.0); N]; N],
+            blocks: [[(0.0, 0.0); N]; N],
+        };
+        for i in 0..N {
+            let (s, c) = (self.alpha[i] + self.eps * qf[O + i]).sin_cos();
+            f.centres[i] = [r0[0] + inv_eps * c, r0[1] + inv_eps * s];
+            f.tangents[i] = [-s, c];
+        }
+        if self.model == Pairwise::FarField {
+            for i in 0..N {
+                for j in i + 1..N {
+                    let d = [
+                        f.centres[j][0] - f.centres[i][0],
+                        f.centres[j][1] - f.centres[i][1],
+                    ];
+                    let (w, s) = pair_terms(d, self.a2[i], self.a2[j]);
+                    f.pairs[i][j] = (w, s);
+                    let b = pair_block(w, s);
+                    f.blocks[i][j] = b;
+                    f.blocks[j][i] = b;
+                }
+            }
+        }
+        f
+    }
+
+    /// `(G x)_i` for `G = M_cyl + M_add`: `2a_i² x_i + Σ_{j≠i} R(b_ij) x_j`.
+    #[inline(always)]
+    fn g_times<const N: usize, const D: usize>(
+        &self,
+        f: &Frame<N, D>,
+        i: usize,
+        x: &[[f64; 2]; N],
+    ) -> [f64; 2] {
+        let mut out = [2.0 * self.a2[i] * x[i][0], 2.0 * self.a2[i] * x[i][1]];
+        if self.model == Pairwise::FarField {
+            for j in 0..N {
+                if j != i {
+                    let (re, im) = f.blocks[i][j];
+                    out[0] += re * x[j][0] + im * x[j][1];
+                    out[1] += im * x[j][0] - re * x[j][1];
+                }
+            }
+        }
+        out
+    }
+
+    /// The full mass matrix `Jᵀ G J` (MODEL.md §2), reduced `Bᵀ M B` when locked; returns its size.
+    #[inline(always)]
+    fn mass<const N: usize, const O: usize, const D: usize>(
+        &self,
+        f: &Frame<N, D>,
+        m: &mut [[f64; D]; D],
+    ) -> usize {
+        let mut full = [[0.0; D]; D];
+        for j in 0..N {
+            let tj = f.tangents[j];
+            for i in 0..N {
+                // block i of column Θ_j of G J: G_ij t_j
+                let gt = if i == j {
+                    [2.0 * self.a2[j] * tj[0], 2.0 * self.a2[j] * tj[1]]
+                } else {
+                    let (re, im) = f.blocks[i][j];
+                    [re * tj[0] + im * tj[1], im * tj[0] - re * tj[1]]
+                };
+                let ti = f.tangents[i];
+                full[O + i][O + j] = ti[0] * gt[0] + ti[1] * gt[1];
+                if O == 2 {
+                    full[0][O + j] += gt[0];
+                    full[1][O + j] += gt[1];
+                }
+            }
+        }
+        if O == 2 {
+            let mut s = [[0.0; 2]; 2];
+            for i in 0..N {
+                s[0][0] += 2.0 * self.a2[i];
+                s[1][1] += 2.0 * self.a2[i];
+                for j in i + 1..N {
+                    let (re, im) = f.blocks[i][j];
+                    s[0][0] += 2.0 * re;
+                    s[0][1] += 2.0 * im;
+                    s[1][1] -= 2.0 * re;
+                }
+            }
+            s[1][0] = s[0][1];
+            for r in 0..2 {
+                full[r][..2].copy_from_slice(&s[r]);
+                for j in 0..N {
+                    full[O + j][r] = full[r][O + j];
+                }
+            }
+        }
+        if !self.locked {
+            *m = full;
+            return N + O;
+        }
+        let red = |k: usize| k.min(O);
+        *m = [[0.0; D]; D];
+        for (r, row) in full.iter().enumerate().take(N + O) {
+            for (c, v) in row.iter().enumerate().take(N + O) {
+                m[red(r)][red(c)] += v;
+            }
+        }
+        O + 1
+    }
+
+    /// `∂L/∂Q` (full coordinates) at the frame with full rates `qd`, reduced to the system's.
+    #[inline(always)]
+    fn force<const N: usize, const O: usize, const D: usize>(
+        &self,
+        f: &Frame<N, D>,
+        qd: &[f64; D],
+        out: &mut [f64],
+    ) {
+        let mut xdot = [[0.0; 2]; N];
+        let v0 = if O == 2 { [qd[0], qd[1]] } else { [0.0; 2] };
+        for i in 0..N {
+            let th = qd[O + i];
+            xdot[i] = [v0[0] + th * f.tangents[i][0], v0[1] + th * f.tangents[i][1]];
+        }
+        let mut grad = [[0.0; 2]; N];
+        if self.model == Pairwise::FarField {
+            for i in 0..N {
+                let ui = (xdot[i][0], xdot[i][1]);
+                for j in i + 1..N {
+                    let (w, s) = f.pairs[i][j];
+                    let (gx, gy) = pair_gradient(w, s, ui, (xdot[j][0], xdot[j][1]));
+                    grad[j][0] += gx;
+                    grad[j][1] += gy;
+                    grad[i][0] -= gx;
+                    grad[i][1] -= gy;
+                }
+            }
+        }
+        let th = &f.q[O..O + N];
+        let mut du = [0.0; N];
+        for i in 0..N {
+            let j = (i + 1) % N;
+            let s = self.k[i] * (th[j] - th[i]);
+            du[j] += s;
+            du[i] -= s;
+        }
+        out[..O].fill(0.0);
+        if self.locked {
+            out[O] = 0.0;
+        }
+        for m in 0..N {
+            let t = f.tangents[m];
+            let gx = self.g_times::<N, D>(f, m, &xdot);
+            let centripetal = -self.eps * qd[O + m] * (gx[0] * t[1] - gx[1] * t[0]);
+            let fluid = grad[m][0] * t[0] + grad[m][1] * t[1];
+            let fm = centripetal + fluid - du[m];
+            if self.locked {
+                out[O] += fm;
+            } else {
+                out[O + m] = fm;
+            }
+        }
+    }
+
+    /// [`Small::solve`] with a compile-time size in each branch (so the loops unroll).
+    #[inline(always)]
+    fn solve_sized<const O: usize, const D: usize>(
+        m: &mut [[f64; D]; D],
+        locked: bool,
+        b: &mut [f64],
+    ) -> Option<()> {
+        if locked {
+            Self::solve(m, O + 1, b)
+        } else {
+            Self::solve(m, D, b)
+        }
+    }
+
+    /// Solve `M x = b` in place by Cholesky `M = L Lᵀ` (`M` of size `d`, lower triangle read;
+    /// the diagonal of `L` is stored inverted); `None` if not positive definite.
+    #[inline(always)]
+    fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+        for j in 0..d {
+            let mut s = m[j][j];
+            for k in 0..j {
+                s -= m[j][k] * m[j][k];
+            }
+            if !(s > 0.0) {
+                return None;
+            }
+            let l = s.sqrt();
+            let inv = 1.0 / l;
+            m[j][j] = inv;
+            for i in j + 1..d {
+                let mut s = m[i][j];
+                for k in 0..j {
+                    s -= m[i][k] * m[j][k];
+                }
+                m[i][j] = s * inv;
+            }
+        }
+        for i in 0..d {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= m[i][k] * b[k];
+            }
+            b[i] = s * m[i][i];
+        }
+        for i in (0..d).rev() {
+            let mut s = b[i];
+            for k in i + 1..d {
+                s -= m[k][i] * b[k];
+            }
+            b[i] = s * m[i][i];
+        }
+        Some(())
+    }
+
+    fn velocity_n<const N: usize, const O: usize, const D: usize>(
+        &self,
+        q: &[f64],
+        p: &[f64],
+        qdot: &mut [f64],
+    ) -> Option<()> {
+        let f = self.frame::<N, O, D>(q);
+        let mut m = [[0.0; D]; D];
+        let d = self.mass::<N, O, D>(&f, &mut m);
+        qdot[..d].copy_from_slice(&p[..d]);
+        Self::solve_sized::<O, D>(&mut m, self.locked, qdot)
+    }
+
+    fn force_n<const N: usize, const O: usize, const D: usize>(
+        &self,
+        q: &[f64],
+        qdot: &[f64],
+        out: &mut [f64],
+    ) -> Option<()> {
+        let f = self.frame::<N, O, D>(q);
+        let qd = self.expand::<N, O, D>(qdot);
+        self.force::<N, O, D>(&f, &qd, out);
+        Some(())
+    }
+
+    fn rhs_n<const N: usize, const O: usize, const D: usize>(
+        &self,
+        y: &[f64],
+        dy: &mut [f64],
+    ) -> Option<()> {
+        let d = self.dof_sys::<N, O, D>();
+        let (q, p) = y.split_at(d);
+        let (dq, dp) = dy.split_at_mut(d);
+        let f = self.frame::<N, O, D>(q);
+        let mut m = [[0.0; D]; D];
+        self.mass::<N, O, D>(&f, &mut m);
+        dq.copy_from_slice(p);
+        Self::solve_sized::<O, D>(&mut m, self.locked, dq)?;
+        let qd = self.expand::<N, O, D>(dq);
+        self.force::<N, O, D>(&f, &qd, dp);
+        Some(())
+    }
+
+    fn check_n<const N: usize, const O: usize, const D: usize>(&self, q: &[f64]) -> Option<()> {
+        let f = self.frame::<N, O, D>(q);
+        let mut row = [0.0; N];
+        for i in 0..N {
+            for j in i + 1..N {
+                let d = [
+                    f.centres[j][0] - f.centres[i][0],
+                    f.centres[j][1] - f.centres[i][1],
+                ];
+                let r2 = d[0] * d[0] + d[1] * d[1];
+                let s = self.a[i] + self.a[j];
+                if !(r2 > s * s) {
+                    return None;
+                }
+                let c = 2.0 * self.a[i] * self.a[j] / r2;
+                row[i] += c;
+                row[j] += c;
+            }
+        }
+        let pd = self.model == Pairwise::SelfOnly || row[..N].iter().all(|&r| r < 1.0);
+        pd.then_some(())
+    }
+}
