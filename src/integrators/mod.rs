@@ -6,6 +6,7 @@
 //! for a run. The registry [`KINDS`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
 
 pub mod driver;
+pub mod explicit;
 pub mod fixed_step;
 pub mod gauss4;
 pub mod implicit_midpoint;
@@ -57,6 +58,8 @@ pub const KINDS: &[&str] = &[
     "variational",
     "variational-midpoint",
     "gauss4",
+    "dop853",
+    "verner98",
 ];
 
 /// A method file (`methods/*.toml`, INTERFACE.md) after command-line overrides.
@@ -75,7 +78,8 @@ pub struct MethodConfig {
     #[serde(default)]
     pub atol: Option<f64>,
     /// Step of fixed-step methods (`implicit-midpoint`, `variational`, `variational-midpoint`,
-    /// `gauss4`: required, scaled time units 1/ω_n).
+    /// `gauss4`: required, scaled time units 1/ω_n). For `dop853` and `verner98` optional: a
+    /// fixed step instead of error control.
     #[serde(default)]
     pub dt: Option<f64>,
     /// Newton residual tolerance of implicit methods, relative to `‖y0‖∞`
@@ -149,6 +153,12 @@ impl MethodConfig {
                 self,
             )?)),
             "gauss4" => Ok(Box::new(gauss4::Gauss4::from_config(self)?)),
+            "dop853" | "verner98" => Ok(Box::new(explicit::ExplicitRk {
+                tableau: explicit::tableau(&self.integrator).expect("listed kind"),
+                rtol: self.rtol.unwrap_or(1e-10),
+                atol: self.atol.unwrap_or(1e-12),
+                dt: self.dt,
+            })),
             other => Err(bad(
                 "integrator",
                 format!("unknown integrator {other:?} (known: {})", KINDS.join(", ")),

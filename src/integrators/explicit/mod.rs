@@ -1,0 +1,364 @@
+//! One adaptive explicit Runge–Kutta core driven by tableau data ([`Tableau`]): DOP853
+//! ([`dop853`]) and Verner's 9(8) pair ([`verner98`]), on Hamilton's equations `y = (q, p)`.
+//!
+//! A step evaluates the stages `k_i = f(t + c_i h, y + h Σ_j a_ij k_j)`, proposes
+//! `y₁ = y + h Σ b_i k_i`, and accepts it when the scaled RMS error
+//! `‖e‖ = (1/N Σ (e_m / (atol + rtol max(|y_m|, |y₁_m|)))²)^½ ≤ 1` (Hairer, Nørsett & Wanner I,
+//! §II.4). The next step is `h · clamp(0.9 ‖e‖^(−1/q), 0.333, 6)` (no growth after a rejection),
+//! `q` the tableau's `error_order`. The last regular stage is `f(t + h, y₁)`, evaluated once the
+//! step is accepted and reused as the next step's first stage (first same as last); the driver
+//! reads the rates `q̇` from it. Dense-output stages are evaluated only for steps that are
+//! interpolated. (diffsol's explicit Runge–Kutta takes one embedded error vector and a dense
+//! output without extra stages, so neither pair fits it.)
+
+pub mod dop853;
+pub mod verner98;
+
+use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
+use crate::error::{Error, Result};
+use crate::model::System;
+use std::cell::{Cell, RefCell};
+
+/// How the local error is estimated from the stages (weights on stages `1…len`).
+#[derive(Debug, Clone, Copy)]
+pub enum ErrorEstimate {
+    /// `e = h Σ ẽ_i k_i`, `ẽ = b − b̂` of an embedded pair.
+    Embedded(&'static [f64]),
+    /// Hairer's DOP853 estimate from a 5th-order (`e5`) and a 3rd-order (`e3`) difference:
+    /// `‖e‖ = |h| ‖e5‖² / (‖e5‖² + 0.01 ‖e3‖²)^½` (RMS norms of `Σ e·k`).
+    Dop853 {
+        e3: &'static [f64],
+        e5: &'static [f64],
+    },
+}
+
+/// The continuous extension on `t₀ + θh`, `θ ∈ [0, 1]`.
+#[derive(Debug, Clone, Copy)]
+pub enum Dense {
+    /// DOP853's order-7 form: `r₀ = Δy`, `r₁ = h f₀ − Δy`, `r₂ = 2Δy − h(f₀ + f₁)`,
+    /// `r₃₊ₖ = h Σ_i d_ki k_i`, `y = y₀ + θ(r₀ + (1−θ)(r₁ + θ(r₂ + (1−θ)(r₃ + θ(r₄ + (1−θ)(r₅ + θ r₆))))))`.
+    Dop853 { d: &'static [[f64; 16]; 4] },
+    /// `y = y₀ + h Σ_i b_i(θ) k_i` with `b_i(θ) = Σ_{m=1}^{9} r_im θ^m` (one row per stage).
+    Polynomial(&'static [[f64; 9]]),
+}
+
+/// An explicit Runge–Kutta pair as data. Row `i` of `a` holds `a_i1 … a_i,i−1`; stages
+/// `stages …` (beyond the first `stages`) are the dense-output stages.
+#[derive(Debug, Clone, Copy)]
+pub struct Tableau {
+    pub name: &'static str,
+    /// Order of the propagated solution.
+    pub order: u32,
+    /// `q` of the step-size rule `‖e‖^(−1/q)` (local error estimate `O(h^q)`).
+    pub error_order: u32,
+    /// Stages per step; the last is `f(t + h, y₁)` (its row of `a` equals `b`).
+    pub stages: usize,
+    pub c: &'static [f64],
+    pub a: &'static [&'static [f64]],
+    pub b: &'static [f64],
+    pub error: ErrorEstimate,
+    pub dense: Dense,
+}
+
+/// The tableau of an explicit integrator kind (`"dop853"`, `"verner98"`).
+pub fn tableau(kind: &str) -> Option<&'static Tableau> {
+    match kind {
+        "dop853" => Some(&dop853::DOP853),
+        "verner98" => Some(&verner98::VERNER98),
+        _ => None,
+    }
+}
+
+/// An explicit pair with its tolerances (a configured [`Integrator`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ExplicitRk {
+    pub tableau: &'static Tableau,
+    /// Relative tolerance (default 1e-10).
+    pub rtol: f64,
+    /// Absolute tolerance on every component of (q, p) (default 1e-12).
+    pub atol: f64,
+    /// A fixed step instead of error control (for convergence studies; method-file key `dt`).
+    pub dt: Option<f64>,
+}
+
+struct Rk<'a> {
+    m: &'a ExplicitRk,
+    t_end: f64,
+    t: f64,
+    t_prev: f64,
+    h: f64,
+    y: Vec<f64>,
+    y_prev: Vec<f64>,
+    ytmp: Vec<f64>,
+    /// `f(t, y)` at the current state (the first-same-as-last stage).
+    f_now: Vec<f64>,
+    /// Stage derivatives, `k[i]` (all stages, dense ones included).
+    k: RefCell<Vec<Vec<f64>>>,
+    /// Whether the dense stages of the last step are computed.
+    dense_ready: Cell<bool>,
+    steps: usize,
+    rejected: usize,
+}
+
+/// `out = y + h Σ_j w_j k_j`.
+fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[Vec<f64>]) {
+    out.copy_from_slice(y);
+    for (wj, kj) in w.iter().zip(k) {
+        if *wj != 0.0 {
+            let s = h * wj;
+            for (o, x) in out.iter_mut().zip(kj) {
+                *o += s * x;
+            }
+        }
+    }
+}
+
+impl<'a> Rk<'a> {
+    fn new(m: &'a ExplicitRk, sys: &System, y0: &[f64], t_end: f64) -> Result<Rk<'a>> {
+        let n = y0.len();
+        let tab = m.tableau;
+        let k = vec![vec![0.0; n]; tab.c.len()];
+        let mut rk = Rk {
+            m,
+            t_end,
+            t: 0.0,
+            t_prev: 0.0,
+            h: 0.0,
+            y: y0.to_vec(),
+            y_prev: y0.to_vec(),
+            ytmp: vec![0.0; n],
+            f_now: vec![0.0; n],
+            k: RefCell::new(k),
+            dense_ready: Cell::new(false),
+            steps: 0,
+            rejected: 0,
+        };
+        sys.rhs(y0, &mut rk.f_now)?;
+        rk.k.get_mut()[0].copy_from_slice(&rk.f_now);
+        rk.h = match m.dt {
+            Some(dt) => dt,
+            None => rk.initial_step(sys)?,
+        };
+        Ok(rk)
+    }
+
+    fn scale(&self, a: f64, b: f64) -> f64 {
+        self.m.atol + self.m.rtol * a.abs().max(b.abs())
+    }
+
+    /// Hairer's starting step (HNW I, §II.4): from `‖y₀‖`, `‖f₀‖` and one Euler trial step.
+    fn initial_step(&mut self, sys: &System) -> Result<f64> {
+        let k = self.k.get_mut();
+        let n = self.y.len() as f64;
+        let rms = |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n).sqrt();
+        let sk: Vec<f64> = self
+            .y
+            .iter()
+            .map(|&v| self.m.atol + self.m.rtol * v.abs())
+            .collect();
+        let d0 = rms(&mut self.y.iter().zip(&sk).map(|(v, s)| v / s));
+        let d1 = rms(&mut k[0].iter().zip(&sk).map(|(v, s)| v / s));
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        let h0 = h0.min(self.t_end);
+        combine(&mut self.ytmp, &self.y, h0, &[1.0], &k[..1]);
+        let (k0, rest) = k.split_at_mut(1);
+        sys.rhs(&self.ytmp, &mut rest[0])?;
+        let d2 = rms(&mut rest[0]
+            .iter()
+            .zip(&k0[0])
+            .zip(&sk)
+            .map(|((a, b), s)| (a - b) / s))
+            / h0;
+        let dm = d1.max(d2);
+        let h1 = if dm <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / dm).powf(1.0 / (self.m.tableau.order as f64 + 1.0))
+        };
+        Ok((100.0 * h0).min(h1).min(self.t_end))
+    }
+
+    /// The scaled error norm of a trial step from `y` to `y1`.
+    fn error_norm(&self, k: &[Vec<f64>], h: f64, y1: &[f64]) -> f64 {
+        let n = self.y.len();
+        let sum = |w: &[f64], i: usize| -> f64 { w.iter().zip(k).map(|(wj, kj)| wj * kj[i]).sum() };
+        let (mut s5, mut s3) = (0.0, 0.0);
+        for i in 0..n {
+            let sk = self.scale(self.y[i], y1[i]);
+            match self.m.tableau.error {
+                ErrorEstimate::Embedded(e) => s5 += (h * sum(e, i) / sk).powi(2),
+                ErrorEstimate::Dop853 { e3, e5 } => {
+                    s5 += (sum(e5, i) / sk).powi(2);
+                    s3 += (sum(e3, i) / sk).powi(2);
+                }
+            }
+        }
+        match self.m.tableau.error {
+            ErrorEstimate::Embedded(_) => (s5 / n as f64).sqrt(),
+            ErrorEstimate::Dop853 { .. } => {
+                let den = s5 + 0.01 * s3;
+                let den = if den > 0.0 { den } else { 1.0 };
+                h.abs() * s5 / (den * n as f64).sqrt()
+            }
+        }
+    }
+
+    /// Stages `range` of a step of size `h` from `y` into `k` (`tmp`: scratch).
+    fn stages(
+        &self,
+        sys: &System,
+        k: &mut [Vec<f64>],
+        (y, h): (&[f64], f64),
+        range: std::ops::Range<usize>,
+        tmp: &mut [f64],
+    ) -> Result<()> {
+        let tab = self.m.tableau;
+        for i in range {
+            combine(tmp, y, h, tab.a[i], &k[..i]);
+            sys.rhs(tmp, &mut k[i])?;
+        }
+        Ok(())
+    }
+}
+
+impl Rk<'_> {
+    /// Trial steps from `(t, y)` until one is accepted; then `y`, `t`, `f_now` hold the new state.
+    fn attempt_until_accepted(
+        &mut self,
+        sys: &System,
+        k: &mut [Vec<f64>],
+        tmp: &mut Vec<f64>,
+    ) -> Result<()> {
+        let tab = self.m.tableau;
+        let s = tab.stages;
+        let mut no_growth = false;
+        loop {
+            let remaining = self.t_end - self.t;
+            // Within round-off of the end: finish there instead of leaving a sliver.
+            let last = self.h >= remaining - 1e-12 * self.t_end.abs().max(1.0);
+            let h = if last { remaining } else { self.h };
+            let fixed = self.m.dt.is_some();
+            if !(h > 1e-14 * self.t.abs().max(1.0)) {
+                return Err(Error::Integrator {
+                    t: self.t,
+                    method: tab.name.into(),
+                    reason: format!("step size underflow (h = {h:e})"),
+                });
+            }
+            self.stages(sys, k, (&self.y, h), 1..s - 1, tmp)?;
+            combine(tmp, &self.y, h, tab.b, &k[..tab.b.len()]);
+            let err = if fixed {
+                0.0
+            } else {
+                self.error_norm(k, h, tmp)
+            };
+            let fac = 0.9 * err.powf(-1.0 / tab.error_order as f64);
+            if err <= 1.0 {
+                let fac = if no_growth { fac.min(1.0) } else { fac };
+                self.h = self.m.dt.unwrap_or(h * fac.clamp(0.333, 6.0));
+                std::mem::swap(&mut self.y_prev, &mut self.y);
+                std::mem::swap(&mut self.y, tmp);
+                sys.rhs(&self.y, &mut self.f_now)?;
+                self.t_prev = self.t;
+                self.t = if last { self.t_end } else { self.t + h };
+                self.steps += 1;
+                return Ok(());
+            }
+            // NaN errors (a stage left the physical region) shrink the step the most.
+            self.h = h * if err.is_finite() {
+                fac.clamp(0.333, 1.0)
+            } else {
+                0.333
+            };
+            no_growth = true;
+            self.rejected += 1;
+        }
+    }
+}
+
+impl Stepper for Rk<'_> {
+    fn step(&mut self, sys: &System) -> Result<()> {
+        let tab = self.m.tableau;
+        let s = tab.stages;
+        let mut k = std::mem::take(self.k.get_mut());
+        let mut tmp = std::mem::take(&mut self.ytmp);
+        k[0].copy_from_slice(&self.f_now);
+        let r = self.attempt_until_accepted(sys, &mut k, &mut tmp);
+        if r.is_ok() {
+            k[s - 1].copy_from_slice(&self.f_now);
+        }
+        self.ytmp = tmp;
+        self.k.replace(k);
+        self.dense_ready.set(false);
+        r
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn derivative(&self) -> Option<&[f64]> {
+        Some(&self.f_now)
+    }
+
+    fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()> {
+        let tab = self.m.tableau;
+        let h = self.t - self.t_prev;
+        let mut k = self.k.borrow_mut();
+        if !self.dense_ready.get() {
+            let mut tmp = vec![0.0; out.len()];
+            let range = tab.stages..tab.c.len();
+            self.stages(sys, &mut k, (&self.y_prev, h), range, &mut tmp)?;
+            self.dense_ready.set(true);
+        }
+        let th = if h > 0.0 { (t - self.t_prev) / h } else { 1.0 };
+        match tab.dense {
+            Dense::Polynomial(r) => {
+                let mut w = [0.0; 32];
+                for (wi, ri) in w.iter_mut().zip(r) {
+                    *wi = ri.iter().rev().fold(0.0, |acc, c| (acc + c) * th);
+                }
+                combine(out, &self.y_prev, h, &w[..r.len()], &k);
+            }
+            Dense::Dop853 { d } => {
+                let (y0, y1) = (&self.y_prev, &self.y);
+                let (f0, f1) = (&k[0], &k[tab.stages - 1]);
+                for i in 0..out.len() {
+                    let dy = y1[i] - y0[i];
+                    let r1 = h * f0[i] - dy;
+                    let r2 = 2.0 * dy - h * (f0[i] + f1[i]);
+                    let r: [f64; 4] = std::array::from_fn(|m| {
+                        h * d[m]
+                            .iter()
+                            .zip(k.iter())
+                            .map(|(c, kj)| c * kj[i])
+                            .sum::<f64>()
+                    });
+                    let u = 1.0 - th;
+                    let p = r[0] + th * (r[1] + u * (r[2] + th * r[3]));
+                    out[i] = y0[i] + th * (dy + u * (r1 + th * (r2 + u * p)));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn rejected(&self) -> usize {
+        self.rejected
+    }
+}
+
+impl Integrator for ExplicitRk {
+    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
+        let mut rk = Rk::new(self, sys, y0, cfg.t_end).map_err(|e| e.at_time(0.0))?;
+        drive(sys, &mut rk, cfg)
+    }
+}
