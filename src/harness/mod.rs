@@ -2,6 +2,7 @@
 
 pub mod analysis;
 pub mod claims;
+pub mod csv;
 pub mod document;
 pub mod expr;
 pub mod gate;

@@ -237,7 +237,6 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
 }
 
 fn csv_row(t: f64, o: &Observation, out: &mut String) {
-    use std::fmt::Write as _;
     let mut vals = vec![t];
     vals.extend(&o.q);
     vals.extend(&o.qdot);
@@ -249,8 +248,7 @@ fn csv_row(t: f64, o: &Observation, out: &mut String) {
     }
     vals.extend(o.centre_of_mass);
     vals.extend(o.ring_centre);
-    let s: Vec<String> = vals.iter().map(|v| format!("{v:.17e}")).collect();
-    let _ = writeln!(out, "{}", s.join(","));
+    super::csv::push_row(out, vals);
 }
 
 /// The trajectory as CSV text (header row, one row per sample).
@@ -266,6 +264,15 @@ pub fn trajectory_csv(r: &RunResult) -> String {
 
 /// Write `contents` to `path` atomically (temporary file in the same directory, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    let tmp = stage(path, contents, true)?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
+}
+
+/// Write `contents` to the temporary sibling of `path` (fsync'd if `sync`) and return its path.
+fn stage(path: &Path, contents: &[u8], sync: bool) -> Result<std::path::PathBuf> {
     let io = |e: std::io::Error| Error::Io {
         path: path.display().to_string(),
         reason: e.to_string(),
@@ -276,12 +283,15 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     ));
     let mut f = std::fs::File::create(&tmp).map_err(io)?;
     f.write_all(contents).map_err(io)?;
-    f.sync_all().ok();
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(io)
+    if sync {
+        f.sync_all().ok();
+    }
+    Ok(tmp)
 }
 
-/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither.
+/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither: both are written whole
+/// to temporary files first (one fsync, of the trajectory), then renamed into place; if the
+/// second rename fails the first file is removed again.
 pub fn write_outputs(dir: &Path, r: &RunResult) -> Result<()> {
     let io = |e: std::io::Error| Error::Io {
         path: dir.display().to_string(),
@@ -291,10 +301,19 @@ pub fn write_outputs(dir: &Path, r: &RunResult) -> Result<()> {
     let csv = trajectory_csv(r);
     let json = serde_json::to_string_pretty(&r.summary).expect("summary serialises") + "\n";
     let (a, b) = (dir.join("trajectory.csv"), dir.join("summary.json"));
-    write_atomic(&a, csv.as_bytes())?;
-    if let Err(e) = write_atomic(&b, json.as_bytes()) {
+    let ta = stage(&a, csv.as_bytes(), true)?;
+    let tb = match stage(&b, json.as_bytes(), false) {
+        Ok(t) => t,
+        Err(e) => {
+            let _ = std::fs::remove_file(&ta);
+            return Err(e);
+        }
+    };
+    std::fs::rename(&ta, &a).map_err(io)?;
+    if let Err(e) = std::fs::rename(&tb, &b) {
         let _ = std::fs::remove_file(&a);
-        return Err(e);
+        let _ = std::fs::remove_file(&tb);
+        return Err(io(e));
     }
     Ok(())
 }
