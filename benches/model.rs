@@ -1,6 +1,7 @@
-//! Cost of the model: one right-hand side, one mass-matrix assembly (n = 3, 8, 32), and a whole
-//! fig. 5 run with RK45 (rtol = 1e-8, t = 100). Targets (issue 2): RHS for n = 3 under 1 µs;
-//! the fig. 5 run under 50 ms.
+//! Cost of the model: one right-hand side (n = 3, 5, 8 on the fixed-size fast path, 32 on the
+//! general one), one mass-matrix assembly, a whole fig. 5 run with RK45 (rtol = 1e-8, t = 100),
+//! and whole fig. 5 runs of rk45, dop853 and verner98 at rtol 1e-6, 1e-8, 1e-10 (time and final
+//! error). Targets (issue 8): RHS for n = 3 under 170 ns; the fig. 5 rk45 run under 9 ms.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use hydroring::added_mass::{AddedMass, FarField};
@@ -75,5 +76,40 @@ fn fig05(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, mass, fig05);
+/// Whole fig. 5 runs (coupled, t = 100, atol = 1e-12) of the adaptive explicit methods at three
+/// tolerances: time per run, and (printed once) the RHS evaluations and the final position
+/// error against rk45 at rtol = 1e-13.
+fn fig05_methods(c: &mut Criterion) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/validation/figures/fig05.toml");
+    let sc = Scenario::load(path).unwrap();
+    let method = |kind: &str, rtol: f64| MethodConfig {
+        name: kind.into(),
+        integrator: kind.into(),
+        rtol: Some(rtol),
+        atol: Some(if rtol < 1e-12 { 1e-15 } else { 1e-12 }),
+        ..MethodConfig::default()
+    };
+    let spec = |m| RunSpec::new(sc.clone(), m, Variant::Coupled);
+    let reference = execute(&spec(method("rk45", 1e-13)), None).unwrap();
+    let qref = &reference.summary.final_state.q;
+    let mut g = c.benchmark_group("fig05_methods");
+    g.sample_size(10);
+    for kind in ["rk45", "dop853", "verner98"] {
+        for rtol in [1e-6, 1e-8, 1e-10] {
+            let s = spec(method(kind, rtol));
+            let r = execute(&s, None).unwrap();
+            let err = r.summary.final_state.q.iter().zip(qref);
+            let err = err.fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            eprintln!(
+                "fig05 {kind} rtol {rtol:e}: {} RHS evaluations, final position error {err:.2e}",
+                r.summary.stats.rhs_evals
+            );
+            let id = BenchmarkId::new(kind, format!("{rtol:e}"));
+            g.bench_with_input(id, &s, |b, s| b.iter(|| execute(black_box(s), None).unwrap()));
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rhs, mass, fig05, fig05_methods);
 criterion_main!(benches);
