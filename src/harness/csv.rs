@@ -21,11 +21,25 @@ mod tests {
 
     #[test]
     fn fields_round_trip_exactly() {
-        let vals = [0.0, -0.0, 1.0, 0.1, -1.0 / 3.0, 6.02214076e23, 5e-324, f64::MAX, 1e-7];
+        let vals = [
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            -1.0 / 3.0,
+            6.02214076e23,
+            5e-324,
+            f64::MAX,
+            1e-7,
+        ];
         let mut s = String::new();
         push_row(&mut s, vals);
         assert!(s.ends_with('\n'));
-        let back: Vec<f64> = s.trim_end().split(',').map(|f| f.parse().unwrap()).collect();
+        let back: Vec<f64> = s
+            .trim_end()
+            .split(',')
+            .map(|f| f.parse().unwrap())
+            .collect();
         assert_eq!(back.len(), vals.len());
         for (a, b) in back.iter().zip(&vals) {
             assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b}");

@@ -600,17 +600,25 @@ impl System {
 
     /// Invariants and diagnostics of the state `(q, p)` (system coordinates), MODEL.md §5.
     pub fn observe(&self, q: &[f64], p: &[f64]) -> Result<Observation> {
+        let mut qd = vec![0.0; self.dof()];
+        self.velocity(q, p, &mut qd)?;
         let ws = &mut *self.ws.borrow_mut();
-        self.prepare(ws, q)?;
-        ws.rhs.copy_from_slice(p);
-        self.solve_mass(ws)?;
         let ring = &self.ring;
         let (n, o, full) = (ring.n, ring.offset(), ring.dof());
         let mut qdf = vec![0.0; full];
-        self.expand_into(ws.rhs.as_slice(), &mut qdf);
-        let pf: Vec<f64> = (0..full)
-            .map(|r| (0..full).map(|c| ws.mfull[(r, c)] * qdf[c]).sum())
-            .collect();
+        self.expand_into(&qd, &mut qdf);
+        // The deformable ring's momenta are the state's own; the locked ring's full momenta are
+        // `M(Q) Q̇` (its state holds only `Bᵀ p`).
+        let pf: Vec<f64> = if self.is_locked() {
+            self.prepare(ws, q)?;
+            (0..full)
+                .map(|r| (0..full).map(|c| ws.mfull[(r, c)] * qdf[c]).sum())
+                .collect()
+        } else {
+            self.expand_into(q, &mut ws.qfull);
+            ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+            p.to_vec()
+        };
         ring.cartesian_velocity(&qdf, &ws.tangents, &mut ws.xdot);
         let (c, v) = (&ws.centres, &ws.xdot);
         let u = ring.potential(&ws.qfull);
