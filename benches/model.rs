@@ -105,7 +105,9 @@ fn fig05_methods(c: &mut Criterion) {
                 r.summary.stats.rhs_evals
             );
             let id = BenchmarkId::new(kind, format!("{rtol:e}"));
-            g.bench_with_input(id, &s, |b, s| b.iter(|| execute(black_box(s), None).unwrap()));
+            g.bench_with_input(id, &s, |b, s| {
+                b.iter(|| execute(black_box(s), None).unwrap())
+            });
         }
     }
     g.finish();
