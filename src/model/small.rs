@@ -170,6 +170,7 @@ impl Small {
 
     /// `(G x)_i` for `G = M_cyl + M_add`: `2a_i² x_i + Σ_{j≠i} R(b_ij) x_j`.
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // index loops over pairs (i, j) read clearest here
     fn g_times<const N: usize, const D: usize>(
         &self,
         f: &Frame<N, D>,
@@ -320,13 +321,14 @@ impl Small {
     /// Solve `M x = b` in place by Cholesky `M = L Lᵀ` (`M` of size `d`, lower triangle read;
     /// the diagonal of `L` is stored inverted); `None` if not positive definite.
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // textbook index form of Cholesky and substitution
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
         for j in 0..d {
             let mut s = m[j][j];
             for k in 0..j {
                 s -= m[j][k] * m[j][k];
             }
-            if !(s > 0.0) {
+            if s.is_nan() || s <= 0.0 {
                 return None;
             }
             let l = s.sqrt();
@@ -411,7 +413,7 @@ impl Small {
                 ];
                 let r2 = d[0] * d[0] + d[1] * d[1];
                 let s = self.a[i] + self.a[j];
-                if !(r2 > s * s) {
+                if r2.is_nan() || r2 <= s * s {
                     return None;
                 }
                 let c = 2.0 * self.a[i] * self.a[j] / r2;

@@ -196,8 +196,8 @@ impl<'a> Rk<'a> {
         let n = self.y.len();
         let sum = |w: &[f64], i: usize| -> f64 { w.iter().zip(k).map(|(wj, kj)| wj * kj[i]).sum() };
         let (mut s5, mut s3) = (0.0, 0.0);
-        for i in 0..n {
-            let sk = self.scale(self.y[i], y1[i]);
+        for (i, (&y0, &y1)) in self.y.iter().zip(y1).enumerate() {
+            let sk = self.scale(y0, y1);
             match self.m.tableau.error {
                 ErrorEstimate::Embedded(e) => s5 += (h * sum(e, i) / sk).powi(2),
                 ErrorEstimate::Dop853 { e3, e5 } => {
@@ -251,7 +251,7 @@ impl Rk<'_> {
             let last = self.h >= remaining - 1e-12 * self.t_end.abs().max(1.0);
             let h = if last { remaining } else { self.h };
             let fixed = self.m.dt.is_some();
-            if !(h > 1e-14 * self.t.abs().max(1.0)) {
+            if h.is_nan() || h <= 1e-14 * self.t.abs().max(1.0) {
                 return Err(Error::Integrator {
                     t: self.t,
                     method: tab.name.into(),
