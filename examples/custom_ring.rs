@@ -24,7 +24,7 @@ struct Section {
 
 impl Observer for Section {
     fn observe(&mut self, step: &StepView) -> hydroring::Result<()> {
-        let now = (step.t, step.obs.q[self.index]);
+        let now = (step.t, step.state[self.index]);
         if let Some((t0, x0)) = self.previous {
             if x0 < 0.0 && now.1 >= 0.0 {
                 self.crossings.push(t0 + (now.0 - t0) * x0 / (x0 - now.1));

@@ -54,13 +54,15 @@ fn config(label: &str, dt: f64) -> MethodConfig {
     }
 }
 
-/// Every registered kind but the adaptive RK45, and every composition scheme, has a row.
+/// Every registered fixed-step kind, and every composition scheme, has a row.
 #[test]
 fn theory_table_covers_the_registry() {
-    for kind in Kind::ALL.map(Kind::name) {
-        if kind == "rk45" || kind == "compose" {
-            continue;
-        }
+    // The explicit pairs have their own tests (tests/explicit_rk.rs).
+    for kind in Kind::ALL
+        .into_iter()
+        .filter(|k| k.fixed_step() && *k != Kind::Compose)
+    {
+        let kind = kind.name();
         assert!(THEORY.iter().any(|t| t.0 == kind), "{kind}: no row");
     }
     for s in Scheme::ALL {

@@ -26,7 +26,7 @@ fn system_and_state(name: &str, model: &str) -> (System, Vec<f64>) {
     (sys, y0)
 }
 
-/// Decoupled fixed ring of five equal cylinders, k = 1: linear, `Γ̈_j + λ_j Γ_j = 0` (MODEL.md §6).
+/// Decoupled fixed ring of five equal cylinders, k = 1: linear, `Γ̈_j + λ_j Γ_j = 0` (docs/model.md §6).
 fn linear_ring() -> System {
     let n = 5;
     let alpha = (0..n).map(|i| 2.0 * PI * i as f64 / n as f64).collect();

@@ -45,6 +45,13 @@ pub fn toml_files(dir: &Path) -> Result<Vec<PathBuf>> {
 
 /// Write `contents` to `path` atomically (temporary file in the same directory, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    let tmp = stage(path, contents, true)?;
+    std::fs::rename(&tmp, path).map_err(|e| io_error(path, e))
+}
+
+/// Write `contents` to the temporary sibling `path.EXT.tmp` (fsync'd if `sync`) and return
+/// its path, for the caller to rename into place.
+pub fn stage(path: &Path, contents: &[u8], sync: bool) -> Result<PathBuf> {
     let io = |e| io_error(path, e);
     let tmp = path.with_extension(format!(
         "{}.tmp",
@@ -52,7 +59,8 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     ));
     let mut f = std::fs::File::create(&tmp).map_err(io)?;
     f.write_all(contents).map_err(io)?;
-    f.sync_all().ok();
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(io)
+    if sync {
+        f.sync_all().ok();
+    }
+    Ok(tmp)
 }

@@ -2,7 +2,8 @@
 //! checks each accepted state (finite, no overlap, positive-definite added mass), counts the
 //! statistics, and hands every accepted step to its observers: the [`Sampler`] of the uniform
 //! output grid (dense output), the [`DriftMonitor`] of the invariants, and any observer of the
-//! caller ([`RunConfig::observe`]: progress display, Poincaré sections, …).
+//! caller ([`RunConfig::observe`]: progress display, Poincaré sections, …). What is checked
+//! when, and what it costs: docs/monitoring.md.
 
 use super::Stepper;
 use crate::error::{Error, Result};
@@ -51,8 +52,11 @@ pub struct StepView<'a> {
     pub t: f64,
     /// Final time of the run.
     pub t_end: f64,
-    /// Observation of the state after the step.
-    pub obs: &'a Observation,
+    /// The state `y = (q, p)` after the step (system coordinates).
+    pub state: &'a [f64],
+    /// The total invariants of that state (E, h, p_x, p_y), computed once per step from the
+    /// rates the step already has where it has them ([`System::invariants`]).
+    pub invariants: &'a Invariants,
 }
 
 /// Watches a run (the executor/observer pattern): called once per accepted step, in order.
@@ -94,13 +98,13 @@ impl Observer for Sampler {
         let d = s.sys.dof();
         while self.next < self.grid.len() && self.grid[self.next] <= s.t * (1.0 + 1e-14) {
             let ts = self.grid[self.next];
-            let o = if (ts - s.t).abs() <= 1e-12 * s.t.abs().max(1.0) {
-                s.obs.clone()
+            if (ts - s.t).abs() <= 1e-12 * s.t.abs().max(1.0) {
+                self.buf.copy_from_slice(s.state);
             } else {
                 s.stepper.interpolate(s.sys, ts, &mut self.buf)?;
-                let (q, p) = self.buf.split_at(d);
-                s.sys.observe(q, p).map_err(|e| e.at_time(ts))?
-            };
+            }
+            let (q, p) = self.buf.split_at(d);
+            let o = s.sys.observe(q, p).map_err(|e| e.at_time(ts))?;
             self.samples.push(Sample { t: ts, obs: o });
             self.next += 1;
         }
@@ -142,7 +146,7 @@ impl DriftMonitor {
 
 impl Observer for DriftMonitor {
     fn observe(&mut self, s: &StepView) -> Result<()> {
-        let (tot, i0, d) = (&s.obs.total, &self.initial, &mut self.drift);
+        let (tot, i0, d) = (s.invariants, &self.initial, &mut self.drift);
         d.energy = d.energy.max((tot.energy - i0.energy).abs());
         d.h = d.h.max((tot.h - i0.h).abs());
         d.px = max_opt(d.px, deviation(tot.px, i0.px));
@@ -224,8 +228,9 @@ fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     }
 }
 
-/// Take one step and check the new state: finite, time advanced, admissible configuration.
-fn advance(sys: &System, stepper: &mut dyn Stepper) -> Result<(f64, Observation)> {
+/// Take one step and check the new state: finite, time advanced, admissible configuration;
+/// return the new time and the state's total invariants.
+fn advance(sys: &System, stepper: &mut dyn Stepper) -> Result<(f64, Invariants)> {
     let d = sys.dof();
     let t_prev = stepper.time();
     stepper.step(sys).map_err(|e| e.at_time(t_prev))?;
@@ -245,8 +250,9 @@ fn advance(sys: &System, stepper: &mut dyn Stepper) -> Result<(f64, Observation)
         });
     }
     sys.check_configuration(&y[..d]).map_err(|e| e.at_time(t))?;
-    let obs = sys.observe(&y[..d], &y[d..]).map_err(|e| e.at_time(t))?;
-    Ok((t, obs))
+    let qdot = stepper.derivative().map(|f| &f[..d]);
+    let inv = sys.invariants(y, qdot).map_err(|e| e.at_time(t))?;
+    Ok((t, inv))
 }
 
 /// Run `stepper` from its current state to `cfg.t_end`, calling the sampler, the drift monitor
@@ -264,10 +270,10 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
     let mut sampler = Sampler::new(cfg.t_end, cfg.samples, &initial, y0.len());
     let mut monitor = DriftMonitor::new(initial.total);
     let mut extra = cfg.observers.borrow_mut();
-    let (mut steps, mut last) = (0, initial.clone());
+    let mut steps = 0;
     while stepper.time() < cfg.t_end {
         let t_prev = stepper.time();
-        let (t, obs) = advance(sys, stepper)?;
+        let (t, inv) = advance(sys, stepper)?;
         steps += 1;
         let view = StepView {
             sys,
@@ -275,15 +281,19 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
             t_prev,
             t,
             t_end: cfg.t_end,
-            obs: &obs,
+            state: stepper.state(),
+            invariants: &inv,
         };
         sampler.observe(&view)?;
         monitor.observe(&view)?;
         for o in extra.iter_mut() {
             o.observe(&view)?;
         }
-        last = obs;
     }
+    let y = stepper.state();
+    let last = sys
+        .observe(&y[..d], &y[d..])
+        .map_err(|e| e.at_time(stepper.time()))?;
     let stats = Stats {
         steps,
         rejected: stepper.rejected(),

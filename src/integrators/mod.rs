@@ -8,6 +8,7 @@
 pub mod composition;
 pub mod discrete_gradient;
 pub mod driver;
+pub mod explicit;
 pub mod fixed_step;
 pub mod implicit_rk;
 pub mod newton;
@@ -35,6 +36,11 @@ pub trait Stepper {
     fn state(&self) -> &[f64];
     /// The state at `t` in `[t_previous, t_now]` (dense output of the last step).
     fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()>;
+    /// `f(y)` at the current state if the method already has it (the first-same-as-last stage
+    /// of an explicit step): the driver reads `q̇` from it to monitor the energy without a solve.
+    fn derivative(&self) -> Option<&[f64]> {
+        None
+    }
     /// Rejected steps so far (adaptive methods).
     fn rejected(&self) -> usize {
         0
@@ -70,6 +76,12 @@ pub trait Integrator: Send + Sync {
 pub enum Kind {
     /// Explicit Runge–Kutta 5(4) (Tsitouras, diffsol), adaptive (`rtol`, `atol`).
     Rk45,
+    /// Hairer's DOP853: explicit 8(5,3) pair with 7th-order dense output, adaptive (`rtol`,
+    /// `atol`; optional `dt` for a fixed step).
+    Dop853,
+    /// Verner's "most efficient" 9(8) pair with its 9th-order interpolant, adaptive (`rtol`,
+    /// `atol`; optional `dt` for a fixed step).
+    Verner98,
     /// Implicit midpoint rule (= `gauss2` under its usual name), fixed step (`dt`).
     ImplicitMidpoint,
     /// Variational integrator, trapezoidal discrete Lagrangian (`dt`).
@@ -98,8 +110,10 @@ pub enum Kind {
 
 impl Kind {
     /// Every kind, in documentation order.
-    pub const ALL: [Kind; 13] = [
+    pub const ALL: [Kind; 15] = [
         Kind::Rk45,
+        Kind::Dop853,
+        Kind::Verner98,
         Kind::ImplicitMidpoint,
         Kind::Variational,
         Kind::VariationalMidpoint,
@@ -130,6 +144,8 @@ impl Kind {
             Kind::Lobatto3ab => "lobatto3ab",
             Kind::Compose => "compose",
             Kind::DiscreteGradient => "discrete-gradient",
+            Kind::Dop853 => "dop853",
+            Kind::Verner98 => "verner98",
         }
     }
 
@@ -140,7 +156,13 @@ impl Kind {
 
     /// Whether the kind takes a fixed step `dt` (else it is adaptive, with `rtol` and `atol`).
     pub fn fixed_step(self) -> bool {
-        !matches!(self, Kind::Rk45)
+        !self.explicit()
+    }
+
+    /// Whether the kind is an explicit Runge–Kutta pair (adaptive; `dop853` and `verner98` also
+    /// take an optional fixed `dt`).
+    pub fn explicit(self) -> bool {
+        matches!(self, Kind::Rk45 | Kind::Dop853 | Kind::Verner98)
     }
 
     /// Whether the kind solves a nonlinear system per step (reads the Newton options).
@@ -153,6 +175,14 @@ impl Kind {
             Kind::Rk45 => Box::new(rk45::Rk45 {
                 rtol: cfg.rtol.unwrap_or(1e-10),
                 atol: cfg.atol.unwrap_or(1e-12),
+            }),
+            Kind::Dop853 | Kind::Verner98 => Box::new(explicit::ExplicitRk {
+                tableau: explicit::tableau(self).ok_or_else(|| {
+                    Error::input(&cfg.name, "integrator", format!("{self} has no tableau"))
+                })?,
+                rtol: cfg.rtol.unwrap_or(1e-10),
+                atol: cfg.atol.unwrap_or(1e-12),
+                dt: cfg.dt,
             }),
             Kind::Radau3 => Box::new(ImplicitRk::from_config(cfg, radau::radau3())?),
             Kind::Radau5 => Box::new(ImplicitRk::from_config(cfg, radau::radau5())?),
@@ -212,8 +242,9 @@ pub struct MethodConfig {
     /// Absolute tolerance of adaptive methods (default 1e-12).
     #[serde(default)]
     pub atol: Option<f64>,
-    /// Step of fixed-step methods (every kind but `rk45`: required, scaled time units 1/ω_n;
-    /// for `compose`, the step of the composed method).
+    /// Step of fixed-step methods (every kind but `rk45`, `dop853`, `verner98`: required, scaled
+    /// time units 1/ω_n; for `compose`, the step of the composed method). For `dop853` and
+    /// `verner98` optional: a fixed step instead of error control.
     #[serde(default)]
     pub dt: Option<f64>,
     /// Base method of `integrator = "compose"`, a symmetric kind ([`symmetric_kinds`];
@@ -272,7 +303,10 @@ impl MethodConfig {
         let unused = [
             ("rtol", self.rtol.is_some() && k.fixed_step()),
             ("atol", self.atol.is_some() && k.fixed_step()),
-            ("dt", self.dt.is_some() && !k.fixed_step()),
+            (
+                "dt",
+                self.dt.is_some() && !k.fixed_step() && !matches!(k, Kind::Dop853 | Kind::Verner98),
+            ),
             (
                 "newton_tolerance",
                 self.newton_tolerance.is_some() && !k.implicit(),

@@ -1,4 +1,4 @@
-//! The Jacobian `J(y) = ∂f/∂y` of Hamilton's equations `f(q, p) = (M⁻¹p, ∂L/∂q)` (MODEL.md §4)
+//! The Jacobian `J(y) = ∂f/∂y` of Hamilton's equations `f(q, p) = (M⁻¹p, ∂L/∂q)` (docs/model.md §4)
 //! by central differences of the exact right-hand side with one Richardson extrapolation:
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! The continuous symmetries of the ring and their momenta (MODEL.md §4–5). The Lagrangian
+//! The continuous symmetries of the ring and their momenta (docs/model.md §4–5). The Lagrangian
 //! depends on the configuration only through relative positions, so
 //!
 //! - fixed ring: rotations about the centre, `Θ_i → Θ_i + θ/ε` (one parameter, momentum `h`);
@@ -129,7 +129,7 @@ impl Symmetry {
         self.parameter_derivatives(&vec![0.0; self.dim()], y)
     }
 
-    /// The momenta `J_k(y)`: `h` (fixed), `(p_x, p_y, h)` (free), MODEL.md §5.
+    /// The momenta `J_k(y)`: `h` (fixed), `(p_x, p_y, h)` (free), docs/model.md §5.
     pub fn momenta(&self, y: &[f64]) -> Vec<f64> {
         let (d, o) = (self.dof, self.offset);
         let sum_p: f64 = y[d + o..2 * d].iter().sum();

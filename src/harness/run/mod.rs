@@ -1,6 +1,7 @@
 //! One run: scenario × method × added-mass model × variant → trajectory and summary
 //! (`hydroring run`, `docs/interface.md`). Output files are written whole or not at all.
 
+pub mod csv;
 pub mod output;
 pub mod progress;
 

@@ -3,7 +3,7 @@
 
 use super::RunResult;
 use crate::error::Result;
-use crate::harness::files::{io_error, write_atomic};
+use crate::harness::files::{io_error, stage};
 use crate::model::{Observation, RingKind};
 use std::path::Path;
 
@@ -33,7 +33,6 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
 }
 
 fn csv_row(t: f64, o: &Observation, out: &mut String) {
-    use std::fmt::Write as _;
     let mut vals = vec![t];
     vals.extend(&o.q);
     vals.extend(&o.qdot);
@@ -45,8 +44,7 @@ fn csv_row(t: f64, o: &Observation, out: &mut String) {
     }
     vals.extend(o.centre_of_mass);
     vals.extend(o.ring_centre);
-    let s: Vec<String> = vals.iter().map(|v| format!("{v:.17e}")).collect();
-    let _ = writeln!(out, "{}", s.join(","));
+    super::csv::push_row(out, vals);
 }
 
 /// The trajectory as CSV text (header row, one row per sample).
@@ -60,16 +58,28 @@ pub fn trajectory_csv(r: &RunResult) -> String {
     s
 }
 
-/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither.
+/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither: both are written whole
+/// to temporary files first (one fsync, of the trajectory), then renamed into place; if the
+/// second rename fails the first file is removed again.
 pub fn write_outputs(dir: &Path, r: &RunResult) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    let io = |e| io_error(dir, e);
+    std::fs::create_dir_all(dir).map_err(io)?;
     let csv = trajectory_csv(r);
     let json = serde_json::to_string_pretty(&r.summary).expect("summary serialises") + "\n";
     let (a, b) = (dir.join("trajectory.csv"), dir.join("summary.json"));
-    write_atomic(&a, csv.as_bytes())?;
-    if let Err(e) = write_atomic(&b, json.as_bytes()) {
+    let ta = stage(&a, csv.as_bytes(), true)?;
+    let tb = match stage(&b, json.as_bytes(), false) {
+        Ok(t) => t,
+        Err(e) => {
+            let _ = std::fs::remove_file(&ta);
+            return Err(e);
+        }
+    };
+    std::fs::rename(&ta, &a).map_err(io)?;
+    if let Err(e) = std::fs::rename(&tb, &b) {
         let _ = std::fs::remove_file(&a);
-        return Err(e);
+        let _ = std::fs::remove_file(&tb);
+        return Err(io(e));
     }
     Ok(())
 }
