@@ -3,7 +3,9 @@
 //! derivative contraction), `matrix` alone and `kinetic_gradient` alone, each on a fresh
 //! configuration (the per-thread cache is defeated by perturbing the centres between calls), and
 //! `kinetic_gradient` right after `matrix` at the same centres (the cached path the right-hand
-//! side takes).
+//! side takes). `multipole/whole_run`: whole fig. 7 runs to t = 100 (RK45 at rtol 1e-10, Gauss4
+//! at dt 0.01) with the default model, which reuses factorisations between nearby
+//! configurations (the amortised cost along a trajectory).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use hydroring::added_mass::{AddedMass, Multipole, Order};
@@ -74,5 +76,39 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// Whole fig. 7 runs (coupled, multipole, auto order) with the repository's method files.
+fn whole_run(c: &mut Criterion) {
+    use hydroring::harness::{load_method, Scenario};
+    use hydroring::integrators::RunConfig;
+    use hydroring::model::Variant;
+    use std::sync::Arc;
+    let root = env!("CARGO_MANIFEST_DIR");
+    let sc = Scenario::load(format!("{root}/validation/figures/fig07.toml")).unwrap();
+    let mut group = c.benchmark_group("multipole/whole_run");
+    group.sample_size(10);
+    for method in ["rk45", "gauss4"] {
+        let m = load_method(std::path::Path::new(&format!(
+            "{root}/methods/{method}.toml"
+        )))
+        .unwrap();
+        let integrator = m.integrator().unwrap();
+        group.bench_function(BenchmarkId::new("fig07", method), |b| {
+            b.iter(|| {
+                let model: Arc<dyn AddedMass> = Arc::new(Multipole::default());
+                let sys = Variant::Coupled.system(&sc.ring, &model);
+                let init = sc.initial_for(Variant::Coupled, &model).unwrap();
+                let y0 = init.state(&sys, &sys, Default::default()).unwrap();
+                let cfg = RunConfig {
+                    t_end: sc.t_end,
+                    samples: sc.samples,
+                    progress: None,
+                };
+                black_box(integrator.integrate(&sys, &y0, &cfg).unwrap().final_state)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, whole_run);
 criterion_main!(benches);

@@ -907,3 +907,144 @@ fn multipole_runs_conserve_as_tightly_as_far_field() {
         );
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Reuse between evaluations (issue 9)
+// ---------------------------------------------------------------------------------------------
+
+/// The default (reusing) model, checked against a model that factorises afresh at every
+/// configuration, on every `EVERY`-th call of the run; records the worst relative differences.
+#[derive(Debug)]
+struct Checked {
+    reused: Multipole,
+    fresh: Multipole,
+    calls: std::sync::atomic::AtomicUsize,
+    worst: std::sync::Mutex<(f64, f64)>,
+}
+
+const EVERY: usize = 7;
+
+impl Checked {
+    fn new() -> Checked {
+        let no_reuse = hydroring::added_mass::multipole::Reuse {
+            enabled: false,
+            ..Default::default()
+        };
+        Checked {
+            reused: Multipole::default(),
+            fresh: Multipole::with_reuse(Order::Auto, no_reuse),
+            calls: 0.into(),
+            worst: std::sync::Mutex::new((0.0, 0.0)),
+        }
+    }
+
+    fn due(&self) -> bool {
+        self.calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            .is_multiple_of(EVERY)
+    }
+}
+
+impl AddedMass for Checked {
+    fn name(&self) -> &'static str {
+        "multipole"
+    }
+
+    fn matrix(&self, c: &[[f64; 2]], a: &[f64], m: &mut DMatrix<f64>) -> hydroring::Result<()> {
+        self.reused.matrix(c, a, m)?;
+        if self.due() {
+            let f = matrix(&self.fresh, c, a);
+            let e = (&*m - &f).amax() / f.amax();
+            let mut w = self.worst.lock().unwrap();
+            w.0 = w.0.max(e);
+        }
+        Ok(())
+    }
+
+    fn matrix_and_derivatives(
+        &self,
+        c: &[[f64; 2]],
+        a: &[f64],
+        m: &mut DMatrix<f64>,
+        dm: &mut Vec<DMatrix<f64>>,
+    ) -> hydroring::Result<()> {
+        self.reused.matrix_and_derivatives(c, a, m, dm)
+    }
+
+    fn kinetic_gradient(
+        &self,
+        c: &[[f64; 2]],
+        a: &[f64],
+        v: &[f64],
+        g: &mut [f64],
+    ) -> hydroring::Result<()> {
+        self.reused.kinetic_gradient(c, a, v, g)?;
+        if self.due() {
+            let mut gf = vec![0.0; g.len()];
+            self.fresh.kinetic_gradient(c, a, v, &mut gf)?;
+            // Scale: ½|V|² max|∂M| ~ the size of the largest gradient component possible here.
+            let scale = gf.iter().fold(0.0_f64, |s, x| s.max(x.abs()))
+                + 1e-3 * v.iter().map(|x| x * x).sum::<f64>();
+            let e = g
+                .iter()
+                .zip(&gf)
+                .fold(0.0_f64, |s, (x, y)| s.max((x - y).abs()))
+                / scale;
+            let mut w = self.worst.lock().unwrap();
+            w.1 = w.1.max(e);
+        }
+        Ok(())
+    }
+}
+
+/// Along whole fig. 5 and fig. 7 runs (RK45 rtol 1e-10 and Gauss4 dt 0.01, t = 100) the model
+/// that reuses factorisations agrees with fresh factorisations to 1e-13 relative (matrix and
+/// kinetic gradient), and identical runs give bit-identical results.
+#[test]
+fn reused_factorisation_matches_fresh_along_runs() {
+    use hydroring::harness::{load_method, Scenario};
+    use hydroring::integrators::RunConfig;
+    use hydroring::model::Variant;
+    use std::sync::Arc;
+    let root = env!("CARGO_MANIFEST_DIR");
+    for fig in ["fig05", "fig07"] {
+        for method in ["rk45", "gauss4"] {
+            let sc = Scenario::load(format!("{root}/validation/figures/{fig}.toml")).unwrap();
+            let m = load_method(std::path::Path::new(&format!(
+                "{root}/methods/{method}.toml"
+            )))
+            .unwrap();
+            let run = |model: Arc<dyn AddedMass>| {
+                let sys = Variant::Coupled.system(&sc.ring, &model);
+                let init = sc.initial_for(Variant::Coupled, &model).unwrap();
+                let y0 = init.state(&sys, &sys, Default::default()).unwrap();
+                let cfg = RunConfig {
+                    t_end: sc.t_end,
+                    samples: 101,
+                    progress: None,
+                };
+                m.integrator().unwrap().integrate(&sys, &y0, &cfg).unwrap()
+            };
+            let checked = Arc::new(Checked::new());
+            let out = run(checked.clone());
+            let (em, eg) = *checked.worst.lock().unwrap();
+            let s = checked.reused.stats();
+            println!(
+                "{fig} {method}: reused vs fresh, matrix {em:.1e}, gradient {eg:.1e}; {} solves, \
+                 {} factorisations, {:.2} iterations per solve",
+                s.solves,
+                s.factorisations,
+                s.iterations as f64 / s.solves as f64
+            );
+            assert!(em < 1e-13 && eg < 1e-13, "{fig} {method}: {em:e} {eg:e}");
+            assert!(s.factorisations < s.solves, "{fig} {method}: no reuse");
+            if method == "rk45" {
+                let again = run(Arc::new(Multipole::default()));
+                assert_eq!(
+                    again.final_state, out.final_state,
+                    "{fig}: not reproducible"
+                );
+            }
+        }
+    }
+}

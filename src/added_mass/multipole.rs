@@ -35,23 +35,30 @@
 //! The kinetic gradient `g = ½ Vᵀ (∂M/∂X) V` contracts with `c(V) = C V` first:
 //! `t_pj = 2 c_pᵀ G_pj c_j`, `g_(x_p) = Σ_j Re t_pj`, `g_(y_p) = −Σ_j Im t_pj` (`t_jp = −t_pj`).
 //!
-//! # Cost and caching
+//! # Solve, reuse and cost
 //!
-//! Building `A` costs `O(n²N²)`, the LU `(2/3)(2nN)³` flops, the `2n` solves `O(n (2nN)²)`, the
-//! derivatives one complex `nN × nN` by `nN × 2n` product, the kinetic gradient `O(n²N²)`. The
-//! factorisation and the solutions are cached per thread for the last configuration (bit-exact
-//! centres, radii and order), so `matrix` followed by `kinetic_gradient` at the same centres (as the
-//! right-hand side does) factorises once.
+//! The code solves the symmetrised system `B = Ŝ^½ A Ŝ^−½` (real symmetric positive definite,
+//! eigenvalues `1 ± λ(K̂)`) by Cholesky, and keeps the explicit inverse of the last factorised
+//! configuration. A nearby configuration (up to a rotation `φ`, under which
+//! `B(R_φ X) = D_φ B(X) D_φᵀ` exactly) is solved by iterative refinement
+//! `x ← x + D_φ B_ref⁻¹ D_φᵀ (rhs − B x)` from the nearest recent solution, to the residual floor
+//! of a fresh solve; otherwise, or if that does not converge quickly, `B` is factorised afresh
+//! ([`Reuse`], `docs/added_mass.md` §2a). The state belongs to the instance (no thread-local or
+//! global cache), so a run's numbers depend only on its own evaluations.
+//!
+//! Building `B` costs `O(n²N²)`, a factorisation with inverse `≈ (2nN)³` flops, a refinement
+//! iteration two `(2nN)² × 2n` products, the derivatives one complex `nN × nN` by `nN × 2n`
+//! product, the kinetic gradient `O(n²N²)`. `matrix` followed by `kinetic_gradient` at the same
+//! centres (as the right-hand side does) solves once.
 
 use super::{check_overlap, zeroed, AddedMass, Order};
 use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::lu::partial_pivoting::{factor as lu_factor, solve as lu_solve};
+use faer::linalg::cholesky::llt;
 use faer::linalg::matmul::matmul;
-use faer::perm::PermRef;
 use faer::{c64, Accum, Mat, Par};
 use nalgebra::DMatrix;
-use std::cell::RefCell;
+use std::sync::Mutex;
 
 /// Largest truncation order accepted (fixed or automatic).
 pub const MAX_ORDER: usize = 200;
@@ -66,17 +73,99 @@ pub const AUTO_TOLERANCE: f64 = 1e-12;
 /// automatic order that would exceed [`MAX_ORDER`] (cylinders nearly touching), gives
 /// [`Error::Input`] with key `order`.
 ///
+/// Each instance owns its evaluation state (the factorisation reused between nearby
+/// configurations, see [`Reuse`]): results depend only on the sequence of calls made on this
+/// instance, never on other instances or on threads. [`Clone`] gives a copy with fresh state;
+/// [`super::by_name`] returns a new instance per call (one per run).
+///
 /// Reference: MODEL.md §3; `docs/added_mass.md`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Default)]
 pub struct Multipole {
     /// Truncation order; default [`Order::Auto`] (error below [`AUTO_TOLERANCE`]).
     pub order: Order,
+    /// Reuse of factorisations between evaluations; default [`Reuse::default`].
+    pub reuse: Reuse,
+    state: Mutex<Workspace>,
+}
+
+impl Clone for Multipole {
+    fn clone(&self) -> Self {
+        Multipole::with_reuse(self.order, self.reuse)
+    }
+}
+
+impl PartialEq for Multipole {
+    fn eq(&self, other: &Self) -> bool {
+        self.order == other.order && self.reuse == other.reuse
+    }
+}
+
+/// When an evaluation reuses the factorisation of an earlier configuration (module doc,
+/// "Reuse between evaluations"). Every field documents its default; `Default` matches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reuse {
+    /// Reuse at all (default true). `false`: a fresh factorisation at every new configuration.
+    pub enabled: bool,
+    /// Largest configuration change `N · max_kj |d_kj − e^(iφ) d_kj,ref| / |d_kj,ref|` (after
+    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.25; the
+    /// refinement's contraction per iteration is about this change / 17, measured on fig. 7).
+    pub max_change: f64,
+    /// Refinement iterations allowed before refactorising at the current configuration
+    /// (default 6).
+    pub max_iterations: usize,
+    /// An evaluation that needed more than this many iterations makes the next one refactorise
+    /// (default 3).
+    pub refactor_iterations: usize,
+}
+
+impl Default for Reuse {
+    fn default() -> Self {
+        Reuse {
+            enabled: true,
+            max_change: 0.25,
+            max_iterations: 6,
+            refactor_iterations: 3,
+        }
+    }
+}
+
+/// Counters of one instance (for benchmarks and reports): evaluations at a new configuration,
+/// fresh factorisations among them, refinement iterations in total.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReuseStats {
+    pub solves: usize,
+    pub factorisations: usize,
+    pub iterations: usize,
 }
 
 impl Multipole {
-    /// The multipole model with the given truncation order.
+    /// The multipole model with the given truncation order (default reuse).
     pub fn new(order: Order) -> Self {
-        Multipole { order }
+        Multipole::with_reuse(order, Reuse::default())
+    }
+
+    /// The multipole model with the given order and reuse policy.
+    pub fn with_reuse(order: Order, reuse: Reuse) -> Self {
+        Multipole {
+            order,
+            reuse,
+            state: Mutex::new(Workspace::default()),
+        }
+    }
+
+    /// Counters since construction.
+    pub fn stats(&self) -> ReuseStats {
+        self.lock().stats
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Workspace> {
+        // A panic while holding the lock leaves at worst a stale cache key: clear it.
+        self.state.lock().unwrap_or_else(|p| {
+            let mut g = p.into_inner();
+            g.key.clear();
+            g.reference.clear();
+            g
+        })
     }
 
     /// Truncation order at this configuration (checks overlap first).
@@ -164,21 +253,47 @@ pub fn auto_order(centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
     Ok(need as usize)
 }
 
-/// Per-thread scratch: the factorised system of the last configuration and its solutions.
+/// Per-instance state: the symmetrised system of the last configuration, the reference
+/// factorisation (explicit inverse) and the solutions.
 struct Workspace {
-    /// `[order, n, centres bits…, radii bits…]` of the factorisation below; empty = none.
+    /// `[order, n, centres bits…, radii bits…]` of the solutions below; empty = none.
     key: Vec<u64>,
     order: usize,
     n: usize,
     /// `C(s, t)` for `s < 2N`, `t ≤ N`, row-major with stride `N + 1`.
     binom: Vec<f64>,
+    /// `C(m+p−1, p) √(p/m)` for `m, p = 1..=N`, row-major in `m` with stride `N + 1`.
+    coef: Vec<f64>,
     binom_order: usize,
-    /// LU factors of `A` (`2nN × 2nN`), in place.
-    lu: Mat<f64>,
-    perm: Vec<usize>,
-    perm_inv: Vec<usize>,
+    /// The symmetrised matrix `B = Ŝ^½ A Ŝ^−½` at the current configuration (`2nN × 2nN`);
+    /// its diagonal blocks are the identity and are written only when it is (re)allocated.
+    b: Mat<f64>,
+    /// `B⁻¹` at the reference configuration (symmetric, both triangles).
+    inv: Mat<f64>,
+    /// Cholesky factor scratch.
+    chol: Mat<f64>,
+    /// Centres, radii and order of the reference factorisation; empty = none.
+    reference: Vec<[f64; 2]>,
+    ref_radii: Vec<f64>,
+    ref_order: usize,
+    /// `‖B‖∞` at the reference configuration (scale of the residual test).
+    ref_norm: f64,
+    /// Iterations the last refinement needed.
+    last_iterations: usize,
+    /// `e^(i p φ)`, `p = 1..=N`: the rotation `φ` from the reference configuration to the
+    /// current one (`B(R_φ X) = D_φ B(X) D_φᵀ`, module doc).
+    rot: Vec<c64>,
+    /// Preconditioner scratch (`2nN × 2n`).
+    tmp: Mat<f64>,
+    /// Recent configurations and their scaled solutions, oldest first.
+    recent: std::collections::VecDeque<(Vec<[f64; 2]>, Mat<f64>)>,
     mem: MemBuffer,
-    /// Solutions for the `2n` unit velocities (`2nN × 2n`, interleaved re/im rows).
+    /// Scaled solutions `Ŝ^½ x` of the last configuration (initial guess of the next one).
+    xs: Mat<f64>,
+    /// Right-hand sides (`2nN × 2n`) and residual scratch.
+    rhs: Mat<f64>,
+    res: Mat<f64>,
+    /// Solutions for the `2n` unit velocities (`2nN × 2n`, interleaved re/im rows, unscaled).
     sol: Mat<f64>,
     /// Powers `(a_j u)^m`, `(−a_k u)^n`, `m, n = 0..=N`.
     pj: Vec<c64>,
@@ -190,21 +305,35 @@ struct Workspace {
     w: Mat<c64>,
     /// Kinetic-gradient scratch: `c(V)`, length `nN`.
     cv: Vec<c64>,
+    stats: ReuseStats,
 }
 
 impl Default for Workspace {
     fn default() -> Self {
+        let z = || Mat::zeros(0, 0);
         Workspace {
             key: Vec::new(),
             order: 0,
             n: 0,
             binom: Vec::new(),
+            coef: Vec::new(),
             binom_order: 0,
-            lu: Mat::zeros(0, 0),
-            perm: Vec::new(),
-            perm_inv: Vec::new(),
+            b: z(),
+            inv: z(),
+            chol: z(),
+            reference: Vec::new(),
+            ref_radii: Vec::new(),
+            ref_order: 0,
+            ref_norm: 0.0,
+            last_iterations: 0,
+            rot: Vec::new(),
+            tmp: z(),
+            recent: Default::default(),
             mem: MemBuffer::new(StackReq::empty()),
-            sol: Mat::zeros(0, 0),
+            xs: z(),
+            rhs: z(),
+            res: z(),
+            sol: z(),
             pj: Vec::new(),
             pk: Vec::new(),
             g: Mat::zeros(0, 0),
@@ -212,12 +341,63 @@ impl Default for Workspace {
             y: Mat::zeros(0, 0),
             w: Mat::zeros(0, 0),
             cv: Vec::new(),
+            stats: ReuseStats::default(),
         }
     }
 }
 
-thread_local! {
-    static WORKSPACE: RefCell<Workspace> = RefCell::new(Workspace::default());
+impl std::fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Workspace")
+            .field("order", &self.order)
+            .field("n", &self.n)
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Number of recent configurations whose solutions serve as initial guesses (the stages of
+/// a step and the iterates of a Newton solve revisit nearby configurations out of order).
+const RECENT: usize = 4;
+
+/// Best rotation `u = e^(iφ)` taking the pair vectors of `reference` onto those of `centres`,
+/// `φ = arg Σ_kj d_kj conj(d_kj,ref) / |d_kj,ref|⁴` (near pairs dominate), and the remaining
+/// change `max_kj |d_kj − u d_kj,ref| / |d_kj,ref|`.
+fn rotation_between(centres: &[[f64; 2]], reference: &[[f64; 2]]) -> (c64, f64) {
+    let r = reference;
+    let pairs = || {
+        (0..centres.len()).flat_map(move |k| {
+            (k + 1..centres.len()).map(move |j| {
+                let d = c64::new(centres[k][0] - centres[j][0], centres[k][1] - centres[j][1]);
+                let e = c64::new(r[k][0] - r[j][0], r[k][1] - r[j][1]);
+                (d, e)
+            })
+        })
+    };
+    let mut acc = c64::new(0.0, 0.0);
+    for (d, e) in pairs() {
+        let e2 = e.re * e.re + e.im * e.im;
+        acc += d * e.conj() * (1.0 / (e2 * e2));
+    }
+    let norm = acc.re.hypot(acc.im);
+    let u = if norm > 0.0 {
+        c64::new(acc.re / norm, acc.im / norm)
+    } else {
+        c64::new(1.0, 0.0)
+    };
+    let mut change: f64 = 0.0;
+    for (d, e) in pairs() {
+        let g = d - u * e;
+        change = change.max(g.re.hypot(g.im) / e.re.hypot(e.im));
+    }
+    (u, change)
+}
+
+/// `‖x‖∞` of a matrix.
+fn max_abs(x: &Mat<f64>) -> f64 {
+    (0..x.ncols())
+        .flat_map(|c| x.col_as_slice(c).iter())
+        .fold(0.0, |a: f64, v| a.max(v.abs()))
 }
 
 /// `1/(z_k − z_j)`.
@@ -276,6 +456,14 @@ impl Workspace {
                 self.binom[s * w + t] = self.binom[(s - 1) * w + t - 1] + up;
             }
         }
+        self.coef.clear();
+        self.coef.resize(w * w, 0.0);
+        for m in 1..=nn {
+            for p in 1..=nn {
+                self.coef[m * w + p] =
+                    self.binom[(m + p - 1) * w + p] * (p as f64 / m as f64).sqrt();
+            }
+        }
         self.binom_order = nn;
         self.pj.resize(nn + 1, c64::new(0.0, 0.0));
         self.pk.resize(nn + 1, c64::new(0.0, 0.0));
@@ -296,21 +484,158 @@ impl Workspace {
         u
     }
 
-    /// Assemble `A`, factorise it and solve the `2n` unit-velocity systems, unless this is the
-    /// cached configuration.
-    fn solve(&mut self, order: usize, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
+    /// Solutions of the `2n` unit-velocity systems at this configuration (module doc, "Reuse
+    /// between evaluations"), unless it is the cached one.
+    fn solve(
+        &mut self,
+        order: usize,
+        reuse: &Reuse,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+    ) -> Result<()> {
         if self.is_for(order, centres, radii) {
             return Ok(());
         }
         self.key.clear();
         let n = centres.len();
-        let nn = order;
-        let dim = 2 * n * nn;
-        self.order = nn;
+        self.order = order;
         self.n = n;
-        self.binomials(nn);
-        ensure(&mut self.lu, dim, dim);
-        self.lu.fill(0.0);
+        self.binomials(order);
+        self.assemble(centres, radii);
+        self.stats.solves += 1;
+        let try_reference = reuse.enabled && self.near_reference(reuse, centres, radii);
+        if try_reference {
+            self.initial_guess(centres);
+        }
+        let converged = try_reference && self.refine(reuse.max_iterations);
+        if !converged {
+            self.factorise(centres, radii)?;
+            self.set_rotation(c64::new(1.0, 0.0));
+            // The fresh solution from the explicit inverse, polished to the residual floor.
+            matmul(
+                self.xs.as_mut(),
+                Accum::Replace,
+                self.inv.as_ref(),
+                self.rhs.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            self.refine(reuse.max_iterations);
+        }
+        if !max_abs(&self.xs).is_finite() {
+            return Err(Error::NonFinite {
+                t: f64::NAN,
+                what: format!("multipole solution (order {order}, {n} cylinders)"),
+            });
+        }
+        self.unscale();
+        if reuse.enabled {
+            self.remember(centres);
+        }
+        self.set_key(order, centres, radii);
+        Ok(())
+    }
+
+    /// Whether the reference factorisation may serve this configuration: same size and order,
+    /// the last refinement was quick, and `N · max |Δd_kj| / |d_kj| ≤ reuse.max_change`.
+    fn near_reference(&mut self, reuse: &Reuse, centres: &[[f64; 2]], radii: &[f64]) -> bool {
+        if self.reference.len() != centres.len()
+            || self.ref_order != self.order
+            || self.ref_radii != radii
+            || self.last_iterations > reuse.refactor_iterations
+        {
+            return false;
+        }
+        let (u, change) = rotation_between(centres, &self.reference);
+        self.set_rotation(u);
+        self.order as f64 * change <= reuse.max_change
+    }
+
+    /// Initial guess: the solution of the nearest of the recent configurations (same size),
+    /// rotated onto this one; the last solution if none is comparable.
+    fn initial_guess(&mut self, centres: &[[f64; 2]]) {
+        let best = self
+            .recent
+            .iter()
+            .enumerate()
+            .filter(|(_, (c, x))| c.len() == centres.len() && x.nrows() == self.xs.nrows())
+            .map(|(i, (c, _))| (i, rotation_between(centres, c)))
+            .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+        let Some((i, (u, _))) = best else {
+            return;
+        };
+        self.xs.copy_from(&self.recent[i].1);
+        let mut rot = Vec::with_capacity(self.order);
+        let mut z = u;
+        for _ in 0..self.order {
+            rot.push(z);
+            z *= u;
+        }
+        Self::rotate(&rot, self.n, &mut self.xs, false);
+    }
+
+    /// Remember this configuration and its solution (the oldest of [`RECENT`] is dropped).
+    fn remember(&mut self, centres: &[[f64; 2]]) {
+        let mut entry = if self.recent.len() >= RECENT {
+            self.recent.pop_front().expect("non-empty")
+        } else {
+            (Vec::new(), Mat::zeros(0, 0))
+        };
+        entry.0.clear();
+        entry.0.extend_from_slice(centres);
+        if entry.1.nrows() != self.xs.nrows() || entry.1.ncols() != self.xs.ncols() {
+            entry.1 = self.xs.clone();
+        } else {
+            entry.1.copy_from(&self.xs);
+        }
+        self.recent.push_back(entry);
+    }
+
+    /// `rot[p−1] = u^p` for the rotation `u = e^(iφ)` (all ones for `u = 1`).
+    fn set_rotation(&mut self, u: c64) {
+        self.rot.clear();
+        let mut z = u;
+        for _ in 0..self.order {
+            self.rot.push(z);
+            z *= u;
+        }
+    }
+
+    /// Rotate every mode-`p` pair of `x` by `rot[p−1]` (`inverse`: by its conjugate).
+    fn rotate(rot: &[c64], n: usize, x: &mut Mat<f64>, inverse: bool) {
+        let nn = rot.len();
+        for col in 0..x.ncols() {
+            let c = x.col_as_slice_mut(col);
+            for k in 0..n {
+                for (p, z) in rot.iter().enumerate() {
+                    let z = if inverse { z.conj() } else { *z };
+                    let r = 2 * (k * nn + p);
+                    let v = z * c64::new(c[r], c[r + 1]);
+                    c[r] = v.re;
+                    c[r + 1] = v.im;
+                }
+            }
+        }
+    }
+
+    /// `B` at these centres (off-diagonal blocks; the identity blocks are set on allocation) and
+    /// the right-hand sides `−a_l U_l` in mode 1.
+    fn assemble(&mut self, centres: &[[f64; 2]], radii: &[f64]) {
+        let (n, nn) = (self.n, self.order);
+        let dim = 2 * n * nn;
+        if self.b.nrows() != dim {
+            self.b = Mat::identity(dim, dim);
+            self.rhs = Mat::zeros(dim, 2 * n);
+            self.res = Mat::zeros(dim, 2 * n);
+            self.xs = Mat::zeros(dim, 2 * n);
+            self.sol = Mat::zeros(dim, 2 * n);
+            self.tmp = Mat::zeros(dim, 2 * n);
+            self.reference.clear();
+        }
+        for (l, a) in radii.iter().enumerate() {
+            self.rhs[(2 * l * nn, 2 * l)] = -a;
+            self.rhs[(2 * l * nn + 1, 2 * l + 1)] = -a;
+        }
         let w = nn + 1;
         for k in 0..n {
             for j in 0..n {
@@ -318,65 +643,153 @@ impl Workspace {
                     continue;
                 }
                 self.pair_powers(centres, radii, k, j);
+                let row0 = 2 * k * nn;
                 for m in 1..=nn {
                     let col = 2 * (j * nn + m - 1);
+                    let (pjm, coef) = (self.pj[m], &self.coef[m * w..(m + 1) * w]);
+                    let pk = &self.pk;
+                    // conj(K)_pm √(p/m) = (kr − i ki); B block = [[−kr, −ki], [−ki, kr]].
+                    let c0 = &mut self.b.col_as_slice_mut(col)[row0..row0 + 2 * nn];
                     for p in 1..=nn {
-                        let row = 2 * (k * nn + p - 1);
-                        // conj(K)_pm; K = Kr + i Ki, A block = [[−Kr, −Ki], [−Ki, Kr]].
-                        let e = self.pk[p] * self.pj[m] * self.binom[(m + p - 1) * w + p];
-                        let (kr, ki) = (e.re, -e.im);
-                        self.lu[(row, col)] = -kr;
-                        self.lu[(row + 1, col)] = -ki;
-                        self.lu[(row, col + 1)] = -ki;
-                        self.lu[(row + 1, col + 1)] = kr;
+                        let e = pk[p] * pjm * coef[p];
+                        c0[2 * p - 2] = -e.re;
+                        c0[2 * p - 1] = e.im;
+                    }
+                    let c1 = &mut self.b.col_as_slice_mut(col + 1)[row0..row0 + 2 * nn];
+                    for p in 1..=nn {
+                        let e = pk[p] * pjm * coef[p];
+                        c1[2 * p - 2] = e.im;
+                        c1[2 * p - 1] = e.re;
                     }
                 }
             }
         }
-        for i in 0..dim {
-            self.lu[(i, i)] = 1.0;
-        }
-        self.perm.resize(dim, 0);
-        self.perm_inv.resize(dim, 0);
+    }
+
+    /// Cholesky factorisation of `B` at the current configuration and its explicit inverse,
+    /// which becomes the reference.
+    fn factorise(&mut self, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
+        let dim = self.b.nrows();
         let req = StackReq::any_of(&[
-            lu_factor::lu_in_place_scratch::<usize, f64>(dim, dim, Par::Seq, Default::default()),
-            lu_solve::solve_in_place_scratch::<usize, f64>(dim, 2 * n, Par::Seq),
+            llt::factor::cholesky_in_place_scratch::<f64>(dim, Par::Seq, Default::default()),
+            llt::inverse::inverse_scratch::<f64>(dim, Par::Seq),
         ]);
         if self.mem.len() < req.unaligned_bytes_required() {
             self.mem = MemBuffer::new(req);
         }
-        lu_factor::lu_in_place(
-            self.lu.as_mut(),
-            &mut self.perm,
-            &mut self.perm_inv,
+        if self.chol.nrows() != dim {
+            self.chol = Mat::zeros(dim, dim);
+            self.inv = Mat::zeros(dim, dim);
+        }
+        self.chol.copy_from(&self.b);
+        let stack = MemStack::new(&mut self.mem);
+        let fac = llt::factor::cholesky_in_place(
+            self.chol.as_mut(),
+            Default::default(),
             Par::Seq,
-            MemStack::new(&mut self.mem),
+            stack,
             Default::default(),
         );
-        ensure(&mut self.sol, dim, 2 * n);
-        self.sol.fill(0.0);
-        for (l, a) in radii.iter().enumerate() {
-            self.sol[(2 * l * nn, 2 * l)] = -a;
-            self.sol[(2 * l * nn + 1, 2 * l + 1)] = -a;
+        if let Err(e) = fac {
+            self.reference.clear();
+            return Err(Error::Model {
+                t: None,
+                model: "multipole".into(),
+                reason: format!(
+                    "the symmetrised multipole system (order {}, {} cylinders) is not positive \
+                     definite ({e}): cylinders too close for the truncated series",
+                    self.order, self.n
+                ),
+            });
         }
-        let perm = PermRef::new_checked(&self.perm, &self.perm_inv, dim);
-        lu_solve::solve_in_place(
-            self.lu.as_ref(),
-            self.lu.as_ref(),
-            perm,
-            self.sol.as_mut(),
+        llt::inverse::inverse(
+            self.inv.as_mut(),
+            self.chol.as_ref(),
             Par::Seq,
             MemStack::new(&mut self.mem),
         );
-        let finite = (0..2 * n).all(|c| self.sol.col_as_slice(c).iter().all(|v| v.is_finite()));
-        if !finite {
-            return Err(Error::NonFinite {
-                t: f64::NAN,
-                what: format!("multipole solution (order {nn}, {n} cylinders)"),
-            });
+        for c in 0..dim {
+            for r in 0..c {
+                self.inv[(r, c)] = self.inv[(c, r)];
+            }
         }
-        self.set_key(order, centres, radii);
+        self.ref_norm = (0..dim)
+            .map(|c| self.b.col_as_slice(c).iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        self.reference.clear();
+        self.reference.extend_from_slice(centres);
+        self.ref_radii.clear();
+        self.ref_radii.extend_from_slice(radii);
+        self.ref_order = self.order;
+        self.stats.factorisations += 1;
         Ok(())
+    }
+
+    /// Iterative refinement `x ← x + B_ref⁻¹ (rhs − B x)` from `xs` until the residual reaches
+    /// the floor of a fresh solve, `‖r‖∞ ≤ 8 ε ‖B_ref‖∞ ‖x‖∞`, or stalls there (`‖r‖` no longer
+    /// halves while `≤ 64×` the floor). Returns whether it converged within `max_iterations`.
+    fn refine(&mut self, max_iterations: usize) -> bool {
+        let mut prev = f64::INFINITY;
+        for it in 0..=max_iterations {
+            self.res.copy_from(&self.rhs);
+            matmul(
+                self.res.as_mut(),
+                Accum::Add,
+                self.b.as_ref(),
+                self.xs.as_ref(),
+                -1.0,
+                Par::Seq,
+            );
+            let r = max_abs(&self.res);
+            let floor = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&self.xs);
+            let stalled = r > 0.5 * prev;
+            if r <= floor || (stalled && r <= 64.0 * floor) {
+                self.last_iterations = it;
+                return true;
+            }
+            if stalled || it == max_iterations || !r.is_finite() {
+                break;
+            }
+            prev = r;
+            self.precondition();
+            self.stats.iterations += 1;
+        }
+        self.last_iterations = usize::MAX;
+        false
+    }
+
+    /// `xs += D_φ B_ref⁻¹ D_φᵀ res` (`res` is overwritten).
+    fn precondition(&mut self) {
+        let n = self.n;
+        if self.rot.iter().all(|z| z.re == 1.0 && z.im == 0.0) {
+            let (x, p, r) = (self.xs.as_mut(), self.inv.as_ref(), self.res.as_ref());
+            matmul(x, Accum::Add, p, r, 1.0, Par::Seq);
+            return;
+        }
+        Self::rotate(&self.rot, n, &mut self.res, true);
+        let (t, p, r) = (self.tmp.as_mut(), self.inv.as_ref(), self.res.as_ref());
+        matmul(t, Accum::Replace, p, r, 1.0, Par::Seq);
+        Self::rotate(&self.rot, n, &mut self.tmp, false);
+        for col in 0..2 * n {
+            let (x, t) = (self.xs.col_as_slice_mut(col), self.tmp.col_as_slice(col));
+            x.iter_mut().zip(t).for_each(|(x, t)| *x += t);
+        }
+    }
+
+    /// `sol = Ŝ^−½ xs` (mode `p` rows divided by `√p`).
+    fn unscale(&mut self) {
+        let (n, nn) = (self.n, self.order);
+        for col in 0..2 * n {
+            let (x, s) = (self.xs.col_as_slice(col), self.sol.col_as_slice_mut(col));
+            for k in 0..n {
+                for p in 1..=nn {
+                    let f = 1.0 / (p as f64).sqrt();
+                    let r = 2 * (k * nn + p - 1);
+                    s[r] = x[r] * f;
+                    s[r + 1] = x[r + 1] * f;
+                }
+            }
+        }
     }
 
     /// `M_add` from the cached solutions.
@@ -527,12 +940,12 @@ impl AddedMass for Multipole {
 
     fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
         let order = self.order_for(centres, radii)?;
-        WORKSPACE.with(|ws| {
-            let mut ws = ws.borrow_mut();
-            ws.solve(order, centres, radii)?;
+        {
+            let mut ws = self.lock();
+            ws.solve(order, &self.reuse, centres, radii)?;
             ws.matrix(radii, m);
             Ok(())
-        })
+        }
     }
 
     fn matrix_and_derivatives(
@@ -543,13 +956,13 @@ impl AddedMass for Multipole {
         dm: &mut Vec<DMatrix<f64>>,
     ) -> Result<()> {
         let order = self.order_for(centres, radii)?;
-        WORKSPACE.with(|ws| {
-            let mut ws = ws.borrow_mut();
-            ws.solve(order, centres, radii)?;
+        {
+            let mut ws = self.lock();
+            ws.solve(order, &self.reuse, centres, radii)?;
             ws.matrix(radii, m);
             ws.derivatives(centres, radii, dm);
             Ok(())
-        })
+        }
     }
 
     fn kinetic_gradient(
@@ -560,12 +973,12 @@ impl AddedMass for Multipole {
         g: &mut [f64],
     ) -> Result<()> {
         let order = self.order_for(centres, radii)?;
-        WORKSPACE.with(|ws| {
-            let mut ws = ws.borrow_mut();
-            ws.solve(order, centres, radii)?;
+        {
+            let mut ws = self.lock();
+            ws.solve(order, &self.reuse, centres, radii)?;
             ws.kinetic_gradient(centres, radii, v, g);
             Ok(())
-        })
+        }
     }
 
     fn order_used(&self, centres: &[[f64; 2]], radii: &[f64]) -> Option<usize> {
