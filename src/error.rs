@@ -96,6 +96,19 @@ impl Error {
         }
     }
 
+    /// The simulation time at which a run failed (`None` for errors outside a run).
+    pub fn time(&self) -> Option<f64> {
+        match self {
+            Error::Overlap { t, .. }
+            | Error::NotPositiveDefinite { t, .. }
+            | Error::Model { t, .. } => *t,
+            Error::NonFinite { t, .. } | Error::Integrator { t, .. } | Error::Newton { t, .. } => {
+                Some(*t)
+            }
+            Error::Input { .. } | Error::Io { .. } => None,
+        }
+    }
+
     /// Attach the simulation time to an error raised by a time-less computation.
     pub fn at_time(self, time: f64) -> Self {
         match self {

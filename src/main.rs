@@ -6,7 +6,7 @@ use hydroring::added_mass::{self, Order};
 use hydroring::error::{Error, Result};
 use hydroring::harness::{self, method::find_method, RunSpec, Scenario};
 use hydroring::integrators::MethodConfig;
-use hydroring::model::{LockedMomentum, System, Variant};
+use hydroring::model::{LockedMomentum, Variant};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -38,6 +38,9 @@ enum Command {
     /// Run every scenario × method × added-mass model × variant and write the validation report
     /// (index.md, index.html, SVG panels, report.json). Failed runs are reported, not fatal.
     Report(ReportArgs),
+    /// Run a parameter sweep (SWEEP.toml: base scenario, axes, measures) on all cores and write
+    /// DIR/points.csv, DIR/summary.json and an SVG per measure; `sweep merge` joins shards.
+    Sweep(SweepArgs),
     /// Run the gated subset, compare each metric with its threshold and baseline; exit 1 on any
     /// violation.
     Gate(GateArgs),
@@ -62,6 +65,35 @@ struct ReportArgs {
     /// Short runs with coarse tolerances (checks the machinery, not the paper).
     #[arg(long)]
     quick: bool,
+}
+
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// Sweep file (TOML, see validation/sweeps/).
+    #[arg(required = true)]
+    sweep: Option<PathBuf>,
+    /// Output directory [default: sweeps/SWEEP-STEM].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Run only shard K of N (points i with i mod N = K - 1), for job arrays.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Join the output directories of the shards of one sweep into one.
+    Merge {
+        /// Shard output directories (all N of them).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Args)]
@@ -336,13 +368,11 @@ fn matrix_json(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 fn cmd_mass(a: &MassArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?;
     let (name, order) = model_of(&sc, &a.model)?;
-    let model = added_mass::by_name(&name, order)?;
-    let sys = System::new(sc.ring.clone(), model);
-    let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
-    let q = &init.q;
-    let centres = sys.centres(q);
-    let madd = sys.added_mass_matrix(q)?;
-    let m = sys.mass_matrix(q)?;
+    let harness::run::InitialMatrices {
+        centres,
+        added_mass: madd,
+        mass: m,
+    } = harness::run::initial_matrices(&sc, &name, order)?;
     if a.json {
         let v = serde_json::json!({
             "centres": centres,
@@ -450,6 +480,41 @@ fn cmd_gate(a: &GateArgs) -> Result<usize> {
     Ok(o.violations)
 }
 
+fn cmd_sweep(a: &SweepArgs) -> Result<()> {
+    use harness::parameter_sweep as ps;
+    let (summary, out) = match (&a.merge, &a.sweep) {
+        (Some(SweepCommand::Merge { dirs, out }), _) => (ps::merge::merge(dirs, out)?, out.clone()),
+        (None, Some(file)) => {
+            let shard = a
+                .shard
+                .as_deref()
+                .map(|s| ps::Shard::parse(s, "command line", "--shard"))
+                .transpose()?;
+            let sweep = ps::Sweep::load(file)?;
+            let stem = file.file_stem().unwrap_or_default().to_string_lossy();
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| Path::new("sweeps").join(stem.as_ref()));
+            let rows = sweep.run(shard, true)?;
+            let s = ps::write_outputs(&out, &sweep.description, &sweep.header(), &rows, shard)?;
+            (s, out)
+        }
+        (None, None) => return Err(usage("SWEEP", "missing sweep file")),
+    };
+    let failed = summary.rows - summary.status.get("ok").copied().unwrap_or(0);
+    eprintln!(
+        "sweep {}: {} points ({} failed), {:.1} s of runs, {} SVGs -> {}",
+        summary.description.title,
+        summary.rows,
+        failed,
+        summary.wall_seconds,
+        summary.svgs.len(),
+        out.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.command {
@@ -457,6 +522,7 @@ fn main() -> ExitCode {
         Command::Mass(a) => cmd_mass(a),
         Command::AddedMass(a) => cmd_added_mass(a),
         Command::Report(a) => cmd_report(a),
+        Command::Sweep(a) => cmd_sweep(a),
         Command::Gate(a) => match cmd_gate(a) {
             Ok(0) => Ok(()),
             Ok(_) => return ExitCode::from(1),

@@ -390,7 +390,7 @@ fn com_stats(r: &RunResult, p: Point) -> analysis::PathStats {
 }
 
 /// Net rotation `ε (⟨Θ̄⟩_last tenth − ⟨Θ̄⟩_first tenth)` in radians.
-fn net_rotation(r: &RunResult) -> f64 {
+pub fn net_rotation(r: &RunResult) -> f64 {
     let t = analysis::times(r);
     let th = analysis::mean_theta(r);
     let te = r.spec.t_end;

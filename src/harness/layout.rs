@@ -38,15 +38,7 @@ impl Layout {
         })?;
         let raw: RawLayout = toml::from_str(&text)
             .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
-        if raw.cylinders.is_empty() {
-            return Err(Error::input(
-                &file,
-                "cylinders",
-                "need at least one cylinder",
-            ));
-        }
-        let mut centres = Vec::new();
-        let mut radii = Vec::new();
+        let mut cylinders = Vec::new();
         for (i, c) in raw.cylinders.iter().enumerate() {
             let key = |k: &str| format!("cylinders[{}].{k}", i + 1);
             let x = c.x.value(&file, &key("x"))?;
@@ -55,18 +47,43 @@ impl Layout {
                 Some(r) => r.value(&file, &key("r"))?,
                 None => 1.0,
             };
-            if r <= 0.0 {
+            cylinders.push([x, y, r]);
+        }
+        Layout::new(&cylinders, &file)
+    }
+
+    /// A layout from `(x, y, r)` rows, validated as a file's (`file` names it in errors).
+    pub fn new(cylinders: &[[f64; 3]], file: &str) -> Result<Layout> {
+        if cylinders.is_empty() {
+            return Err(Error::input(
+                file,
+                "cylinders",
+                "need at least one cylinder",
+            ));
+        }
+        for (i, c) in cylinders.iter().enumerate() {
+            let key = |k: &str| format!("cylinders[{}].{k}", i + 1);
+            for (k, v) in ["x", "y", "r"].iter().zip(c) {
+                if !v.is_finite() {
+                    return Err(Error::input(
+                        file,
+                        key(k),
+                        format!("value is not finite ({v})"),
+                    ));
+                }
+            }
+            if c[2] <= 0.0 {
                 return Err(Error::input(
-                    &file,
+                    file,
                     key("r"),
-                    format!("must be > 0, got {r}"),
+                    format!("must be > 0, got {}", c[2]),
                 ));
             }
-            centres.push([x, y]);
-            radii.push(r);
         }
+        let centres: Vec<[f64; 2]> = cylinders.iter().map(|c| [c[0], c[1]]).collect();
+        let radii: Vec<f64> = cylinders.iter().map(|c| c[2]).collect();
         check_overlap(&centres, &radii)
-            .map_err(|e| Error::input(&file, "cylinders", e.to_string()))?;
+            .map_err(|e| Error::input(file, "cylinders", e.to_string()))?;
         Ok(Layout { centres, radii })
     }
 }

@@ -11,17 +11,23 @@ pub fn load_method(path: &Path) -> Result<MethodConfig> {
         path: file.clone(),
         reason: e.to_string(),
     })?;
-    let mut m: MethodConfig = toml::from_str(&text)
-        .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    parse_method(&text, &file, &stem)
+}
+
+/// A method file's text; `file` names it in errors, `stem` is the default `name`.
+pub fn parse_method(text: &str, file: &str, stem: &str) -> Result<MethodConfig> {
+    let mut m: MethodConfig = toml::from_str(text)
+        .map_err(|e| Error::input(file, "toml", e.to_string().trim_end().to_string()))?;
     if m.name.is_empty() {
-        m.name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        m.name = stem.to_string();
     }
     // Validate now, so the error names the file.
     m.integrator().map_err(|e| match e {
-        Error::Input { key, reason, .. } => Error::input(&file, key, reason),
+        Error::Input { key, reason, .. } => Error::input(file, key, reason),
         e => e,
     })?;
     Ok(m)

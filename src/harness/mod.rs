@@ -7,6 +7,7 @@ pub mod expr;
 pub mod gate;
 pub mod layout;
 pub mod method;
+pub mod parameter_sweep;
 pub mod plots;
 pub mod report;
 pub mod run;

@@ -211,6 +211,30 @@ pub fn execute(spec: &RunSpec, progress: Option<indicatif::ProgressBar>) -> Resu
     })
 }
 
+/// The cylinder centres, the added-mass matrix and the mass matrix at a scenario's initial
+/// configuration (`hydroring mass`).
+#[derive(Debug, Clone)]
+pub struct InitialMatrices {
+    pub centres: Vec<[f64; 2]>,
+    /// `M_add` (2n × 2n, units ρπa²).
+    pub added_mass: nalgebra::DMatrix<f64>,
+    /// `M(q) = Jᵀ(M_cyl + M_add)J` (dof × dof).
+    pub mass: nalgebra::DMatrix<f64>,
+}
+
+/// [`InitialMatrices`] of `sc` under the added-mass model `model`.
+pub fn initial_matrices(sc: &Scenario, model: &str, order: Order) -> Result<InitialMatrices> {
+    let model = added_mass::by_name(model, order)?;
+    let sys = crate::model::System::new(sc.ring.clone(), model);
+    let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
+    let q = &init.q;
+    Ok(InitialMatrices {
+        centres: sys.centres(q),
+        added_mass: sys.added_mass_matrix(q)?,
+        mass: sys.mass_matrix(q)?,
+    })
+}
+
 /// Column names of `trajectory.csv` for a ring.
 pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
     let mut q: Vec<String> = Vec::new();
@@ -238,6 +262,15 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
 
 fn csv_row(t: f64, o: &Observation, out: &mut String) {
     use std::fmt::Write as _;
+    let s: Vec<String> = observation_row(t, o)
+        .iter()
+        .map(|v| format!("{v:.17e}"))
+        .collect();
+    let _ = writeln!(out, "{}", s.join(","));
+}
+
+/// The values of one `trajectory.csv` row, in the order of [`csv_columns`].
+pub fn observation_row(t: f64, o: &Observation) -> Vec<f64> {
     let mut vals = vec![t];
     vals.extend(&o.q);
     vals.extend(&o.qdot);
@@ -249,8 +282,7 @@ fn csv_row(t: f64, o: &Observation, out: &mut String) {
     }
     vals.extend(o.centre_of_mass);
     vals.extend(o.ring_centre);
-    let s: Vec<String> = vals.iter().map(|v| format!("{v:.17e}")).collect();
-    let _ = writeln!(out, "{}", s.join(","));
+    vals
 }
 
 /// The trajectory as CSV text (header row, one row per sample).

@@ -142,12 +142,29 @@ fn read_table(path: &Path, depth: usize) -> Result<toml::Table> {
             "chain of `base` files is too deep (cycle?)",
         ));
     }
+    merge_base(read_raw(path)?, path, depth)
+}
+
+/// The TOML table of a scenario file with its `base` chain merged in (what [`Scenario::load`]
+/// validates).
+pub fn read_resolved(path: &Path) -> Result<toml::Table> {
+    read_table(path, 0)
+}
+
+/// The TOML table of one scenario file as written (its `base`, if any, not yet merged).
+pub fn read_raw(path: &Path) -> Result<toml::Table> {
+    let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
         path: file.clone(),
         reason: e.to_string(),
     })?;
-    let table: toml::Table = toml::from_str(&text)
-        .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
+    toml::from_str(&text)
+        .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))
+}
+
+/// Check `table`'s own keys, then merge it over its `base` file (relative to `path`'s directory).
+fn merge_base(table: toml::Table, path: &Path, depth: usize) -> Result<toml::Table> {
+    let file = path.display().to_string();
     // Check this file's own keys before merging, so the error names the right file.
     RawScenario::deserialize(toml::Value::Table(table.clone()))
         .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
@@ -229,8 +246,19 @@ impl Scenario {
     /// Read and validate a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario> {
         let path = path.as_ref();
+        Scenario::validate(read_table(path, 0)?, path)
+    }
+
+    /// A scenario from a table with the file's structure (a parameter-sweep point, a Python
+    /// dict). `path` names it in error messages, gives the default `name` (its stem) and the
+    /// directory that `base` and `energy_from` are relative to.
+    pub fn from_table(table: toml::Table, path: impl AsRef<Path>) -> Result<Scenario> {
+        let path = path.as_ref();
+        Scenario::validate(merge_base(table, path, 0)?, path)
+    }
+
+    fn validate(table: toml::Table, path: &Path) -> Result<Scenario> {
         let file = path.display().to_string();
-        let table = read_table(path, 0)?;
         let raw = RawScenario::deserialize(toml::Value::Table(table))
             .map_err(|e| Error::input(&file, "toml", e.to_string().trim_end().to_string()))?;
         let cx = Ctx { file: &file };

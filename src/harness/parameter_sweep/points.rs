@@ -1,0 +1,292 @@
+//! What a sweep records per point: the measures (computed by the report's own analysis
+//! functions), the status of the point's runs and their cost, and the `points.csv` row.
+//!
+//! `points.csv`: `point, <axis keys…>, status, <measures…>, steps, rhs_evals, wall_seconds,
+//! message`; one line per point, in point order. Measures are written in Rust's shortest
+//! round-trip scientific form (`4.5612e0`), empty for a failed point. `wall_seconds` is the only
+//! column that differs between two runs of the same sweep.
+
+use super::super::analysis::{self, Point};
+use super::super::claims;
+use super::super::run::RunResult;
+use crate::error::Error;
+use serde::{Deserialize, Serialize};
+
+/// A quantity recorded at every point (units of MODEL.md: lengths in a, time in 1/ω_n).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Measure {
+    /// Shape-driven displacement `|X_com,coupled(t_end) − X_com,locked(t_end)|`: how far the
+    /// deformable ring ends up from the rigid (locked, `total` momentum mapping) ring started in
+    /// the same state. Needs the coupled variant; adds one locked run per point.
+    ShapeDisplacement,
+    /// Net displacement D of the centre of mass (the claims' measure: distance between the mean
+    /// positions over the first and the last tenth of the run).
+    NetDisplacement,
+    /// Net rotation `ε (⟨Θ̄⟩_last tenth − ⟨Θ̄⟩_first tenth)`, radians (the claims' measure).
+    NetRotation,
+    /// `max |E − E0| / |E0|` over every accepted step.
+    MaxEnergyError,
+    /// `max |h − h0|` over every accepted step.
+    MaxAngularMomentumDrift,
+}
+
+impl Measure {
+    pub const ALL: [Measure; 5] = [
+        Measure::ShapeDisplacement,
+        Measure::NetDisplacement,
+        Measure::NetRotation,
+        Measure::MaxEnergyError,
+        Measure::MaxAngularMomentumDrift,
+    ];
+
+    /// The column name (the name in sweep files).
+    pub fn name(self) -> &'static str {
+        match self {
+            Measure::ShapeDisplacement => "shape_displacement",
+            Measure::NetDisplacement => "net_displacement",
+            Measure::NetRotation => "net_rotation",
+            Measure::MaxEnergyError => "max_energy_error",
+            Measure::MaxAngularMomentumDrift => "max_angular_momentum_drift",
+        }
+    }
+
+    /// Axis label of its plots.
+    pub fn label(self) -> &'static str {
+        match self {
+            Measure::ShapeDisplacement => "shape-driven displacement |X_c − X_locked| (a)",
+            Measure::NetDisplacement => "net displacement D (a)",
+            Measure::NetRotation => "net rotation (rad)",
+            Measure::MaxEnergyError => "max |ΔE|/E0",
+            Measure::MaxAngularMomentumDrift => "max |Δh|",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Measure> {
+        Measure::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// Whether it needs the locked run of the point.
+    pub fn needs_locked(self) -> bool {
+        self == Measure::ShapeDisplacement
+    }
+
+    /// The value on a point's run (and its locked run, when [`Measure::needs_locked`]).
+    pub fn value(self, run: &RunResult, locked: Option<&RunResult>) -> f64 {
+        let inv = &run.summary.invariants;
+        match self {
+            Measure::ShapeDisplacement => {
+                let a = run.summary.final_state.centre_of_mass;
+                let b = locked.map_or([f64::NAN; 2], |l| l.summary.final_state.centre_of_mass);
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            }
+            Measure::NetDisplacement => {
+                let p = analysis::path(run, Point::CentreOfMass);
+                analysis::path_stats(&analysis::times(run), &p).displacement
+            }
+            Measure::NetRotation => claims::net_rotation(run),
+            Measure::MaxEnergyError => inv.max_rel_drift.energy,
+            Measure::MaxAngularMomentumDrift => inv.max_abs_drift.h,
+        }
+    }
+}
+
+/// How a point ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    Ok,
+    /// The point's scenario or method is not acceptable (e.g. cylinders overlap at t = 0).
+    Invalid,
+    /// Two cylinders touched during a run.
+    Collision,
+    /// The added-mass matrix lost positive definiteness during a run.
+    NotPositiveDefinite,
+    /// Any other failed run (nonlinear solve, integrator, non-finite value, model limits).
+    Failed,
+}
+
+impl Status {
+    pub const ALL: [Status; 5] = [
+        Status::Ok,
+        Status::Invalid,
+        Status::Collision,
+        Status::NotPositiveDefinite,
+        Status::Failed,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Invalid => "invalid",
+            Status::Collision => "collision",
+            Status::NotPositiveDefinite => "not-positive-definite",
+            Status::Failed => "failed",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Status> {
+        Status::ALL.into_iter().find(|x| x.name() == s)
+    }
+
+    /// The status of a point that ended with `e`.
+    pub fn of(e: &Error) -> Status {
+        match e {
+            _ if e.exit_code() == 2 => Status::Invalid,
+            Error::Overlap { .. } => Status::Collision,
+            Error::NotPositiveDefinite { .. } => Status::NotPositiveDefinite,
+            _ => Status::Failed,
+        }
+    }
+}
+
+/// Work done at a point, summed over its runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Cost {
+    pub steps: usize,
+    pub rhs_evals: usize,
+    pub wall_seconds: f64,
+}
+
+impl Cost {
+    pub fn add(&mut self, r: &RunResult) {
+        self.steps += r.summary.stats.steps;
+        self.rhs_evals += r.summary.stats.rhs_evals;
+        self.wall_seconds += r.summary.stats.wall_seconds;
+    }
+}
+
+/// One row of `points.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub point: usize,
+    /// The axis values as cells.
+    pub cells: Vec<String>,
+    pub status: Status,
+    /// One per measure of the sweep; `None` for a failed point.
+    pub measures: Vec<Option<f64>>,
+    pub cost: Cost,
+    /// The error message of a failed point (empty when ok).
+    pub message: String,
+}
+
+/// The header of `points.csv`.
+pub fn header(axis_keys: &[String], measures: &[Measure]) -> String {
+    let mut h = vec!["point".to_string()];
+    h.extend(axis_keys.iter().map(|k| quote(k)));
+    h.push("status".into());
+    h.extend(measures.iter().map(|m| m.name().to_string()));
+    h.extend(["steps", "rhs_evals", "wall_seconds", "message"].map(String::from));
+    h.join(",")
+}
+
+/// Quote a CSV field when it holds a comma, a quote or a line break.
+pub fn quote(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Split one CSV line into fields (quoted fields may hold commas and doubled quotes).
+pub fn split(line: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        let field = out.last_mut().expect("one field");
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(String::new()),
+            (c, _) => field.push(c),
+        }
+    }
+    out
+}
+
+impl Row {
+    /// The `points.csv` line (no line break).
+    pub fn csv_line(&self) -> String {
+        let mut f = vec![self.point.to_string()];
+        f.extend(self.cells.iter().map(|c| quote(c)));
+        f.push(self.status.name().into());
+        f.extend(
+            self.measures
+                .iter()
+                .map(|m| m.map(|v| format!("{v:e}")).unwrap_or_default()),
+        );
+        f.push(self.cost.steps.to_string());
+        f.push(self.cost.rhs_evals.to_string());
+        f.push(format!("{:.4}", self.cost.wall_seconds));
+        f.push(quote(&self.message.replace(['\n', '\r'], " ")));
+        f.join(",")
+    }
+
+    /// Read a line written by [`Row::csv_line`] for `n_axes` axes and `n_measures` measures.
+    pub fn parse(line: &str, n_axes: usize, n_measures: usize) -> Option<Row> {
+        let f = split(line);
+        if f.len() != n_axes + n_measures + 6 {
+            return None;
+        }
+        let m0 = n_axes + 2;
+        let c0 = m0 + n_measures;
+        let measures = f[m0..c0]
+            .iter()
+            .map(|s| match s.as_str() {
+                "" => Some(None),
+                s => s.parse::<f64>().ok().map(Some),
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(Row {
+            point: f[0].parse().ok()?,
+            cells: f[1..=n_axes].to_vec(),
+            status: Status::parse(&f[n_axes + 1])?,
+            measures,
+            cost: Cost {
+                steps: f[c0].parse().ok()?,
+                rhs_evals: f[c0 + 1].parse().ok()?,
+                wall_seconds: f[c0 + 2].parse().ok()?,
+            },
+            message: f[c0 + 3].clone(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_through_their_csv_line() {
+        let r = Row {
+            point: 3,
+            cells: vec!["0.35".into(), "[0, 1, -1]".into()],
+            status: Status::Collision,
+            measures: vec![None, Some(0.1 + 0.2)],
+            cost: Cost {
+                steps: 10,
+                rhs_evals: 70,
+                wall_seconds: 0.5,
+            },
+            message: "at t = 1.000000: cylinders 1 and 2 overlap, \"really\"".into(),
+        };
+        let line = r.csv_line();
+        assert_eq!(Row::parse(&line, 2, 2), Some(r));
+        assert_eq!(split("a,\"b,c\",\"d\"\"e\""), vec!["a", "b,c", "d\"e"]);
+    }
+
+    #[test]
+    fn measure_names_parse_back() {
+        for m in Measure::ALL {
+            assert_eq!(Measure::parse(m.name()), Some(m));
+        }
+        for s in Status::ALL {
+            assert_eq!(Status::parse(s.name()), Some(s));
+        }
+    }
+}

@@ -1,0 +1,83 @@
+//! `--shard K/N`: a deterministic slice of a sweep for job arrays (e.g. Slurm's
+//! `SLURM_ARRAY_TASK_ID`). Shard K of N runs the points `i` with `i mod N = K − 1`, so every
+//! shard gets a share of each region of the parameter space (costs vary along the axes).
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// Shard `k` of `n` (1 ≤ k ≤ n).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    /// Parse `"K/N"`; errors name `key` (e.g. `--shard`).
+    pub fn parse(s: &str, file: &str, key: &str) -> Result<Shard> {
+        let bad = || {
+            Error::input(
+                file,
+                key,
+                format!("expected K/N with 1 <= K <= N, got {s:?}"),
+            )
+        };
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n) = (
+            k.trim().parse::<usize>().map_err(|_| bad())?,
+            n.trim().parse::<usize>().map_err(|_| bad())?,
+        );
+        if k == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Shard { k, n })
+    }
+
+    /// The point indices of `shard` among `total` points (all of them for `None`).
+    pub fn select(shard: Option<Shard>, total: usize) -> Vec<usize> {
+        match shard {
+            None => (0..total).collect(),
+            Some(s) => (s.k - 1..total).step_by(s.n).collect(),
+        }
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.k, self.n)
+    }
+}
+
+impl Serialize for Shard {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
+}
+
+impl<'de> Deserialize<'de> for Shard {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Shard, D::Error> {
+        let s = String::deserialize(d)?;
+        Shard::parse(&s, "summary.json", "shard").map_err(serde::de::Error::custom)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_points() {
+        let mut all: Vec<usize> = (1..=3)
+            .flat_map(|k| Shard::select(Some(Shard { k, n: 3 }), 10))
+            .collect();
+        all.sort();
+        assert_eq!(all, (0..10).collect::<Vec<_>>());
+        assert_eq!(Shard::select(Some(Shard { k: 2, n: 3 }), 10), vec![1, 4, 7]);
+        for bad in ["0/3", "4/3", "1", "a/b", "1/0"] {
+            assert!(
+                Shard::parse(bad, "command line", "--shard").is_err(),
+                "{bad}"
+            );
+        }
+    }
+}
