@@ -192,12 +192,13 @@ fn number(v: &toml::Value) -> Option<f64> {
     }
 }
 
-/// The `points.csv` cell of an axis value: numbers in Rust's shortest round-trip form, other
-/// values as inline TOML.
+/// The `points.csv` cell of an axis value: numbers in Rust's shortest round-trip form
+/// (scientific outside 1e-4 ≤ |x| < 1e15), other values as inline TOML.
 fn cell(v: &toml::Value) -> String {
     match v {
         toml::Value::Integer(i) => i.to_string(),
-        toml::Value::Float(f) => format!("{f}"),
+        toml::Value::Float(f) if *f == 0.0 || (1e-4..1e15).contains(&f.abs()) => format!("{f}"),
+        toml::Value::Float(f) => format!("{f:e}"),
         other => other.to_string(),
     }
 }
