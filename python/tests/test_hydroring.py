@@ -3,6 +3,7 @@ sweep tables. Run from the repository after `cargo build --release` (the CLI bin
 target/release/hydroring, or $HYDRORING_BIN) and `pip install ./python`."""
 
 import json
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -158,25 +159,34 @@ def test_a_run_releases_the_gil():
     assert len(ticks) > 20, f"the main thread ran only {len(ticks)} times during a run"
 
 
+def _pair(kind):
+    ws = [kind(target=job) for _ in range(2)]
+    for w in ws:
+        w.start()
+    for w in ws:
+        w.join()
+
+
 def test_two_threads_take_less_than_one_and_a_half_runs():
-    """Two runs in two threads at once against one run alone (needs two idle cores)."""
-
-    def pair():
-        ts = [threading.Thread(target=job) for _ in range(2)]
-        for t in ts:
-            t.start()
-        for t in ts:
-            t.join()
-
-    # Interleaved rounds on a shared machine; up to three rounds until the pair fits.
-    one, two = float("inf"), float("inf")
+    """Two runs in two threads at once against one run alone (best of up to three interleaved
+    rounds). Two processes at once show what the machine can give: when even they need 1.5x
+    one run (a shared, loaded machine), the threads must do as well as the processes."""
+    procs = lambda: _pair(multiprocessing.get_context("fork").Process)
+    one, two, two_procs = float("inf"), float("inf"), float("inf")
     for _ in range(3):
         one = min(one, _timed(job))
-        two = min(two, _timed(pair))
+        two = min(two, _timed(lambda: _pair(threading.Thread)))
+        two_procs = min(two_procs, _timed(procs))
         if two < 1.5 * one:
             break
-    sys.stderr.write(f"\nthreads: one run {one:.3f} s, two concurrent {two:.3f} s, ratio {two / one:.2f}\n")
-    assert two < 1.5 * one, f"two concurrent runs {two:.3f} s vs one {one:.3f} s"
+    sys.stderr.write(
+        f"\nthreads: one run {one:.3f} s, two threads {two:.3f} s (ratio {two / one:.2f}), "
+        f"two processes {two_procs:.3f} s (ratio {two_procs / one:.2f})\n"
+    )
+    if two_procs < 1.5 * one:
+        assert two < 1.5 * one, f"two threads {two:.3f} s vs one run {one:.3f} s"
+    else:
+        assert two < 1.15 * two_procs, f"two threads {two:.3f} s vs two processes {two_procs:.3f} s"
 
 
 def table(text_or_path):
