@@ -37,15 +37,7 @@ impl Layout {
     pub fn load(path: &Path) -> Result<Layout> {
         let file = path.display().to_string();
         let raw: RawLayout = read_toml(path)?;
-        if raw.cylinders.is_empty() {
-            return Err(Error::input(
-                &file,
-                "cylinders",
-                "need at least one cylinder",
-            ));
-        }
-        let mut centres = Vec::new();
-        let mut radii = Vec::new();
+        let mut cylinders = Vec::new();
         for (i, c) in raw.cylinders.iter().enumerate() {
             let key = |k: &str| format!("cylinders[{}].{k}", i + 1);
             let x = c.x.value(&file, &key("x"))?;
@@ -54,18 +46,38 @@ impl Layout {
                 Some(r) => r.value(&file, &key("r"))?,
                 None => 1.0,
             };
-            if r <= 0.0 {
-                return Err(Error::input(
-                    &file,
-                    key("r"),
-                    format!("must be > 0, got {r}"),
-                ));
-            }
-            centres.push([x, y]);
-            radii.push(r);
+            cylinders.push([x, y, r]);
         }
+        Layout::new(&cylinders, &file)
+    }
+
+    /// A layout from `(x, y, r)` rows (a Python array), validated as a file's; `file` names
+    /// the source in errors.
+    pub fn new(cylinders: &[[f64; 3]], file: &str) -> Result<Layout> {
+        if cylinders.is_empty() {
+            return Err(Error::input(
+                file,
+                "cylinders",
+                "need at least one cylinder",
+            ));
+        }
+        for (i, c) in cylinders.iter().enumerate() {
+            let key = |k: &str| format!("cylinders[{}].{k}", i + 1);
+            for (k, v) in ["x", "y", "r"].iter().zip(c) {
+                if !v.is_finite() {
+                    let reason = format!("value is not finite ({v})");
+                    return Err(Error::input(file, key(k), reason));
+                }
+            }
+            if c[2] <= 0.0 {
+                let reason = format!("must be > 0, got {}", c[2]);
+                return Err(Error::input(file, key("r"), reason));
+            }
+        }
+        let centres: Vec<[f64; 2]> = cylinders.iter().map(|c| [c[0], c[1]]).collect();
+        let radii: Vec<f64> = cylinders.iter().map(|c| c[2]).collect();
         check_overlap(&centres, &radii)
-            .map_err(|e| Error::input(&file, "cylinders", e.to_string()))?;
+            .map_err(|e| Error::input(file, "cylinders", e.to_string()))?;
         Ok(Layout { centres, radii })
     }
 }

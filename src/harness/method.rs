@@ -1,24 +1,41 @@
 //! Method files (`methods/*.toml`, `docs/interface.md`): which integrator with which parameters.
 
 use crate::error::{Error, Result};
-use crate::harness::files::read_toml;
+use crate::harness::files::{io_error, toml_error};
 use crate::integrators::MethodConfig;
+use serde::Deserialize;
 use std::path::Path;
 
 /// Read a method file; `name` defaults to the file stem. Unknown keys, unknown kinds and
 /// parameters the kind does not read (e.g. `rtol` of a fixed-step method) are errors.
 pub fn load_method(path: &Path) -> Result<MethodConfig> {
     let file = path.display().to_string();
-    let mut m: MethodConfig = read_toml(path)?;
+    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    parse_method(&text, &file, &stem)
+}
+
+/// A method file's text, checked as [`load_method`] checks a file: `file` names it in errors,
+/// `stem` is the default `name` (built-in methods).
+pub fn parse_method(text: &str, file: &str, stem: &str) -> Result<MethodConfig> {
+    let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(file, e))?;
+    method_from_table(table, file, stem)
+}
+
+/// A table of method-file fields (a sweep point's `[method]`, a Python dict), checked as a
+/// file: `file` names it in errors, `stem` is the default `name`.
+pub fn method_from_table(table: toml::Table, file: &str, stem: &str) -> Result<MethodConfig> {
+    let mut m =
+        MethodConfig::deserialize(toml::Value::Table(table)).map_err(|e| toml_error(file, e))?;
     if m.name.is_empty() {
-        m.name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        m.name = stem.to_string();
     }
     // Validate now, so the error names the file.
     let named = |e: Error| match e {
-        Error::Input { key, reason, .. } => Error::input(&file, key, reason),
+        Error::Input { key, reason, .. } => Error::input(file, key, reason),
         e => e,
     };
     m.check_applicable().map_err(named)?;

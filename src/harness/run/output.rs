@@ -34,6 +34,15 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
 
 fn csv_row(t: f64, o: &Observation, out: &mut String) {
     use std::fmt::Write as _;
+    let s: Vec<String> = observation_row(t, o)
+        .iter()
+        .map(|v| format!("{v:.17e}"))
+        .collect();
+    let _ = writeln!(out, "{}", s.join(","));
+}
+
+/// The values of one `trajectory.csv` row, in the order of [`csv_columns`].
+pub fn observation_row(t: f64, o: &Observation) -> Vec<f64> {
     let mut vals = vec![t];
     vals.extend(&o.q);
     vals.extend(&o.qdot);
@@ -45,8 +54,7 @@ fn csv_row(t: f64, o: &Observation, out: &mut String) {
     }
     vals.extend(o.centre_of_mass);
     vals.extend(o.ring_centre);
-    let s: Vec<String> = vals.iter().map(|v| format!("{v:.17e}")).collect();
-    let _ = writeln!(out, "{}", s.join(","));
+    vals
 }
 
 /// The trajectory as CSV text (header row, one row per sample).

@@ -19,6 +19,14 @@ pub mod expr;
 mod file;
 pub mod values;
 
+pub use file::read_raw;
+
+/// The TOML table of a scenario file with its `base` chain merged in (what [`Scenario::load`]
+/// validates).
+pub fn read_resolved(path: &Path) -> Result<toml::Table> {
+    file::read_table(path, 0)
+}
+
 use crate::added_mass::{AddedMass, Model, Order};
 use crate::error::{Error, Result};
 use crate::harness::claims::checks::{parse_check, Check, Place};
@@ -233,9 +241,20 @@ impl Scenario {
         Scenario::load_at(path.as_ref(), 0)
     }
 
+    /// A scenario from a table with the file's structure (a parameter-sweep point, a Python
+    /// dict). `path` names it in error messages, gives the default `name` (its stem) and the
+    /// directory that `base` and `energy_from` are relative to.
+    pub fn from_table(table: toml::Table, path: impl AsRef<Path>) -> Result<Scenario> {
+        let path = path.as_ref();
+        Scenario::validate(file::merge_base(table, path, 0)?, path, 0)
+    }
+
     fn load_at(path: &Path, depth: usize) -> Result<Scenario> {
+        Scenario::validate(file::read_table(path, 0)?, path, depth)
+    }
+
+    fn validate(table: toml::Table, path: &Path, depth: usize) -> Result<Scenario> {
         let file = path.display().to_string();
-        let table = file::read_table(path, 0)?;
         let raw = RawScenario::deserialize(toml::Value::Table(table))
             .map_err(|e| crate::harness::files::toml_error(&file, e))?;
         let v = FileValues { file: &file };
