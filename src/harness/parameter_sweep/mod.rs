@@ -32,6 +32,7 @@ pub use shard::Shard;
 
 use super::files::{io_error, toml_error, write_atomic};
 use super::method::method_from_table;
+use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
 use super::scenario::Scenario;
 use crate::error::{Error, Result};
@@ -39,7 +40,6 @@ use crate::integrators::MethodConfig;
 use crate::model::{LockedMomentum, Variant};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// Largest number of points of one sweep.
@@ -287,21 +287,17 @@ impl Sweep {
     /// on standard error when it is a terminal and `progress` is set.
     pub fn run(&self, shard: Option<Shard>, progress: bool) -> Result<Vec<Row>> {
         let indices = Shard::select(shard, self.len());
-        let pb = progress_bar(indices.len() as u64, progress);
+        let pb = BatchProgress::named("sweep", "points", indices.len() as u64, progress);
         let rows: Vec<Row> = indices
             .par_iter()
             .with_max_len(1)
             .map(|&i| {
                 let r = self.run_point(i);
-                if let Some(pb) = &pb {
-                    pb.inc(1);
-                }
+                pb.done(r.status.name());
                 r
             })
             .collect();
-        if let Some(pb) = pb {
-            pb.finish_and_clear();
-        }
+        pb.finish();
         if let Some(first) = rows.first() {
             if rows.iter().all(|r| r.status == Status::Invalid) {
                 return Err(Error::input(
@@ -343,21 +339,6 @@ fn parse_measures(names: &[String], variant: Variant, file: &str) -> Result<Vec<
             Ok(m)
         })
         .collect()
-}
-
-fn progress_bar(total: u64, enabled: bool) -> Option<indicatif::ProgressBar> {
-    if !enabled || !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let pb = indicatif::ProgressBar::new(total);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template(
-            "sweep [{bar:40}] {pos}/{len} points, {elapsed} elapsed, eta {eta}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    Some(pb)
 }
 
 /// Range of one measure over the points that succeeded.

@@ -55,14 +55,20 @@ pub struct BatchProgress(Option<indicatif::ProgressBar>);
 impl BatchProgress {
     /// A bar of `total` runs (hidden unless standard error is a terminal and `enabled`).
     pub fn new(total: u64, enabled: bool) -> BatchProgress {
+        BatchProgress::named("report", "runs", total, enabled)
+    }
+
+    /// A bar `label [====] pos/total unit, …` (hidden unless standard error is a terminal and
+    /// `enabled`).
+    pub fn named(label: &str, unit: &str, total: u64, enabled: bool) -> BatchProgress {
         if !enabled || !std::io::stderr().is_terminal() {
             return BatchProgress(None);
         }
         let pb = indicatif::ProgressBar::new(total);
         pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "report [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}  {msg}",
-            )
+            indicatif::ProgressStyle::with_template(&format!(
+                "{label} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, eta {{eta}}  {{msg}}"
+            ))
             .expect("valid template")
             .progress_chars("=> "),
         );
