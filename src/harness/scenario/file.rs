@@ -54,6 +54,7 @@ pub(super) struct RawInitial {
 pub(super) struct RawRun {
     pub t_end: Option<Num>,
     pub samples: Option<Num>,
+    pub long_t_end: Option<Num>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]

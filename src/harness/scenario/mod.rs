@@ -68,6 +68,9 @@ pub struct Scenario {
     pub t_end: f64,
     /// Output samples, 0 and `t_end` included.
     pub samples: usize,
+    /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]),
+    /// beyond `t_end`.
+    pub long_t_end: Option<f64>,
     /// Variants the report runs.
     pub variants: Vec<Variant>,
     /// Locked mappings the report runs.
@@ -184,7 +187,8 @@ fn initial_of(v: &FileValues, ini: &RawInitial, ring: &Ring) -> Result<InitialCo
     Ok(InitialCondition { q, qdot })
 }
 
-fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize)> {
+/// `[run]`: `t_end`, `samples` and the optional `long_t_end`.
+fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, Option<f64>)> {
     let run = raw.run.clone().unwrap_or_default();
     let t_end = v.required("run.t_end", &run.t_end)?;
     if t_end <= 0.0 {
@@ -200,7 +204,17 @@ fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize)> {
             format!("need 2 to {MAX_SAMPLES}, got {samples}"),
         ));
     }
-    Ok((t_end, samples))
+    let long_t_end = match &run.long_t_end {
+        Some(x) => Some(v.num("run.long_t_end", x)?),
+        None => None,
+    };
+    if let Some(t) = long_t_end.filter(|t| *t <= t_end) {
+        return Err(v.err(
+            "run.long_t_end",
+            format!("must exceed run.t_end = {t_end}, got {t}"),
+        ));
+    }
+    Ok((t_end, samples, long_t_end))
 }
 
 fn energy_source(
@@ -264,7 +278,7 @@ impl Scenario {
         let ini = raw.initial.clone().unwrap_or_default();
         let initial = initial_of(&v, &ini, &ring)?;
         let energy_from = energy_source(&v, path, &ini, &initial.qdot, depth)?;
-        let (t_end, samples) = run_of(&v, &raw)?;
+        let (t_end, samples, long_t_end) = run_of(&v, &raw)?;
         let cmp = raw.compare.clone().unwrap_or_default();
         let variants = cmp.variants.unwrap_or_else(|| vec![Variant::Coupled]);
         let locked_momentum = cmp
@@ -306,6 +320,7 @@ impl Scenario {
             energy_from,
             t_end,
             samples,
+            long_t_end,
             variants,
             locked_momentum,
             checks,
