@@ -183,6 +183,8 @@ fn bad_sweep_files_name_the_file_and_key() {
         ("measures = [\"net_rotation\"]\n[axes]\nsystem.epsilon = { from = 0.3, to = 0.6, steps = 0 }", "steps must be in 1..="),
         ("measures = [\"net_rotation\"]\n[axes]\nsystem.epsilom = [0.5]", "every point is invalid"),
         ("measures = [\"net_rotation\"]\n[axes]\n\"system.springs[4]\" = [1]", "index 4 is past the end"),
+        ("variant = \"rigid\"\nmeasures = [\"net_rotation\"]\n[axes]\nsystem.epsilon = [0.5]", "unknown variant `rigid`"),
+        ("measures = [\"net_rotation\"]\n[method]\ndt = 0.1\n[axes]\nsystem.epsilon = [0.5]", "method.dt: does not apply to integrator rk45"),
     ];
     for (k, (body, want)) in cases.iter().enumerate() {
         let f = d.join(format!("s{k}.toml"));
