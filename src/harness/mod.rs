@@ -18,6 +18,7 @@ pub mod files;
 pub mod gate;
 pub mod layout;
 pub mod method;
+pub mod parameter_sweep;
 pub mod plots;
 pub mod report;
 pub mod run;

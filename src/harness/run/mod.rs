@@ -12,7 +12,7 @@ use crate::integrators::{Drift, MethodConfig, Observer, RunConfig, RunOutput, St
 use crate::model::{Invariants, LockedMomentum, Variant};
 use serde::Serialize;
 
-pub use output::{csv_columns, trajectory_csv, write_outputs};
+pub use output::{csv_columns, observation_row, trajectory_csv, write_outputs};
 
 /// Everything that defines a run.
 #[derive(Debug, Clone)]
@@ -176,6 +176,30 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
         spec: spec.clone(),
         output: out,
         summary,
+    })
+}
+
+/// The cylinder centres, the added-mass matrix and the mass matrix at a scenario's initial
+/// configuration (`hydroring mass`).
+#[derive(Debug, Clone)]
+pub struct InitialMatrices {
+    /// Cylinder centres (units a).
+    pub centres: Vec<[f64; 2]>,
+    /// `M_add` (2n × 2n, units ρπa²).
+    pub added_mass: nalgebra::DMatrix<f64>,
+    /// `M(q) = Jᵀ(M_cyl + M_add)J` (dof × dof).
+    pub mass: nalgebra::DMatrix<f64>,
+}
+
+/// [`InitialMatrices`] of `sc` under the added-mass model `model` truncated at `order`.
+pub fn initial_matrices(sc: &Scenario, model: Model, order: Order) -> Result<InitialMatrices> {
+    let sys = crate::model::System::new(sc.ring.clone(), model.build(order));
+    let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
+    let q = &init.q;
+    Ok(InitialMatrices {
+        centres: sys.centres(q),
+        added_mass: sys.added_mass_matrix(q)?,
+        mass: sys.mass_matrix(q)?,
     })
 }
 

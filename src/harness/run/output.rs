@@ -33,6 +33,11 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
 }
 
 fn csv_row(t: f64, o: &Observation, out: &mut String) {
+    super::csv::push_row(out, observation_row(t, o));
+}
+
+/// The values of one `trajectory.csv` row, in the order of [`csv_columns`].
+pub fn observation_row(t: f64, o: &Observation) -> Vec<f64> {
     let mut vals = vec![t];
     vals.extend(&o.q);
     vals.extend(&o.qdot);
@@ -44,7 +49,7 @@ fn csv_row(t: f64, o: &Observation, out: &mut String) {
     }
     vals.extend(o.centre_of_mass);
     vals.extend(o.ring_centre);
-    super::csv::push_row(out, vals);
+    vals
 }
 
 /// The trajectory as CSV text (header row, one row per sample).

@@ -77,8 +77,19 @@ pub(super) fn read_table(path: &Path, depth: usize) -> Result<toml::Table> {
             "chain of `base` files is too deep (cycle?)",
         ));
     }
+    merge_base(read_raw(path)?, path, depth)
+}
+
+/// The TOML table of one scenario file as written (its `base`, if any, not yet merged).
+pub fn read_raw(path: &Path) -> Result<toml::Table> {
     let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
-    let table: toml::Table = toml::from_str(&text).map_err(|e| toml_error(&file, e))?;
+    toml::from_str(&text).map_err(|e| toml_error(&path.display().to_string(), e))
+}
+
+/// Check `table`'s own keys, then merge it over its `base` file (relative to `path`'s
+/// directory); `depth` counts the files of the chain so far.
+pub(super) fn merge_base(table: toml::Table, path: &Path, depth: usize) -> Result<toml::Table> {
+    let file = path.display().to_string();
     RawScenario::deserialize(toml::Value::Table(table.clone()))
         .map_err(|e| toml_error(&file, e))?;
     let Some(base) = table.get("base").and_then(|b| b.as_str()) else {
