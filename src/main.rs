@@ -151,7 +151,8 @@ struct RunArgs {
     /// Absolute tolerance (adaptive methods only; an error with a fixed-step method).
     #[arg(long, value_name = "X")]
     atol: Option<f64>,
-    /// Step size (fixed-step methods only; an error with an adaptive method).
+    /// Step size (fixed-step methods; an optional fixed step of dop853 and verner98; an error
+    /// with rk45).
     #[arg(long, value_name = "X")]
     dt: Option<f64>,
     /// Base method of --integrator compose (a symmetric kind, e.g. implicit-midpoint).
