@@ -268,3 +268,40 @@ fn invariants_where_theory_says() {
         );
     }
 }
+
+/// Observed order of the dense output between the steps on fig. 7 (coupled, t_end = 2, samples
+/// every 0.01, steps that do not divide that spacing): max-norm position error on the sample
+/// grid against Gauss8 at dt = 0.01 (samples on its step ends), whose own error (against
+/// dt = 0.02) is checked to be 1000x below every error used. Theory
+/// (`implicit_rk::dense`): `min(2s, s + 2)`, 5 for Gauss6 and 6 for Gauss8, ±0.3.
+#[test]
+fn dense_output_order_between_steps_on_fig07() {
+    let sc = figure("fig07");
+    let (t_end, samples) = (2.0, 201);
+    let grid = |label: &str, dt: f64| run(&sc, config(label, dt), Variant::Coupled, t_end, samples);
+    let reference = grid("gauss8", 0.01);
+    let err = |r: &hydroring::harness::RunResult| {
+        r.output
+            .samples
+            .iter()
+            .zip(&reference.output.samples)
+            .fold(0.0_f64, |m, (a, b)| m.max(err_inf(&a.obs.q, &b.obs.q)))
+    };
+    let ref_err = err(&grid("gauss8", 0.02));
+    eprintln!("reference: |gauss8(0.02) − gauss8(0.01)| on the grid = {ref_err:.2e}");
+    let cases: [(&str, f64, &[f64]); 2] = [
+        ("gauss6", 5.0, &[0.105, 0.075, 0.053, 0.0375]),
+        ("gauss8", 6.0, &[0.33, 0.23, 0.165, 0.115]),
+    ];
+    let mut failures = vec![];
+    for (label, order, dts) in cases {
+        let errs: Vec<f64> = dts.iter().map(|&dt| err(&grid(label, dt))).collect();
+        let p = slope(dts, &errs);
+        let shown: Vec<String> = errs.iter().map(|e| format!("{e:.2e}")).collect();
+        eprintln!("{label}: dt {dts:?} errors {shown:?} slope {p:.2} (theory {order})");
+        if !errs.iter().all(|&e| e > 1e3 * ref_err) || (p - order).abs() > 0.3 {
+            failures.push(label);
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

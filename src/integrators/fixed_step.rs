@@ -12,8 +12,10 @@
 //! ```
 //!
 //! Its own error is `O(h⁴)`, below the `O(h²)` (or `O(h⁴)`) error of the schemes at the nodes.
-//! (For the Gauss methods it is also more accurate than their collocation polynomial, whose
-//! error between the steps is `O(h^{s+1})`: `O(h³)` for Gauss4.) On the harness's output grids
+//! A scheme with more accurate step data overrides it through [`OneStep::dense_output`]: the
+//! implicit Runge–Kutta methods of stage order `q ≥ 3` (Gauss6, Gauss8, Radau5) interpolate
+//! their stage slopes, `O(h^{q+2})` between the steps ([`super::implicit_rk::dense`]). On the
+//! harness's output grids
 //! the sample spacing is a multiple of the step, so samples fall on step ends and every method
 //! keeps its nodal order there.
 
@@ -93,6 +95,9 @@ impl OneStep for Box<dyn OneStep> {
     fn newton_iterations(&self) -> usize {
         (**self).newton_iterations()
     }
+    fn dense_output(&self, ends: &StepEnds<'_>, theta: f64, out: &mut [f64]) -> bool {
+        (**self).dense_output(ends, theta, out)
+    }
 }
 
 /// The method-specific part of a fixed-step scheme: one step `y0 ↦ y1` of size `h`.
@@ -112,6 +117,26 @@ pub trait OneStep {
     ) -> Result<()>;
     /// Newton iterations so far.
     fn newton_iterations(&self) -> usize;
+    /// `y(t0 + θh)` of the last step from the scheme's own data into `out`, where the scheme
+    /// has a dense output more accurate than the cubic Hermite; `false` (the default) selects
+    /// the cubic Hermite.
+    fn dense_output(&self, _ends: &StepEnds<'_>, _theta: f64, _out: &mut [f64]) -> bool {
+        false
+    }
+}
+
+/// The endpoint data of the last step, shared by every dense output: step `h`, `y0` and the
+/// slopes `f(y0)`, `f(y1)`.
+#[derive(Debug, Clone, Copy)]
+pub struct StepEnds<'a> {
+    /// Step size (scaled time).
+    pub h: f64,
+    /// State at the step's start.
+    pub y0: &'a [f64],
+    /// `f(y0)`.
+    pub f0: &'a [f64],
+    /// `f(y1)`.
+    pub f1: &'a [f64],
 }
 
 /// Cached `f(y0), f(y1)` of one step for the dense output.
@@ -232,6 +257,15 @@ impl<S: OneStep> Stepper for FixedStepper<S> {
         }
         let c = cache.as_ref().expect("filled above");
         let s = ((t - self.t_prev) / h).clamp(0.0, 1.0);
+        let ends = StepEnds {
+            h,
+            y0: &self.y_prev,
+            f0: &c.f0,
+            f1: &c.f1,
+        };
+        if self.scheme.dense_output(&ends, s, out) {
+            return Ok(());
+        }
         let (s2, s3) = (s * s, s * s * s);
         let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
         let h10 = (s3 - 2.0 * s2 + s) * h;

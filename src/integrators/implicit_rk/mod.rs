@@ -20,21 +20,26 @@
 //!
 //! ## Dense output
 //!
-//! The shared cubic Hermite interpolant ([`super::fixed_step`]), `O(h⁴)` between the steps. The
-//! collocation polynomial `u(t0 + θh) = y0 + h Σ_j b_j(θ) f(Y_j)` is only `O(h^{s+1})` there
-//! (HLW Theorem II.1.5): measured on fig. 7 at `dt = 0.01`, Gauss4's error on a sample grid
-//! between the steps was 2.5e-7 with it against 1.2e-8 with the Hermite interpolant.
+//! Where the stage order `q` is at least 3 and the tableau is not partitioned (Gauss6, Gauss8,
+//! Radau5), the step's slopes `f(y0), f(Y_i), f(y1)` are interpolated and integrated
+//! ([`dense`]): `O(h^{q+2})` between the steps, so the output-grid order is `min(p, q + 2)`
+//! (5, 6, 5). Elsewhere the shared cubic Hermite interpolant ([`super::fixed_step`]),
+//! `O(h⁴)`, is as accurate. The collocation polynomial itself,
+//! `u(t0 + θh) = y0 + h Σ_j b_j(θ) f(Y_j)`, is only `O(h^{s+1})` between the steps (HLW Theorem
+//! II.1.5): its quadrature on the `s` stage slopes alone misses the endpoint slopes.
 
+pub mod dense;
 pub mod gauss;
 pub mod lobatto;
 pub mod radau;
 pub mod tableau;
 
-use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
+use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep, StepEnds};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
 use crate::error::{Error, Result};
 use crate::model::System;
+use dense::StageInterpolant;
 use nalgebra::DMatrix;
 use std::sync::Arc;
 use tableau::{Tableau, TableauError};
@@ -97,12 +102,15 @@ pub struct RkScheme {
     w: Vec<f64>,
     /// `(f(Y_1), …, f(Y_s))`.
     f: Vec<f64>,
+    /// The stage-slope dense output, where it beats the cubic Hermite.
+    dense: Option<StageInterpolant>,
 }
 
 impl RkScheme {
     fn new(sys: &System, tableau: Arc<Tableau>, options: NewtonOptions) -> RkScheme {
         let (m, s) = (sys.state_len(), tableau.s);
         RkScheme {
+            dense: StageInterpolant::for_tableau(&tableau),
             tableau,
             dof: sys.dof(),
             newton: Newton::new(options, sys.dof(), s * m),
@@ -237,5 +245,15 @@ impl OneStep for RkScheme {
 
     fn newton_iterations(&self) -> usize {
         self.newton.iterations()
+    }
+
+    fn dense_output(&self, ends: &StepEnds<'_>, theta: f64, out: &mut [f64]) -> bool {
+        match &self.dense {
+            Some(d) => {
+                d.eval(ends, &self.f, theta, out);
+                true
+            }
+            None => false,
+        }
     }
 }
