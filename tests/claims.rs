@@ -85,26 +85,7 @@ fn a_scenario_of_its_own_is_judged_by_its_checks() {
         displacement_claim("trivial", "at_least = 0"),
     )
     .unwrap();
-    let settings = dir.join("report.toml");
-    std::fs::write(
-        &settings,
-        "reference_method = \"rk45-loose\"\nconservation_plots = []\n[quick]\nt_end = 2\n\
-         [work_precision]\nscenarios = []\n",
-    )
-    .unwrap();
-    let out = dir.join("out");
-    let o = hydroring(&[
-        "report",
-        "--quick",
-        "--scenarios",
-        sc.to_str().unwrap(),
-        "--methods",
-        me.to_str().unwrap(),
-        "--settings",
-        settings.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (o, out) = common::quick_report(&dir, &sc, &me, 2.0);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

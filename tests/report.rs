@@ -7,6 +7,8 @@
 //!   from `plots.json`), and is deterministic apart from wall-clock times;
 //! - a run that fails is reported, not fatal.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -432,26 +434,7 @@ fn a_failing_run_is_reported_not_fatal() {
         me.join("rk45-loose.toml"),
     )
     .unwrap();
-    let settings = dir.join("report.toml");
-    std::fs::write(
-        &settings,
-        "reference_method = \"rk45-loose\"\nconservation_plots = []\n[quick]\nt_end = 5\n\
-         [work_precision]\nscenarios = []\n",
-    )
-    .unwrap();
-    let out = dir.join("out");
-    let o = run(&[
-        "report",
-        "--quick",
-        "--scenarios",
-        sc.to_str().unwrap(),
-        "--methods",
-        me.to_str().unwrap(),
-        "--settings",
-        settings.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (o, out) = common::quick_report(&dir, &sc, &me, 5.0);
     assert_eq!(code(&o), 0, "{}", text(&o));
     let md = std::fs::read_to_string(out.join("index.md")).unwrap();
     assert!(md.contains("FAILED"), "{md}");

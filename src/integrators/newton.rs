@@ -159,13 +159,7 @@ impl Newton {
                     break;
                 }
                 if fresh {
-                    return Err(Error::Newton {
-                        t,
-                        method: method.into(),
-                        iterations: k,
-                        residual: r,
-                        tolerance: tol,
-                    });
+                    return Err(failure(t, method.into(), k, r, tol));
                 }
                 // The reused matrix is not good enough here: rebuild it at the best iterate.
                 if r_best < r {
@@ -186,18 +180,9 @@ impl Newton {
                 r_best = r;
                 self.best.copy_from_slice(x);
             }
-            let lu = self.lu.as_ref().expect("matrix factorised above");
-            if !lu.solve_mut(&mut self.g) {
-                return Err(Error::Newton {
-                    t,
-                    method: format!("{method} (singular iteration matrix)"),
-                    iterations: k,
-                    residual: r,
-                    tolerance: tol,
-                });
-            }
-            for (xi, d) in x.iter_mut().zip(self.g.iter()) {
-                *xi -= d;
+            if !self.correct(x) {
+                let method = format!("{method} (singular iteration matrix)");
+                return Err(failure(t, method, k, r, tol));
             }
             r_prev = r;
             k += 1;
@@ -207,6 +192,32 @@ impl Newton {
             self.stale = true;
         }
         Ok(())
+    }
+
+    /// One correction `x ← x − J̃⁻¹ G(x)` with the held factorisation (`self.g` holds `G(x)`);
+    /// `false` when the iteration matrix is singular (or none is held).
+    fn correct(&mut self, x: &mut [f64]) -> bool {
+        let Some(lu) = self.lu.as_ref() else {
+            return false;
+        };
+        if !lu.solve_mut(&mut self.g) {
+            return false;
+        }
+        for (xi, d) in x.iter_mut().zip(self.g.iter()) {
+            *xi -= d;
+        }
+        true
+    }
+}
+
+/// The error of a solve that stopped at iteration `k` with residual `r` above `tol`.
+fn failure(t: f64, method: String, k: usize, r: f64, tol: f64) -> Error {
+    Error::Newton {
+        t,
+        method,
+        iterations: k,
+        residual: r,
+        tolerance: tol,
     }
 }
 

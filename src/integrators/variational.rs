@@ -143,6 +143,100 @@ fn mat_vec(m: &DMatrix<f64>, v: &[f64]) -> DVector<f64> {
     m * DVector::from_column_slice(v)
 }
 
+impl VariationalScheme {
+    /// One step of the trapezoidal rule: solve `½(M(q0) + M(q1)) v − ½h ∂L/∂q(q0, v) = p0` for
+    /// `v` with `q1 = q0 + h v`, then `p1 = p0 + ½h (∂L/∂q(q0, v) + ∂L/∂q(q1, v))`.
+    fn trapezoidal(
+        &mut self,
+        sys: &System,
+        t: f64,
+        h: f64,
+        y0: &[f64],
+        y1: &mut [f64],
+    ) -> Result<()> {
+        let d = sys.dof();
+        let (q0, p0) = y0.split_at(d);
+        let (kind, scale) = (self.rule.kind(), state_scale(y0));
+        let (q, force) = (&mut self.q, &mut self.force);
+        let m0 = sys.mass_matrix(q0)?;
+        self.newton.set_matrix(m0.clone());
+        self.newton.solve(
+            t,
+            kind,
+            scale,
+            &mut self.v,
+            |v, g| {
+                for i in 0..d {
+                    q[i] = q0[i] + h * v[i];
+                }
+                let a = mat_vec(&m0, v);
+                let b = sys.momentum(q, v)?;
+                sys.lagrangian_force(q0, v, force)?;
+                for i in 0..d {
+                    g[i] = 0.5 * (a[i] + b[i]) - 0.5 * h * force[i] - p0[i];
+                }
+                Ok(())
+            },
+            |v| {
+                let q1: Vec<f64> = (0..d).map(|i| q0[i] + h * v[i]).collect();
+                Ok((&m0 + sys.mass_matrix(&q1)?) * 0.5)
+            },
+        )?;
+        for ((q1, q0), v) in self.q.iter_mut().zip(q0).zip(&self.v) {
+            *q1 = q0 + h * v;
+        }
+        sys.lagrangian_force(&self.q, &self.v, &mut self.force1)?;
+        let (q1, p1) = y1.split_at_mut(d);
+        q1.copy_from_slice(&self.q);
+        for i in 0..d {
+            p1[i] = p0[i] + 0.5 * h * (self.force[i] + self.force1[i]);
+        }
+        Ok(())
+    }
+
+    /// One step of the midpoint rule: solve `M(q̄) v − ½h ∂L/∂q(q̄, v) = p0` for `v` with
+    /// `q̄ = q0 + ½h v`, then `q1 = q0 + h v`, `p1 = p0 + h ∂L/∂q(q̄, v)`.
+    fn midpoint(&mut self, sys: &System, t: f64, h: f64, y0: &[f64], y1: &mut [f64]) -> Result<()> {
+        let d = sys.dof();
+        let (q0, p0) = y0.split_at(d);
+        let (kind, scale) = (self.rule.kind(), state_scale(y0));
+        let (q, force) = (&mut self.q, &mut self.force);
+        let qbar = |v: &[f64], q: &mut [f64]| {
+            for i in 0..d {
+                q[i] = q0[i] + 0.5 * h * v[i];
+            }
+        };
+        qbar(&self.v, q);
+        self.newton.set_matrix(sys.mass_matrix(q)?);
+        self.newton.solve(
+            t,
+            kind,
+            scale,
+            &mut self.v,
+            |v, g| {
+                qbar(v, q);
+                let a = sys.momentum(q, v)?;
+                sys.lagrangian_force(q, v, force)?;
+                for i in 0..d {
+                    g[i] = a[i] - 0.5 * h * force[i] - p0[i];
+                }
+                Ok(())
+            },
+            |v| {
+                let mut qm = vec![0.0; d];
+                qbar(v, &mut qm);
+                sys.mass_matrix(&qm)
+            },
+        )?;
+        let (q1, p1) = y1.split_at_mut(d);
+        for i in 0..d {
+            q1[i] = q0[i] + h * self.v[i];
+            p1[i] = p0[i] + h * self.force[i];
+        }
+        Ok(())
+    }
+}
+
 impl OneStep for VariationalScheme {
     fn name(&self) -> &'static str {
         self.rule.kind()
@@ -162,79 +256,9 @@ impl OneStep for VariationalScheme {
         if !self.predictor.predict(&mut self.v) {
             sys.velocity(q0, p0, &mut self.v)?;
         }
-        let kind = self.rule.kind();
-        let scale = state_scale(y0);
-        let (q, force) = (&mut self.q, &mut self.force);
         match self.rule {
-            Rule::Trapezoidal => {
-                let m0 = sys.mass_matrix(q0)?;
-                self.newton.set_matrix(m0.clone());
-                self.newton.solve(
-                    t,
-                    kind,
-                    scale,
-                    &mut self.v,
-                    |v, g| {
-                        for i in 0..d {
-                            q[i] = q0[i] + h * v[i];
-                        }
-                        let a = mat_vec(&m0, v);
-                        let b = sys.momentum(q, v)?;
-                        sys.lagrangian_force(q0, v, force)?;
-                        for i in 0..d {
-                            g[i] = 0.5 * (a[i] + b[i]) - 0.5 * h * force[i] - p0[i];
-                        }
-                        Ok(())
-                    },
-                    |v| {
-                        let q1: Vec<f64> = (0..d).map(|i| q0[i] + h * v[i]).collect();
-                        Ok((&m0 + sys.mass_matrix(&q1)?) * 0.5)
-                    },
-                )?;
-                for ((q1, q0), v) in self.q.iter_mut().zip(q0).zip(&self.v) {
-                    *q1 = q0 + h * v;
-                }
-                sys.lagrangian_force(&self.q, &self.v, &mut self.force1)?;
-                let (q1, p1) = y1.split_at_mut(d);
-                q1.copy_from_slice(&self.q);
-                for i in 0..d {
-                    p1[i] = p0[i] + 0.5 * h * (self.force[i] + self.force1[i]);
-                }
-            }
-            Rule::Midpoint => {
-                let qbar = |v: &[f64], q: &mut [f64]| {
-                    for i in 0..d {
-                        q[i] = q0[i] + 0.5 * h * v[i];
-                    }
-                };
-                qbar(&self.v, q);
-                self.newton.set_matrix(sys.mass_matrix(q)?);
-                self.newton.solve(
-                    t,
-                    kind,
-                    scale,
-                    &mut self.v,
-                    |v, g| {
-                        qbar(v, q);
-                        let a = sys.momentum(q, v)?;
-                        sys.lagrangian_force(q, v, force)?;
-                        for i in 0..d {
-                            g[i] = a[i] - 0.5 * h * force[i] - p0[i];
-                        }
-                        Ok(())
-                    },
-                    |v| {
-                        let mut qm = vec![0.0; d];
-                        qbar(v, &mut qm);
-                        sys.mass_matrix(&qm)
-                    },
-                )?;
-                let (q1, p1) = y1.split_at_mut(d);
-                for i in 0..d {
-                    q1[i] = q0[i] + h * self.v[i];
-                    p1[i] = p0[i] + h * self.force[i];
-                }
-            }
+            Rule::Trapezoidal => self.trapezoidal(sys, t, h, y0, y1)?,
+            Rule::Midpoint => self.midpoint(sys, t, h, y0, y1)?,
         }
         if nominal {
             self.predictor.push(&self.v);

@@ -147,16 +147,7 @@ pub fn write(
     runs: &[LongTimeSeries],
     floquet_rate: Option<f64>,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| crate::error::Error::Io {
-        path: dir.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    let mut csv = String::from("series,t,mean_gamma1\n");
-    for r in runs {
-        for (t, m) in r.t.iter().zip(&r.mean_gamma1) {
-            csv.push_str(&format!("{}/{},{t},{m:.12e}\n", r.added_mass, r.method));
-        }
-    }
+    std::fs::create_dir_all(dir).map_err(|e| crate::harness::files::io_error(dir, e))?;
     let mut lin = Chart::new(format!("{}: window means of Γ1", sc.name), "t", "⟨Γ1⟩");
     let mut log = Chart::new(
         format!("{}: |⟨Γ1⟩ − ⟨Γ1⟩₀|", sc.name),
@@ -189,21 +180,8 @@ pub fn write(
         }
         lin.series
             .push(Series::line(label.clone(), pts, palette(k)));
-        if let Some(f) = &r.fit {
-            let mid = 0.5 * (f.t_from + f.t_to);
-            let at = |t: f64| {
-                dev.iter()
-                    .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-                    .map(|p| p.1)
-            };
-            if let (Some(v), Some(rate)) = (at(mid), floquet_rate) {
-                let line = [f.t_from, f.t_to].map(|t| (t, v * (rate * (t - mid)).exp()));
-                log.series.push(Series::line(
-                    format!("Floquet λ = {rate:.3e} ({label})"),
-                    line.to_vec(),
-                    palette(k + 5),
-                ));
-            }
+        if let (Some(f), Some(rate)) = (&r.fit, floquet_rate) {
+            log.series.extend(floquet_line(f, &dev, rate, &label, k));
         }
         log.series.push(Series::line(label, dev, palette(k)));
     }
@@ -221,11 +199,44 @@ pub fn write(
         ));
     }
     let json = serde_json::json!({ "scenario": sc.name, "paper_t_end": te, "floquet_rate": floquet_rate, "runs": runs });
-    write_atomic(&dir.join("long_time.csv"), csv.as_bytes())?;
+    write_atomic(&dir.join("long_time.csv"), series_csv(runs).as_bytes())?;
     write_atomic(&dir.join("long_time.svg"), render(&lin)?.as_bytes())?;
     write_atomic(&dir.join("long_time_log.svg"), render(&log)?.as_bytes())?;
     write_atomic(
         &dir.join("long_time.json"),
         (serde_json::to_string_pretty(&json).expect("serialises") + "\n").as_bytes(),
     )
+}
+
+/// `series,t,mean_gamma1` rows of every run.
+fn series_csv(runs: &[LongTimeSeries]) -> String {
+    let mut csv = String::from("series,t,mean_gamma1\n");
+    for r in runs {
+        for (t, m) in r.t.iter().zip(&r.mean_gamma1) {
+            csv.push_str(&format!("{}/{},{t},{m:.12e}\n", r.added_mass, r.method));
+        }
+    }
+    csv
+}
+
+/// The Floquet prediction `v·exp(λ (t − t_mid))` over the fitted range, through the deviation
+/// `dev` at the middle of the fit (series colour `k + 5`).
+fn floquet_line(
+    f: &GrowthFit,
+    dev: &[(f64, f64)],
+    rate: f64,
+    label: &str,
+    k: usize,
+) -> Option<Series> {
+    let mid = 0.5 * (f.t_from + f.t_to);
+    let v = dev
+        .iter()
+        .min_by(|a, b| (a.0 - mid).abs().total_cmp(&(b.0 - mid).abs()))?
+        .1;
+    let line = [f.t_from, f.t_to].map(|t| (t, v * (rate * (t - mid)).exp()));
+    Some(Series::line(
+        format!("Floquet λ = {rate:.3e} ({label})"),
+        line.to_vec(),
+        palette(k + 5),
+    ))
 }

@@ -7,7 +7,8 @@ use hydroring::integrators::{Kind, MethodConfig};
 use hydroring::model::{LockedMomentum, Ring, RingKind, System, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 pub fn figure(name: &str) -> Scenario {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -160,4 +161,35 @@ pub fn slope(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
     let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
     sxy / sxx
+}
+
+/// `hydroring report --quick` of the scenario files in `sc` with the method files in `me`
+/// (reference `rk45-loose`, runs to `t_end`, no conservation plots, no work–precision study),
+/// written into `dir/out`; the process output and that directory.
+pub fn quick_report(dir: &Path, sc: &Path, me: &Path, t_end: f64) -> (Output, PathBuf) {
+    let settings = dir.join("report.toml");
+    std::fs::write(
+        &settings,
+        format!(
+            "reference_method = \"rk45-loose\"\nconservation_plots = []\n[quick]\nt_end = {t_end}\n\
+             [work_precision]\nscenarios = []\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let path = |p: &Path| p.to_str().unwrap().to_string();
+    let o = Command::new(bin())
+        .args([
+            "report",
+            "--quick",
+            "--scenarios",
+            &path(sc),
+            "--methods",
+            &path(me),
+        ])
+        .args(["--settings", &path(&settings), "--out", &path(&out)])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("binary runs");
+    (o, out)
 }

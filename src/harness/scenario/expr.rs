@@ -119,80 +119,103 @@ impl Parser<'_> {
                 }
                 Ok(v)
             }
-            Some(c) if c.is_ascii_digit() || *c == b'.' => {
-                while self.i < self.s.len()
-                    && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.')
-                {
-                    self.i += 1;
-                }
-                if self.i < self.s.len() && (self.s[self.i] == b'e' || self.s[self.i] == b'E') {
-                    let save = self.i;
-                    self.i += 1;
-                    if self.i < self.s.len() && (self.s[self.i] == b'+' || self.s[self.i] == b'-') {
-                        self.i += 1;
-                    }
-                    if self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
-                        while self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
-                            self.i += 1;
-                        }
-                    } else {
-                        self.i = save;
-                    }
-                }
-                let text = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-                text.parse::<f64>().map_err(|_| {
-                    self.i = start;
-                    self.err("bad number")
-                })
-            }
-            Some(c) if c.is_ascii_alphabetic() => {
-                while self.i < self.s.len()
-                    && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_')
-                {
-                    self.i += 1;
-                }
-                let name = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-                if let Some(v) = (self.vars)(name) {
-                    return Ok(v);
-                }
-                if name == "pi" {
-                    return Ok(std::f64::consts::PI);
-                }
-                let f: fn(f64) -> f64 = match name {
-                    "sin" => f64::sin,
-                    "cos" => f64::cos,
-                    "tan" => f64::tan,
-                    "sec" => |x| 1.0 / x.cos(),
-                    "csc" => |x| 1.0 / x.sin(),
-                    "cot" => |x| 1.0 / x.tan(),
-                    "asin" => f64::asin,
-                    "acos" => f64::acos,
-                    "atan" => f64::atan,
-                    "sqrt" => f64::sqrt,
-                    "exp" => f64::exp,
-                    "ln" => f64::ln,
-                    "abs" => f64::abs,
-                    _ => {
-                        self.i = start;
-                        return Err(format!(
-                            "unknown name {name:?} at position {} in {:?} (known: pi, sin, cos, tan, sec, csc, cot, asin, acos, atan, sqrt, exp, ln, abs)",
-                            start + 1,
-                            String::from_utf8_lossy(self.s)
-                        ));
-                    }
-                };
-                if !self.eat(b'(') {
-                    return Err(self.err(&format!("expected '(' after {name}")));
-                }
-                let v = self.sum()?;
-                if !self.eat(b')') {
-                    return Err(self.err("expected ')'"));
-                }
-                Ok(f(v))
-            }
+            Some(c) if c.is_ascii_digit() || *c == b'.' => self.number(start),
+            Some(c) if c.is_ascii_alphabetic() => self.name(start),
             _ => Err(self.err("expected a number, a name or '('")),
         }
     }
+
+    /// A number literal starting at `start`: digits and '.', an optional exponent.
+    fn number(&mut self, start: usize) -> Result<f64, String> {
+        while self.i < self.s.len() && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.') {
+            self.i += 1;
+        }
+        if self.i < self.s.len() && (self.s[self.i] == b'e' || self.s[self.i] == b'E') {
+            let save = self.i;
+            self.i += 1;
+            if self.i < self.s.len() && (self.s[self.i] == b'+' || self.s[self.i] == b'-') {
+                self.i += 1;
+            }
+            if self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
+                while self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
+                    self.i += 1;
+                }
+            } else {
+                self.i = save;
+            }
+        }
+        let text = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
+        text.parse::<f64>().map_err(|_| {
+            self.i = start;
+            self.err("bad number")
+        })
+    }
+
+    /// A variable, `pi`, or a function of [`FUNCTIONS`] applied to a parenthesised sum.
+    fn name(&mut self, start: usize) -> Result<f64, String> {
+        while self.i < self.s.len()
+            && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_')
+        {
+            self.i += 1;
+        }
+        let name = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
+        if let Some(v) = (self.vars)(name) {
+            return Ok(v);
+        }
+        if name == "pi" {
+            return Ok(std::f64::consts::PI);
+        }
+        let Some(&(_, f)) = FUNCTIONS.iter().find(|(n, _)| *n == name) else {
+            self.i = start;
+            let known: Vec<&str> = FUNCTIONS.iter().map(|(n, _)| *n).collect();
+            return Err(format!(
+                "unknown name {name:?} at position {} in {:?} (known: pi, {})",
+                start + 1,
+                String::from_utf8_lossy(self.s),
+                known.join(", ")
+            ));
+        };
+        if !self.eat(b'(') {
+            return Err(self.err(&format!("expected '(' after {name}")));
+        }
+        let v = self.sum()?;
+        if !self.eat(b')') {
+            return Err(self.err("expected ')'"));
+        }
+        Ok(f(v))
+    }
+}
+
+/// A named function of one argument.
+type Function = (&'static str, fn(f64) -> f64);
+
+/// The functions an expression may call, by name.
+const FUNCTIONS: [Function; 13] = [
+    ("sin", f64::sin),
+    ("cos", f64::cos),
+    ("tan", f64::tan),
+    ("sec", sec),
+    ("csc", csc),
+    ("cot", cot),
+    ("asin", f64::asin),
+    ("acos", f64::acos),
+    ("atan", f64::atan),
+    ("sqrt", f64::sqrt),
+    ("exp", f64::exp),
+    ("ln", f64::ln),
+    ("abs", f64::abs),
+];
+
+fn sec(x: f64) -> f64 {
+    1.0 / x.cos()
+}
+
+fn csc(x: f64) -> f64 {
+    1.0 / x.sin()
+}
+
+fn cot(x: f64) -> f64 {
+    1.0 / x.tan()
 }
 
 #[cfg(test)]
