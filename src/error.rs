@@ -91,6 +91,30 @@ pub enum Error {
         /// The tolerance.
         tolerance: f64,
     },
+    /// The work budget ran out: an adaptive run took `max_steps` steps before `t_end`.
+    #[error("{}work budget exhausted: {max_steps} steps taken before t_end = {t_end:e} (raise run.max_steps or --max-steps)", when(Some(*t)))]
+    Budget {
+        /// Time reached.
+        t: f64,
+        /// The budget (accepted steps).
+        max_steps: usize,
+        /// The final time that was not reached.
+        t_end: f64,
+    },
+    /// Writing to standard output failed (not a closed pipe: see [`crate::console`]).
+    #[error("standard output: {reason}")]
+    Output {
+        /// Why.
+        reason: String,
+    },
+    /// Another process holds the output's lock.
+    #[error(
+        "{path}: another hydroring process is writing this output; try again when it has finished"
+    )]
+    Busy {
+        /// The output (directory or file).
+        path: String,
+    },
     /// Reading or writing a file failed.
     #[error("{path}: {reason}")]
     Io {
@@ -137,10 +161,13 @@ impl Error {
             Error::Overlap { t, .. }
             | Error::NotPositiveDefinite { t, .. }
             | Error::Model { t, .. } => *t,
-            Error::NonFinite { t, .. } | Error::Integrator { t, .. } | Error::Newton { t, .. } => {
-                Some(*t)
+            Error::NonFinite { t, .. }
+            | Error::Integrator { t, .. }
+            | Error::Newton { t, .. }
+            | Error::Budget { t, .. } => Some(*t),
+            Error::Input { .. } | Error::Io { .. } | Error::Busy { .. } | Error::Output { .. } => {
+                None
             }
-            Error::Input { .. } | Error::Io { .. } => None,
         }
     }
 
@@ -194,8 +221,24 @@ impl Error {
         Error::Input {
             file: file.into(),
             key: key.into(),
-            reason: reason.into(),
+            reason: shorten(reason.into()),
         }
+    }
+}
+
+/// Longest reason an [`Error::Input`] keeps (characters): input echoed in a message (a
+/// 1 MB expression, a long TOML line) is cut here.
+pub const MAX_REASON_CHARS: usize = 600;
+
+/// `s` cut to [`MAX_REASON_CHARS`] characters, saying how much was left out.
+pub fn shorten(s: String) -> String {
+    match s.char_indices().nth(MAX_REASON_CHARS) {
+        None => s,
+        Some((cut, _)) => format!(
+            "{}… ({} more characters)",
+            &s[..cut],
+            s[cut..].chars().count()
+        ),
     }
 }
 

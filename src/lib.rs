@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod added_mass;
+pub mod console;
 pub mod error;
 pub mod harness;
 pub mod integrators;

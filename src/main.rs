@@ -3,6 +3,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use hydroring::added_mass::{self, Model, Order};
+use hydroring::console::{stderr, stdout};
 use hydroring::error::{Error, Result};
 use hydroring::harness::run::progress::RunProgress;
 use hydroring::harness::{self, method::find_method, RunSpec, Scenario};
@@ -175,6 +176,9 @@ struct RunArgs {
     /// Number of output samples, 0 and t_end included (overrides run.samples).
     #[arg(long, value_name = "N")]
     samples: Option<usize>,
+    /// Work budget in accepted steps (overrides run.max_steps; default 10000000).
+    #[arg(long, value_name = "N")]
+    max_steps: Option<usize>,
     /// Output directory [default: runs/SCENARIO-VARIANT].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -293,6 +297,12 @@ fn run_spec(a: &RunArgs) -> Result<RunSpec> {
         }
         spec.samples = s;
     }
+    if let Some(m) = a.max_steps {
+        if m == 0 {
+            return Err(usage("--max-steps", "must be at least 1"));
+        }
+        spec.max_steps = m;
+    }
     Ok(spec)
 }
 
@@ -310,13 +320,12 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
     let result = result?;
     harness::run::write_outputs(&out, &result)?;
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&result.summary).expect("summary serialises")
-        );
+        stdout(
+            &(serde_json::to_string_pretty(&result.summary).expect("summary serialises") + "\n"),
+        )?;
     } else {
         let s = &result.summary;
-        eprintln!(
+        stderr(&format!(
             "{}: {} / {} / {} to t = {}: {} steps, {} RHS, max |ΔE|/E0 = {:.3e}, max |Δh| = {:.3e} -> {}",
             s.scenario,
             s.variant.name(),
@@ -328,7 +337,7 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
             s.invariants.max_rel_drift.energy,
             s.invariants.max_abs_drift.h,
             out.display()
-        );
+        ));
     }
     Ok(())
 }
@@ -353,16 +362,16 @@ fn cmd_mass(a: &MassArgs) -> Result<()> {
             "added_mass": matrix_json(&madd),
             "mass": matrix_json(&m),
         });
-        println!("{}", serde_json::to_string_pretty(&v).expect("serialises"));
+        stdout(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"))
     } else {
-        println!("{} ({} model), centres:", sc.name, name);
+        let mut t = format!("{} ({} model), centres:\n", sc.name, name);
         for (i, c) in centres.iter().enumerate() {
-            println!("  {}: ({:.6}, {:.6})", i + 1, c[0], c[1]);
+            t += &format!("  {}: ({:.6}, {:.6})\n", i + 1, c[0], c[1]);
         }
-        println!("added mass (2n x 2n, units rho*pi*a^2):{madd:.6}");
-        println!("mass matrix (dof x dof):{m:.6}");
+        t += &format!("added mass (2n x 2n, units rho*pi*a^2):{madd:.6}\n");
+        t += &format!("mass matrix (dof x dof):{m:.6}\n");
+        stdout(&t)
     }
-    Ok(())
 }
 
 fn cmd_added_mass(a: &AddedMassArgs) -> Result<()> {
@@ -374,16 +383,15 @@ fn cmd_added_mass(a: &AddedMassArgs) -> Result<()> {
     let used = model.order_used(&layout.centres, &layout.radii);
     if a.json {
         let v = serde_json::json!({ "added_mass": matrix_json(&m), "order": used });
-        println!("{}", serde_json::to_string_pretty(&v).expect("serialises"));
+        stdout(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"))
     } else {
-        println!(
-            "{} cylinders, model {}{}; added mass (2n x 2n, units rho*pi*a^2):{m:.10}",
+        stdout(&format!(
+            "{} cylinders, model {}{}; added mass (2n x 2n, units rho*pi*a^2):{m:.10}\n",
             layout.radii.len(),
             model.name(),
             used.map(|n| format!(", order {n}")).unwrap_or_default()
-        );
+        ))
     }
-    Ok(())
 }
 
 fn cmd_report(a: &ReportArgs) -> Result<()> {
@@ -400,7 +408,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
     })?;
     let count = |v: harness::claims::Verdict| s.verdicts.iter().filter(|x| x.3 == v).count();
     use harness::claims::Verdict as V;
-    eprintln!(
+    stderr(&format!(
         "report: {} ({} runs, {} distinct, {} failed; {} SVGs) in {:.1} s; verdicts (reference method): \
          {} reproduced, {} partly, {} not reproduced, {} not testable",
         s.index.display(),
@@ -413,7 +421,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         count(V::PartlyReproduced),
         count(V::NotReproduced),
         count(V::NotTestable)
-    );
+    ));
     Ok(())
 }
 
@@ -426,21 +434,22 @@ fn cmd_gate(a: &GateArgs) -> Result<usize> {
         bless: a.bless,
         progress: true,
     })?;
-    print!("{}", harness::gate::table(&o.rows));
-    for (id, t) in &o.theory {
-        if !t.is_empty() {
-            println!("{id}: {t}");
+    let mut t = harness::gate::table(&o.rows);
+    for (id, th) in &o.theory {
+        if !th.is_empty() {
+            t += &format!("{id}: {th}\n");
         }
     }
     for n in &o.notes {
-        println!("note: {n}");
+        t += &format!("note: {n}\n");
     }
-    println!(
-        "gate: {} metrics, {} violations{}",
+    t += &format!(
+        "gate: {} metrics, {} violations{}\n",
         o.rows.len(),
         o.violations,
         if a.bless { " (baselines blessed)" } else { "" }
     );
+    stdout(&t)?;
     Ok(o.violations)
 }
 
@@ -467,7 +476,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
         (None, None) => return Err(usage("SWEEP", "missing sweep file")),
     };
     let failed = summary.rows - summary.status.get("ok").copied().unwrap_or(0);
-    eprintln!(
+    stderr(&format!(
         "sweep {}: {} points ({} failed), {:.1} s of runs, {} SVGs -> {}",
         summary.description.title,
         summary.rows,
@@ -475,12 +484,27 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
         summary.wall_seconds,
         summary.svgs.len(),
         out.display()
-    );
+    ));
     Ok(())
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // clap prints help and errors itself; do it without panicking on a closed pipe.
+            let code = e.exit_code();
+            let text = e.render().to_string();
+            if e.use_stderr() {
+                stderr(text.trim_end());
+            } else if let Err(e) = stdout(&text) {
+                stderr(&format!("error: {e}"));
+                return ExitCode::from(1);
+            }
+            return ExitCode::from(code as u8);
+        }
+    };
+    hydroring::harness::publish::install_signal_cleanup();
     let r = match &cli.command {
         Command::Run(a) => cmd_run(a),
         Command::Mass(a) => cmd_mass(a),
@@ -497,7 +521,7 @@ fn main() -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            stderr(&format!("error: {e}"));
             ExitCode::from(e.exit_code() as u8)
         }
     }

@@ -183,7 +183,31 @@ impl Multipole {
             )),
             Order::Auto => auto_order(centres, radii),
         }
+        .and_then(|order| check_size(centres.len(), order))
     }
+}
+
+/// Largest memory of the dense series matrices (`B`, its factor and its inverse, each
+/// `(2nN)²` doubles), checked before they are allocated.
+pub const MAX_MATRIX_BYTES: f64 = 1e9;
+
+/// `order` if the matrices of `n` cylinders at that order fit [`MAX_MATRIX_BYTES`].
+fn check_size(n: usize, order: usize) -> Result<usize> {
+    let dim = 2.0 * n as f64 * order as f64;
+    let bytes = 3.0 * 8.0 * dim * dim;
+    if bytes > MAX_MATRIX_BYTES {
+        return Err(Error::Model {
+            t: None,
+            model: "multipole".into(),
+            reason: format!(
+                "{n} cylinders at order {order} need {:.1} GB of matrices, more than the limit \
+                 of {:.1} GB (fewer cylinders or a lower order)",
+                bytes / 1e9,
+                MAX_MATRIX_BYTES / 1e9
+            ),
+        });
+    }
+    Ok(order)
 }
 
 /// Geometric convergence ratio of the truncated series for the pair of circles with radii `a1`,
@@ -195,6 +219,10 @@ impl Multipole {
 /// re-expanded field on it like `e^(−ξ_i n)`; the measured rate matches this, not `e^(−ξ_1−ξ_2)`
 /// (see `docs/added_mass.md`).
 pub fn pair_ratio(a1: f64, a2: f64, d: f64) -> f64 {
+    if (d * d).is_infinite() {
+        // d > 1e154 (d² overflows): q ≈ (a/d)² underflows to 0.
+        return 0.0;
+    }
     let c2 = (d * d - (a1 + a2).powi(2)) * (d * d - (a1 - a2).powi(2)) / (4.0 * d * d);
     let c = c2.max(0.0).sqrt();
     (-2.0 * (c / a1.max(a2)).asinh()).exp()

@@ -19,10 +19,108 @@ pub fn toml_error(file: &str, e: impl std::fmt::Display) -> Error {
     Error::input(file, "toml", e.to_string().trim_end().to_string())
 }
 
-/// Read `path` and deserialize it as `T` (unknown keys are errors when `T` denies them).
+/// Largest input file read (bytes): scenario, layout, method, gate, baseline, settings and
+/// sweep files are small; anything larger is refused before it is read.
+pub const MAX_FILE_BYTES: u64 = 4 << 20;
+
+/// The text of the input file `path`: a regular file (not a FIFO, a device or a directory,
+/// which could block or never end) of at most [`MAX_FILE_BYTES`], in UTF-8.
+pub fn read_text(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let refuse = |reason: String| Error::Io {
+        path: path.display().to_string(),
+        reason,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
+    if !meta.is_file() {
+        return Err(refuse("not a regular file".into()));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(refuse(format!(
+            "file of {} bytes exceeds the limit of {MAX_FILE_BYTES} bytes",
+            meta.len()
+        )));
+    }
+    let f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let mut bytes = Vec::new();
+    // The file may grow between the check and the read: never take more than the limit.
+    f.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| io_error(path, e))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(refuse(format!(
+            "file exceeds the limit of {MAX_FILE_BYTES} bytes"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| refuse(format!("not UTF-8 text: {e}")))
+}
+
+/// Parse `text` (of `file`) as a TOML table, refusing dates and datetimes anywhere: no value
+/// of a hydroring file is a date, and serde would take one for a string (`"1979-05-27"`,
+/// an expression).
+pub fn parse_table(text: &str, file: &str) -> Result<toml::Table> {
+    let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(file, e))?;
+    if let Some(key) = find_datetime(&table, "") {
+        return Err(Error::input(
+            file,
+            key,
+            "a TOML date or datetime is not a number, a name or a path",
+        ));
+    }
+    Ok(table)
+}
+
+/// The dotted key of the first date or datetime in `t` (`prefix` leads every key).
+fn find_datetime(t: &toml::Table, prefix: &str) -> Option<String> {
+    t.iter()
+        .find_map(|(k, v)| datetime_in(v, &format!("{prefix}{k}")))
+}
+
+fn datetime_in(v: &toml::Value, key: &str) -> Option<String> {
+    match v {
+        toml::Value::Datetime(_) => Some(key.to_string()),
+        toml::Value::Table(t) => find_datetime(t, &format!("{key}.")),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| datetime_in(x, &format!("{key}[{}]", i + 1))),
+        _ => None,
+    }
+}
+
+/// Read `path` ([`read_text`], [`parse_table`]) and deserialize it as `T` (unknown keys are
+/// errors when `T` denies them).
 pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
-    toml::from_str(&text).map_err(|e| toml_error(&path.display().to_string(), e))
+    let file = path.display().to_string();
+    let text = read_text(path)?;
+    parse_table(&text, &file)?;
+    toml::from_str(&text).map_err(|e| toml_error(&file, e))
+}
+
+/// Longest name of a scenario or a method (characters).
+pub const MAX_NAME_CHARS: usize = 100;
+
+/// Check that `name` (a scenario's or a method's, which output paths are made of) is one
+/// plain path component: non-empty, at most [`MAX_NAME_CHARS`], no `/`, `\\`, control
+/// characters or leading `.` (so neither `..` nor a hidden or absolute path).
+pub fn check_name(file: &str, key: &str, name: &str) -> Result<()> {
+    let bad = name.is_empty()
+        || name.chars().count() > MAX_NAME_CHARS
+        || name.starts_with('.')
+        || name
+            .chars()
+            .any(|c| c == '/' || c == '\\' || c.is_control());
+    if bad {
+        return Err(Error::input(
+            file,
+            key,
+            format!(
+                "{name:?} is not a plain file name (1 to {MAX_NAME_CHARS} characters, no '/', \
+                 '\\', control characters or leading '.')"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The `.toml` files of `dir`, sorted by name; an empty directory is an input error.
@@ -45,22 +143,19 @@ pub fn toml_files(dir: &Path) -> Result<Vec<PathBuf>> {
 
 /// Write `contents` to `path` atomically (temporary file in the same directory, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let tmp = stage(path, contents, true)?;
-    std::fs::rename(&tmp, path).map_err(|e| io_error(path, e))
+    stage(path, contents, true)?.rename_to(path)
 }
 
-/// Write `contents` to the temporary sibling `path.EXT.tmp` (fsync'd if `sync`) and return
-/// its path, for the caller to rename into place.
-pub fn stage(path: &Path, contents: &[u8], sync: bool) -> Result<PathBuf> {
+/// Write `contents` to a fresh temporary sibling `.NAME.PID-K.tmp` of `path` (fsync'd if
+/// `sync`; removed again on error, and on SIGINT/SIGTERM while it exists) and return it, for
+/// the caller to rename into place.
+pub fn stage(path: &Path, contents: &[u8], sync: bool) -> Result<super::publish::Temp> {
     let io = |e| io_error(path, e);
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    let tmp = super::publish::Temp::sibling(path, "tmp");
+    let mut f = std::fs::File::create_new(tmp.path()).map_err(io)?;
     f.write_all(contents).map_err(io)?;
     if sync {
-        f.sync_all().ok();
+        f.sync_all().map_err(io)?;
     }
     Ok(tmp)
 }

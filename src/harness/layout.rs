@@ -61,6 +61,11 @@ impl Layout {
                 "need at least one cylinder",
             ));
         }
+        let max = crate::harness::scenario::MAX_CYLINDERS;
+        if cylinders.len() > max {
+            let reason = format!("at most {max} cylinders (Limits), got {}", cylinders.len());
+            return Err(Error::input(file, "cylinders", reason));
+        }
         for (i, c) in cylinders.iter().enumerate() {
             let key = |k: &str| format!("cylinders[{}].{k}", i + 1);
             for (k, v) in ["x", "y", "r"].iter().zip(c) {

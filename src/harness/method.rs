@@ -1,7 +1,7 @@
 //! Method files (`methods/*.toml`, `docs/interface.md`): which integrator with which parameters.
 
 use crate::error::{Error, Result};
-use crate::harness::files::{io_error, toml_error};
+use crate::harness::files::toml_error;
 use crate::integrators::MethodConfig;
 use serde::Deserialize;
 use std::path::Path;
@@ -10,7 +10,7 @@ use std::path::Path;
 /// parameters the kind does not read (e.g. `rtol` of a fixed-step method) are errors.
 pub fn load_method(path: &Path) -> Result<MethodConfig> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
+    let text = crate::harness::files::read_text(path)?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -21,7 +21,7 @@ pub fn load_method(path: &Path) -> Result<MethodConfig> {
 /// A method file's text, checked as [`load_method`] checks a file: `file` names it in errors,
 /// `stem` is the default `name` (built-in methods).
 pub fn parse_method(text: &str, file: &str, stem: &str) -> Result<MethodConfig> {
-    let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(file, e))?;
+    let table = crate::harness::files::parse_table(text, file)?;
     method_from_table(table, file, stem)
 }
 
@@ -33,6 +33,7 @@ pub fn method_from_table(table: toml::Table, file: &str, stem: &str) -> Result<M
     if m.name.is_empty() {
         m.name = stem.to_string();
     }
+    crate::harness::files::check_name(file, "name", &m.name)?;
     // Validate now, so the error names the file.
     let named = |e: Error| match e {
         Error::Input { key, reason, .. } => Error::input(file, key, reason),
@@ -45,6 +46,7 @@ pub fn method_from_table(table: toml::Table, file: &str, stem: &str) -> Result<M
 
 /// `NAME.toml` under `dir`.
 pub fn find_method(dir: &Path, name: &str) -> Result<MethodConfig> {
+    crate::harness::files::check_name("command line", "--method", name)?;
     let path = dir.join(format!("{name}.toml"));
     if !path.exists() {
         return Err(Error::input(

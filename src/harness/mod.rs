@@ -20,6 +20,7 @@ pub mod layout;
 pub mod method;
 pub mod parameter_sweep;
 pub mod plots;
+pub mod publish;
 pub mod report;
 pub mod run;
 pub mod scenario;

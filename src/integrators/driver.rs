@@ -12,12 +12,20 @@ use serde::Serialize;
 use std::cell::RefCell;
 use std::time::Instant;
 
+/// Default work budget of a run ([`RunConfig::max_steps`]): 10⁷ accepted steps, about a minute
+/// for the cheapest models at a few µs a step; a fixed-step run above it is refused before it
+/// starts, an adaptive run stops with [`Error::Budget`].
+pub const DEFAULT_MAX_STEPS: usize = 10_000_000;
+
 /// What to integrate to, what to record, and who watches.
 pub struct RunConfig<'a> {
     /// Final time (scaled, units 1/ω_n); the run starts at t = 0.
     pub t_end: f64,
     /// Number of uniformly spaced output times, 0 and `t_end` included (≥ 2).
     pub samples: usize,
+    /// Work budget: the run fails with [`Error::Budget`] when it has taken this many accepted
+    /// steps before `t_end` (default [`DEFAULT_MAX_STEPS`]).
+    pub max_steps: usize,
     /// Observers called after every accepted step besides the driver's own sampler and drift
     /// monitor (progress display, Poincaré sections, …); the caller keeps ownership.
     pub observers: RefCell<Vec<&'a mut dyn Observer>>,
@@ -29,6 +37,7 @@ impl<'a> RunConfig<'a> {
         RunConfig {
             t_end,
             samples,
+            max_steps: DEFAULT_MAX_STEPS,
             observers: RefCell::new(Vec::new()),
         }
     }
@@ -273,6 +282,13 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
     let mut steps = 0;
     while stepper.time() < cfg.t_end {
         let t_prev = stepper.time();
+        if steps >= cfg.max_steps {
+            return Err(Error::Budget {
+                t: t_prev,
+                max_steps: cfg.max_steps,
+                t_end: cfg.t_end,
+            });
+        }
         let (t, inv) = advance(sys, stepper)?;
         steps += 1;
         let view = StepView {

@@ -17,6 +17,7 @@ pub mod variational;
 
 pub use driver::{
     drive, Drift, DriftMonitor, Observer, RunConfig, RunOutput, Sample, Sampler, Stats, StepView,
+    DEFAULT_MAX_STEPS,
 };
 
 use crate::error::{Error, Result};

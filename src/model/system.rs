@@ -414,9 +414,12 @@ impl System {
 
     /// Factor the (reduced) mass matrix held in the workspace and solve `M x = ws.rhs` in place.
     fn solve_mass(&self, ws: &mut Workspace) -> Result<()> {
+        // A failed factorisation consumed the buffer: allocate one of the right shape (the
+        // integrator may evaluate again after an error, e.g. in the next stage of a step).
         let mut buf = ws.chol.take().unwrap_or_else(|| DMatrix::zeros(0, 0));
         match &self.lock {
-            None => buf.copy_from(&ws.mfull),
+            None if buf.shape() == ws.mfull.shape() => buf.copy_from(&ws.mfull),
+            None => buf = ws.mfull.clone(),
             Some(b) => buf = b.transpose() * &ws.mfull * b,
         }
         match Cholesky::<f64, Dyn>::new(buf) {

@@ -257,33 +257,44 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
     v["variant"] = json!(a.variant);
     v["added_mass"] = json!(sys.added_mass().name());
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&v).expect("serialises"));
+        crate::console::stdout(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"))?;
     } else {
-        print_summary(&v);
+        crate::console::stdout(&summary_text(&v))?;
     }
     orbit_err.map_or(Ok(()), Err)
 }
 
-fn print_summary(v: &Value) {
+fn summary_text(v: &Value) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
     let g = |k: &str| v.get(k).cloned().unwrap_or(Value::Null);
-    println!("{} ({}, {}):", g("scenario"), g("variant"), g("added_mass"));
+    let _ = writeln!(
+        s,
+        "{} ({}, {}):",
+        g("scenario"),
+        g("variant"),
+        g("added_mass")
+    );
     if let Some(e) = v.get("orbit_error") {
-        println!("  no periodic orbit: {e}");
+        let _ = writeln!(s, "  no periodic orbit: {e}");
     } else {
-        println!(
+        let _ = writeln!(
+            s,
             "  {} orbit: period {}, residual {}, distance from the initial data {}",
             g("formulation"),
             g("period"),
             g("residual"),
             g("distance")
         );
-        println!("  multipliers {}", g("multipliers"));
-        println!(
+        let _ = writeln!(s, "  multipliers {}", g("multipliers"));
+        let _ = writeln!(
+            s,
             "  nontrivial {}, max growth rate {}",
             g("nontrivial_multipliers"),
             g("max_growth_rate")
         );
-        println!(
+        let _ = writeln!(
+            s,
             "  symplectic defect {}, reciprocal defect {}, |mu - 1| of the trivial ones {}",
             g("symplectic_defect"),
             g("reciprocal_defect"),
@@ -291,7 +302,8 @@ fn print_summary(v: &Value) {
         );
     }
     if v.get("lyapunov").is_some() {
-        println!(
+        let _ = writeln!(
+            s,
             "  Lyapunov exponents (t = {}): {} (sum {} +- {})",
             g("lyapunov_t"),
             g("lyapunov"),
@@ -301,7 +313,8 @@ fn print_summary(v: &Value) {
     }
     for k in ["section", "long_time"] {
         if !g(k).is_null() {
-            println!("  {k}: {}", g(k));
+            let _ = writeln!(s, "  {k}: {}", g(k));
         }
     }
+    s
 }

@@ -3,8 +3,9 @@
 
 use super::config::Regression;
 use super::metrics::Metric;
-use crate::error::Result;
-use crate::harness::files::{read_toml, write_atomic};
+use crate::error::{Error, Result};
+use crate::harness::files::{read_toml, stage};
+use crate::harness::publish::lock;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -37,7 +38,17 @@ pub fn read_baselines(path: &Path) -> Result<Baselines> {
     if !path.exists() {
         return Ok(Baselines::new());
     }
-    read_toml(path)
+    let b: Baselines = read_toml(path)?;
+    for (id, metrics) in &b {
+        if let Some((m, v)) = metrics.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::input(
+                path.display().to_string(),
+                format!("{id}.{m}"),
+                format!("a baseline must be finite, got {v}"),
+            ));
+        }
+    }
+    Ok(b)
 }
 
 /// Judge `value` of metric `m`: `(ok, verdict, note)`.
@@ -130,7 +141,22 @@ pub fn write_baselines(path: &Path, baselines: &Baselines) -> Result<()> {
         }
         text.push('\n');
     }
-    write_atomic(path, text.as_bytes())
+    // Read what was staged back before it replaces the old file: it must parse and hold
+    // exactly these values.
+    let tmp = stage(path, text.as_bytes(), true)?;
+    let back = read_baselines(tmp.path())?;
+    if &back != baselines {
+        return Err(Error::Io {
+            path: path.display().to_string(),
+            reason: "the baselines written do not read back as blessed (nothing replaced)".into(),
+        });
+    }
+    let _lock = if path.exists() {
+        Some(lock(path)?)
+    } else {
+        None
+    };
+    tmp.rename_to(path)
 }
 
 fn fmt(x: Option<f64>) -> String {

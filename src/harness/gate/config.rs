@@ -104,10 +104,17 @@ fn spec_of(
         spec.t_end = t;
     }
     if let Some(s) = g.samples {
-        if s < 2 {
-            return Err(err("samples", "need at least 2".into()));
+        let max = crate::harness::scenario::MAX_SAMPLES;
+        if !(2..=max).contains(&s) {
+            return Err(err("samples", format!("need 2 to {max}, got {s}")));
         }
         spec.samples = s;
+    }
+    if let Some((m, t)) = g.max.iter().find(|(_, t)| !(t.is_finite() && **t >= 0.0)) {
+        return Err(err(
+            &format!("max.{}", m.name()),
+            format!("a threshold must be finite and ≥ 0, got {t}"),
+        ));
     }
     Ok(spec)
 }
@@ -151,11 +158,12 @@ impl Gates {
         let file = path.display().to_string();
         let raw: RawGates = read_toml(path)?;
         let r = raw.regression;
-        if !(r.factor >= 1.0 && r.floor >= 0.0 && r.cost_factor >= 1.0) {
+        let finite = r.factor.is_finite() && r.floor.is_finite() && r.cost_factor.is_finite();
+        if !(finite && r.factor >= 1.0 && r.floor >= 0.0 && r.cost_factor >= 1.0) {
             return Err(Error::input(
                 &file,
                 "regression",
-                "need factor ≥ 1, floor ≥ 0, cost_factor ≥ 1",
+                "need finite factor ≥ 1, floor ≥ 0, cost_factor ≥ 1",
             ));
         }
         let dir = path.parent().unwrap_or(Path::new("."));

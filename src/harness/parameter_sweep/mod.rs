@@ -30,7 +30,7 @@ pub use axes::{Axis, AxisInfo, Target};
 pub use points::{Cost, Measure, Row, Status};
 pub use shard::Shard;
 
-use super::files::{io_error, toml_error, write_atomic};
+use super::files::{io_error, write_atomic};
 use super::method::method_from_table;
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
@@ -137,8 +137,7 @@ impl Sweep {
     pub fn load(path: impl AsRef<Path>) -> Result<Sweep> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
-        let raw: RawSweep = toml::from_str(&text).map_err(|e| toml_error(&file, e))?;
+        let raw: RawSweep = super::files::read_toml(path)?;
         let scenario_path = relative(path, &raw.scenario);
         let base = Scenario::load(&scenario_path)
             .map_err(|e| Error::input(&file, "scenario", e.to_string()))?;

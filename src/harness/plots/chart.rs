@@ -394,6 +394,9 @@ pub struct Written {
 #[derive(Debug)]
 pub struct PlotSink {
     root: PathBuf,
+    /// Write each chart atomically (temporary file, fsync, rename); off in a private staging
+    /// directory that is published whole ([`PlotSink::staged`]).
+    atomic: bool,
     /// What was written, in order.
     pub written: Vec<Written>,
 }
@@ -403,7 +406,17 @@ impl PlotSink {
     pub fn new(root: &Path) -> PlotSink {
         PlotSink {
             root: root.to_path_buf(),
+            atomic: true,
             written: Vec::new(),
+        }
+    }
+
+    /// Charts written plainly under `root`, a staging directory published whole
+    /// ([`crate::harness::publish::Staging`]).
+    pub fn staged(root: &Path) -> PlotSink {
+        PlotSink {
+            atomic: false,
+            ..PlotSink::new(root)
         }
     }
 
@@ -417,7 +430,14 @@ impl PlotSink {
                 reason: e.to_string(),
             })?;
         }
-        write_atomic(&path, svg.as_bytes())?;
+        if self.atomic {
+            write_atomic(&path, svg.as_bytes())?;
+        } else {
+            std::fs::write(&path, svg.as_bytes()).map_err(|e| Error::Io {
+                path: path.display().to_string(),
+                reason: e.to_string(),
+            })?;
+        }
         self.written.push(Written {
             file: rel.to_string(),
             title: chart.title.clone(),

@@ -7,7 +7,7 @@ use super::ReportData;
 use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::claims::Assessment;
-use crate::harness::files::write_atomic;
+use crate::harness::files::io_error;
 use crate::harness::run::Summary;
 use crate::integrators::MethodConfig;
 use crate::model::{LockedMomentum, Variant};
@@ -75,5 +75,5 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         wall_seconds_total: wall_total,
     };
     let text = serde_json::to_string_pretty(&json).expect("report serialises") + "\n";
-    write_atomic(path, text.as_bytes())
+    std::fs::write(path, text.as_bytes()).map_err(|e| io_error(path, e))
 }

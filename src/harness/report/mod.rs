@@ -19,9 +19,10 @@ use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::claims::{self, Assessment, Verdict};
 use crate::harness::execute::{distinct_runs, run_tasks, Task};
-use crate::harness::files::{io_error, toml_files, write_atomic};
+use crate::harness::files::{io_error, toml_files};
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
+use crate::harness::publish::Staging;
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::scenario::Scenario;
 use crate::integrators::MethodConfig;
@@ -227,21 +228,20 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     Ok(())
 }
 
-/// Remove the SVGs a previous report listed in `plots.json` (so no stale chart survives).
-fn remove_previous(out: &Path) {
-    let Ok(text) = std::fs::read_to_string(out.join("plots.json")) else {
-        return;
-    };
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
-        return;
-    };
-    for w in v.as_array().into_iter().flatten() {
-        if let Some(f) = w.get("file").and_then(|f| f.as_str()) {
-            if f.ends_with(".svg") && !f.contains("..") {
-                let _ = std::fs::remove_file(out.join(f));
-            }
-        }
+/// Whether `p`, an entry of an earlier report's directory that this report does not write
+/// again, is a chart directory of that report (only SVGs below it), which publishing may drop.
+fn stale_chart_dir(p: &Path) -> bool {
+    fn only_svgs(p: &Path, depth: usize) -> bool {
+        let Ok(rd) = std::fs::read_dir(p) else {
+            return false;
+        };
+        rd.flatten().all(|e| match e.file_type() {
+            Ok(t) if t.is_dir() => depth < 4 && only_svgs(&e.path(), depth + 1),
+            Ok(t) if t.is_file() => e.path().extension().is_some_and(|x| x == "svg"),
+            _ => false,
+        })
     }
+    p.is_dir() && only_svgs(p, 0)
 }
 
 /// Run everything and write the report.
@@ -249,22 +249,23 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
     let wall0 = Instant::now();
     let mut data = run_everything(opts)?;
     let out = &opts.out_dir;
-    std::fs::create_dir_all(out).map_err(|e| io_error(out, e))?;
-    remove_previous(out);
-    let mut sink = PlotSink::new(out);
+    // Everything is written into a staging directory beside `out`, then published at once.
+    let staging = Staging::new(out)?;
+    let dir = staging.path().to_path_buf();
+    let mut sink = PlotSink::staged(&dir);
     judge_and_draw(&mut data, &mut sink)?;
     let wall_total = wall0.elapsed().as_secs_f64();
     let doc = sections::build(&data, wall_total);
-    write_atomic(&out.join("index.md"), doc.to_markdown().as_bytes())?;
-    write_atomic(
-        &out.join("index.html"),
+    staging.write("index.md", doc.to_markdown().as_bytes(), false)?;
+    staging.write(
+        "index.html",
         doc.to_html("hydroring validation report").as_bytes(),
+        false,
     )?;
-    json::write(&out.join("report.json"), &data, wall_total)?;
-    write_atomic(
-        &out.join("plots.json"),
-        (serde_json::to_string_pretty(&sink.written).expect("serialises") + "\n").as_bytes(),
-    )?;
+    json::write(&dir.join("report.json"), &data, wall_total)?;
+    let plots = serde_json::to_string_pretty(&sink.written).map_err(|e| io_error(out, e.into()))?;
+    staging.write("plots.json", (plots + "\n").as_bytes(), true)?;
+    staging.publish(&stale_chart_dir)?;
     let d = &data;
     Ok(ReportSummary {
         index: out.join("index.md"),

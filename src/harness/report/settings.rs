@@ -52,8 +52,23 @@ impl ReportSettings {
                 ));
             }
         }
-        if !(s.quick.t_end.is_finite() && s.quick.t_end > 0.0) {
-            return Err(Error::input(&file, "quick.t_end", "must be > 0"));
+        let q = &s.quick;
+        let wp = &s.work_precision;
+        let lists: [(&str, Vec<f64>); 8] = [
+            ("quick.t_end", vec![q.t_end]),
+            ("quick.rtol_min", vec![q.rtol_min]),
+            ("quick.atol_min", vec![q.atol_min]),
+            ("work_precision.rtol", wp.rtol.clone()),
+            ("work_precision.atol_per_rtol", vec![wp.atol_per_rtol]),
+            ("work_precision.dt_factors", wp.dt_factors.clone()),
+            ("work_precision.quick.rtol", wp.quick.rtol.clone()),
+            (
+                "work_precision.quick.dt_factors",
+                wp.quick.dt_factors.clone(),
+            ),
+        ];
+        for (key, v) in &lists {
+            positive_list(&file, key, v)?;
         }
         Ok(s)
     }
@@ -79,5 +94,24 @@ impl Default for ReportSettings {
             conservation_plots: Self::default_conservation(),
             work_precision: WorkPrecisionSettings::default(),
         }
+    }
+}
+
+/// Longest list of a settings file (each entry is a run per method and scenario).
+pub const MAX_LIST: usize = 64;
+
+/// `v` holds at most [`MAX_LIST`] finite numbers > 0.
+fn positive_list(file: &str, key: &str, v: &[f64]) -> Result<()> {
+    if v.len() > MAX_LIST {
+        let reason = format!("at most {MAX_LIST} values, got {}", v.len());
+        return Err(Error::input(file, key, reason));
+    }
+    match v.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+        Some(i) => Err(Error::input(
+            file,
+            key,
+            format!("value {} must be finite and > 0, got {}", i + 1, v[i]),
+        )),
+        None => Ok(()),
     }
 }

@@ -5,9 +5,9 @@ pub mod csv;
 pub mod output;
 pub mod progress;
 
-use super::scenario::Scenario;
+use super::scenario::{Scenario, MAX_SAMPLES, MAX_SAMPLE_VALUES};
 use crate::added_mass::{Model, Order};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::integrators::{Drift, MethodConfig, Observer, RunConfig, RunOutput, Stats};
 use crate::model::{Invariants, LockedMomentum, Variant};
 use serde::Serialize;
@@ -33,6 +33,8 @@ pub struct RunSpec {
     pub t_end: f64,
     /// Number of output samples, 0 and `t_end` included.
     pub samples: usize,
+    /// Work budget in accepted steps ([`RunConfig::max_steps`]).
+    pub max_steps: usize,
 }
 
 impl RunSpec {
@@ -43,6 +45,7 @@ impl RunSpec {
             order: scenario.order,
             t_end: scenario.t_end,
             samples: scenario.samples,
+            max_steps: scenario.max_steps,
             scenario,
             method,
             variant,
@@ -154,8 +157,46 @@ pub fn execute(spec: &RunSpec) -> Result<RunResult> {
     execute_observed(spec, Vec::new())
 }
 
+/// Check the resources `spec` asks for before anything is allocated or integrated: the output
+/// values ([`MAX_SAMPLE_VALUES`]) and, for a fixed step, the step count against the budget.
+pub fn check_budget(spec: &RunSpec) -> Result<()> {
+    let sc = &spec.scenario;
+    let file = sc.path.display().to_string();
+    let values = spec
+        .samples
+        .saturating_mul(csv_columns(sc.ring.kind, sc.ring.n).len());
+    if spec.samples > MAX_SAMPLES || values > MAX_SAMPLE_VALUES {
+        return Err(Error::input(
+            file,
+            "run.samples",
+            format!(
+                "{} samples of {} values exceed the limits ({MAX_SAMPLES} samples, \
+                 {MAX_SAMPLE_VALUES} values)",
+                spec.samples,
+                values / spec.samples.max(1)
+            ),
+        ));
+    }
+    if let Some(dt) = spec.method.dt {
+        let steps = (spec.t_end / dt).ceil();
+        if steps.is_nan() || steps > spec.max_steps as f64 {
+            return Err(Error::input(
+                file,
+                "run.max_steps",
+                format!(
+                    "a fixed step dt = {dt} to t_end = {} takes {steps:e} steps, more than the \
+                     work budget of {} (raise run.max_steps or --max-steps)",
+                    spec.t_end, spec.max_steps
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Run `spec` with extra observers of the driver (progress, monitors).
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
+    check_budget(spec)?;
     let sc = &spec.scenario;
     let model = spec.added_mass.build(spec.order);
     let sys = spec.variant.system(&sc.ring, &model);
@@ -165,7 +206,8 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
         .state(&sys, &deformable, spec.locked_momentum)
         .map_err(|e| e.at_time(0.0))?;
     let integrator = spec.method.integrator()?;
-    let cfg = RunConfig::new(spec.t_end, spec.samples);
+    let mut cfg = RunConfig::new(spec.t_end, spec.samples);
+    cfg.max_steps = spec.max_steps;
     cfg.observers.borrow_mut().extend(observers);
     let out = integrator.integrate(&sys, &y0, &cfg)?;
     let order = sys

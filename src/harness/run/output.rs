@@ -2,8 +2,8 @@
 //! `DIR/summary.json`, written whole or not at all (columns: `docs/interface.md`).
 
 use super::RunResult;
-use crate::error::Result;
-use crate::harness::files::{io_error, stage};
+use crate::error::{Error, Result};
+use crate::harness::publish::Staging;
 use crate::model::{Observation, RingKind};
 use std::path::Path;
 
@@ -63,28 +63,17 @@ pub fn trajectory_csv(r: &RunResult) -> String {
     s
 }
 
-/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither: both are written whole
-/// to temporary files first (one fsync, of the trajectory), then renamed into place; if the
-/// second rename fails the first file is removed again.
+/// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither, published together
+/// ([`Staging`]: a reader sees the old pair or the new pair; one fsync, of the trajectory).
+/// `DIR` may hold nothing else.
 pub fn write_outputs(dir: &Path, r: &RunResult) -> Result<()> {
-    let io = |e| io_error(dir, e);
-    std::fs::create_dir_all(dir).map_err(io)?;
     let csv = trajectory_csv(r);
-    let json = serde_json::to_string_pretty(&r.summary).expect("summary serialises") + "\n";
-    let (a, b) = (dir.join("trajectory.csv"), dir.join("summary.json"));
-    let ta = stage(&a, csv.as_bytes(), true)?;
-    let tb = match stage(&b, json.as_bytes(), false) {
-        Ok(t) => t,
-        Err(e) => {
-            let _ = std::fs::remove_file(&ta);
-            return Err(e);
-        }
-    };
-    std::fs::rename(&ta, &a).map_err(io)?;
-    if let Err(e) = std::fs::rename(&tb, &b) {
-        let _ = std::fs::remove_file(&a);
-        let _ = std::fs::remove_file(&tb);
-        return Err(io(e));
-    }
-    Ok(())
+    let json = serde_json::to_string_pretty(&r.summary).map_err(|e| Error::Io {
+        path: dir.join("summary.json").display().to_string(),
+        reason: e.to_string(),
+    })? + "\n";
+    let staging = Staging::new(dir)?;
+    staging.write("trajectory.csv", csv.as_bytes(), true)?;
+    staging.write("summary.json", json.as_bytes(), false)?;
+    staging.publish(&|_| false)
 }

@@ -7,12 +7,37 @@ pub fn eval(src: &str) -> Result<f64, String> {
     eval_with(src, &|_| None)
 }
 
+/// Longest expression accepted (bytes), checked before parsing.
+pub const MAX_LEN: usize = 10_000;
+
+/// Deepest nesting accepted: parentheses, function calls, unary signs and `^` each open one
+/// level of the recursive-descent parser, so this bounds its stack.
+pub const MAX_NESTING: usize = 200;
+
+/// Characters of the expression an error message shows.
+const SHOWN: usize = 60;
+
+/// `src` as an error message shows it: quoted, cut after [`SHOWN`] characters.
+fn shown(src: &str) -> String {
+    match src.char_indices().nth(SHOWN) {
+        None => format!("{src:?}"),
+        Some((cut, _)) => format!("{:?}… ({} characters)", &src[..cut], src.chars().count()),
+    }
+}
+
 /// Evaluate `src` with named variables (`vars(name)`, consulted before the built-in names;
 /// names may contain `_`), e.g. a Poincaré section condition `gamma2_dot`.
 pub fn eval_with(src: &str, vars: &dyn Fn(&str) -> Option<f64>) -> Result<f64, String> {
+    if src.len() > MAX_LEN {
+        return Err(format!(
+            "expression {} is longer than {MAX_LEN} bytes",
+            shown(src)
+        ));
+    }
     let mut p = Parser {
         s: src.as_bytes(),
         i: 0,
+        depth: 0,
         vars,
     };
     let v = p.sum()?;
@@ -21,7 +46,7 @@ pub fn eval_with(src: &str, vars: &dyn Fn(&str) -> Option<f64>) -> Result<f64, S
         return Err(p.err("unexpected character"));
     }
     if !v.is_finite() {
-        return Err(format!("expression {src:?} is not finite ({v})"));
+        return Err(format!("expression {} is not finite ({v})", shown(src)));
     }
     Ok(v)
 }
@@ -29,19 +54,26 @@ pub fn eval_with(src: &str, vars: &dyn Fn(&str) -> Option<f64>) -> Result<f64, S
 struct Parser<'a> {
     s: &'a [u8],
     i: usize,
+    /// Current nesting (see [`MAX_NESTING`]).
+    depth: usize,
     vars: &'a dyn Fn(&str) -> Option<f64>,
 }
 
 impl Parser<'_> {
+    /// Enter one nesting level of [`MAX_NESTING`].
+    fn enter(&mut self) -> Result<(), String> {
+        self.depth += 1;
+        if self.depth > MAX_NESTING {
+            return Err(self.err(&format!("nesting deeper than {MAX_NESTING} levels")));
+        }
+        Ok(())
+    }
+
     fn err(&self, what: &str) -> String {
-        let src = String::from_utf8_lossy(self.s);
+        let src = shown(&String::from_utf8_lossy(self.s));
         match self.s.get(self.i) {
-            Some(&c) => format!(
-                "{what} {:?} at position {} in {src:?}",
-                c as char,
-                self.i + 1
-            ),
-            None => format!("{what}: unexpected end of {src:?}"),
+            Some(&c) => format!("{what} {:?} at position {} in {src}", c as char, self.i + 1),
+            None => format!("{what}: unexpected end of {src}"),
         }
     }
 
@@ -88,13 +120,16 @@ impl Parser<'_> {
     }
 
     fn unary(&mut self) -> Result<f64, String> {
-        if self.eat(b'-') {
-            Ok(-self.unary()?)
+        self.enter()?;
+        let v = if self.eat(b'-') {
+            -self.unary()?
         } else if self.eat(b'+') {
-            self.unary()
+            self.unary()?
         } else {
-            self.power()
-        }
+            self.power()?
+        };
+        self.depth -= 1;
+        Ok(v)
     }
 
     fn power(&mut self) -> Result<f64, String> {
@@ -169,14 +204,15 @@ impl Parser<'_> {
             self.i = start;
             let known: Vec<&str> = FUNCTIONS.iter().map(|(n, _)| *n).collect();
             return Err(format!(
-                "unknown name {name:?} at position {} in {:?} (known: pi, {})",
+                "unknown name {} at position {} in {} (known: pi, {})",
+                shown(name),
                 start + 1,
-                String::from_utf8_lossy(self.s),
+                shown(&String::from_utf8_lossy(self.s)),
                 known.join(", ")
             ));
         };
         if !self.eat(b'(') {
-            return Err(self.err(&format!("expected '(' after {name}")));
+            return Err(self.err(&format!("expected '(' after {}", shown(name))));
         }
         let v = self.sum()?;
         if !self.eat(b')') {

@@ -4,7 +4,7 @@
 
 use super::values::{Num, NumOrList, OrderSpec};
 use crate::error::{Error, Result};
-use crate::harness::files::{io_error, toml_error};
+use crate::harness::files::{parse_table, read_text, toml_error};
 use crate::model::{LockedMomentum, Variant};
 use serde::Deserialize;
 use std::path::Path;
@@ -55,6 +55,7 @@ pub(super) struct RawRun {
     pub t_end: Option<Num>,
     pub samples: Option<Num>,
     pub long_t_end: Option<Num>,
+    pub max_steps: Option<Num>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -82,8 +83,7 @@ pub(super) fn read_table(path: &Path, depth: usize) -> Result<toml::Table> {
 
 /// The TOML table of one scenario file as written (its `base`, if any, not yet merged).
 pub fn read_raw(path: &Path) -> Result<toml::Table> {
-    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
-    toml::from_str(&text).map_err(|e| toml_error(&path.display().to_string(), e))
+    parse_table(&read_text(path)?, &path.display().to_string())
 }
 
 /// Check `table`'s own keys, then merge it over its `base` file (relative to `path`'s

@@ -31,6 +31,7 @@ use crate::added_mass::{AddedMass, Model, Order};
 use crate::error::{Error, Result};
 use crate::harness::claims::checks::{parse_check, Check, Place};
 use crate::harness::plots::panels::Panel;
+use crate::integrators::DEFAULT_MAX_STEPS;
 use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
 use file::{RawInitial, RawScenario, RawSystem};
 use serde::Deserialize;
@@ -39,7 +40,14 @@ use std::sync::Arc;
 pub use values::{FileValues, Num, NumOrList, OrderSpec};
 
 /// Largest number of output samples of a run (each holds a full observation in memory).
-pub const MAX_SAMPLES: usize = 10_000_000;
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// Largest number of values of a run's output, samples × `trajectory.csv` columns (held in
+/// memory as observations and as CSV text: about 35 bytes each, so at most about 1 GB).
+pub const MAX_SAMPLE_VALUES: usize = 30_000_000;
+
+/// Largest number of cylinders of a ring or a layout (the dense matrices are 2n × 2n).
+pub const MAX_CYLINDERS: usize = 1000;
 
 /// A validated scenario.
 #[derive(Debug, Clone)]
@@ -68,6 +76,9 @@ pub struct Scenario {
     pub t_end: f64,
     /// Output samples, 0 and `t_end` included.
     pub samples: usize,
+    /// `[run] max_steps`: the work budget of a run in accepted steps (default
+    /// [`DEFAULT_MAX_STEPS`]).
+    pub max_steps: usize,
     /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]),
     /// beyond `t_end`.
     pub long_t_end: Option<f64>,
@@ -88,6 +99,10 @@ fn ring_of(v: &FileValues, sys: &RawSystem) -> Result<Ring> {
     )?;
     if n < 2 {
         return Err(v.err("system.n", format!("need at least 2 cylinders, got {n}")));
+    }
+    if n > MAX_CYLINDERS {
+        let reason = format!("at most {MAX_CYLINDERS} cylinders (Limits), got {n}");
+        return Err(v.err("system.n", reason));
     }
     let epsilon = v.required("system.epsilon", &sys.epsilon)?;
     if epsilon <= 0.0 {
@@ -173,9 +188,9 @@ fn initial_of(v: &FileValues, ini: &RawInitial, ring: &Ring) -> Result<InitialCo
                 "give either theta/theta_dot or gamma/gamma_dot",
             ));
         }
-        let modes = ring.modes();
         let g = nalgebra::DVector::from_vec(v.opt_list("initial.gamma", &ini.gamma, n)?);
         let gd = nalgebra::DVector::from_vec(v.opt_list("initial.gamma_dot", &ini.gamma_dot, n)?);
+        let modes = ring.modes();
         q[o..].copy_from_slice((&modes * g).as_slice());
         qdot[o..].copy_from_slice((&modes * gd).as_slice());
     } else {
@@ -187,8 +202,8 @@ fn initial_of(v: &FileValues, ini: &RawInitial, ring: &Ring) -> Result<InitialCo
     Ok(InitialCondition { q, qdot })
 }
 
-/// `[run]`: `t_end`, `samples` and the optional `long_t_end`.
-fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, Option<f64>)> {
+/// `[run]`: `t_end`, `samples`, `max_steps` and the optional `long_t_end`.
+fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, usize, Option<f64>)> {
     let run = raw.run.clone().unwrap_or_default();
     let t_end = v.required("run.t_end", &run.t_end)?;
     if t_end <= 0.0 {
@@ -214,7 +229,16 @@ fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, Option<f64>)
             format!("must exceed run.t_end = {t_end}, got {t}"),
         ));
     }
-    Ok((t_end, samples, long_t_end))
+    let max_steps = match &run.max_steps {
+        Some(s) => v.count("run.max_steps", s)?.max(1),
+        None => DEFAULT_MAX_STEPS,
+    };
+    Ok((t_end, samples, max_steps, long_t_end))
+}
+
+/// Check `name` (it names output files and directories): a plain file name.
+fn check_scenario_name(v: &FileValues, name: &str) -> Result<()> {
+    crate::harness::files::check_name(v.file, "name", name)
 }
 
 fn energy_source(
@@ -222,7 +246,7 @@ fn energy_source(
     path: &Path,
     ini: &RawInitial,
     qdot: &[f64],
-    depth: usize,
+    chain: &[PathBuf],
 ) -> Result<Option<Box<Scenario>>> {
     let Some(rel) = &ini.energy_from else {
         return Ok(None);
@@ -234,13 +258,26 @@ fn energy_source(
         ));
     }
     let other = path.parent().unwrap_or(Path::new(".")).join(rel);
-    if depth >= file::MAX_DEPTH {
+    let mut chain = chain.to_vec();
+    chain.push(path.to_path_buf());
+    let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    let cycle = chain.iter().any(|p| same(p, &other));
+    if cycle || chain.len() > file::MAX_DEPTH {
+        let mut names: Vec<String> = chain.iter().map(|p| p.display().to_string()).collect();
+        names.push(other.display().to_string());
+        let what = if cycle { "a cycle" } else { "too deep" };
         return Err(v.err(
             "initial.energy_from",
-            "chain of `energy_from` files is too deep (cycle?)",
+            format!(
+                "chain of `energy_from` files is {what}: {}",
+                names.join(" -> ")
+            ),
         ));
     }
-    let src = Scenario::load_at(&other, depth + 1).map_err(|e| {
+    let src = Scenario::load_at(&other, &chain).map_err(|e| {
         v.err(
             "initial.energy_from",
             format!("cannot use {}: {e}", other.display()),
@@ -252,7 +289,7 @@ fn energy_source(
 impl Scenario {
     /// Read and validate a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario> {
-        Scenario::load_at(path.as_ref(), 0)
+        Scenario::load_at(path.as_ref(), &[])
     }
 
     /// A scenario from a table with the file's structure (a parameter-sweep point, a Python
@@ -260,14 +297,15 @@ impl Scenario {
     /// directory that `base` and `energy_from` are relative to.
     pub fn from_table(table: toml::Table, path: impl AsRef<Path>) -> Result<Scenario> {
         let path = path.as_ref();
-        Scenario::validate(file::merge_base(table, path, 0)?, path, 0)
+        Scenario::validate(file::merge_base(table, path, 0)?, path, &[])
     }
 
-    fn load_at(path: &Path, depth: usize) -> Result<Scenario> {
-        Scenario::validate(file::read_table(path, 0)?, path, depth)
+    /// Load `path`, reached through the `energy_from` files of `chain`.
+    fn load_at(path: &Path, chain: &[PathBuf]) -> Result<Scenario> {
+        Scenario::validate(file::read_table(path, 0)?, path, chain)
     }
 
-    fn validate(table: toml::Table, path: &Path, depth: usize) -> Result<Scenario> {
+    fn validate(table: toml::Table, path: &Path, chain: &[PathBuf]) -> Result<Scenario> {
         let file = path.display().to_string();
         let raw = RawScenario::deserialize(toml::Value::Table(table))
             .map_err(|e| crate::harness::files::toml_error(&file, e))?;
@@ -277,8 +315,8 @@ impl Scenario {
         let (added_mass, order) = model_of(&v, &sys)?;
         let ini = raw.initial.clone().unwrap_or_default();
         let initial = initial_of(&v, &ini, &ring)?;
-        let energy_from = energy_source(&v, path, &ini, &initial.qdot, depth)?;
-        let (t_end, samples, long_t_end) = run_of(&v, &raw)?;
+        let energy_from = energy_source(&v, path, &ini, &initial.qdot, chain)?;
+        let (t_end, samples, max_steps, long_t_end) = run_of(&v, &raw)?;
         let cmp = raw.compare.clone().unwrap_or_default();
         let variants = cmp.variants.unwrap_or_else(|| vec![Variant::Coupled]);
         let locked_momentum = cmp
@@ -305,8 +343,10 @@ impl Scenario {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
+        let name = raw.name.unwrap_or(stem);
+        check_scenario_name(&v, &name)?;
         Ok(Scenario {
-            name: raw.name.unwrap_or(stem),
+            name,
             title: raw.title.unwrap_or_default(),
             claim: raw.claim.unwrap_or_default(),
             path: path.to_path_buf(),
@@ -320,6 +360,7 @@ impl Scenario {
             energy_from,
             t_end,
             samples,
+            max_steps,
             long_t_end,
             variants,
             locked_momentum,

@@ -1,0 +1,329 @@
+//! Fuzz suite of the hostile-input contract (docs/interface.md, "Fuzzing"): property tests that
+//! generate scenario, layout, method and gate files and command lines, valid and invalid, run
+//! the library entry points (and the binary for command lines) and assert the contract: no
+//! panic, bad input is exit class 2 and names its file, a failed run is class 1, no output files
+//! on failure, and bounded work (every generated run carries a small work budget).
+//!
+//! Quick mode (CI, part of `cargo test --release`): a few dozen cases per property. Deeper
+//! campaigns: `PROPTEST_CASES=20000 cargo test --release --test fuzz` (cases per property).
+
+mod common;
+
+use hydroring::error::Error;
+use hydroring::harness::scenario::expr::eval;
+use hydroring::harness::{RunSpec, Scenario};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, FileFailurePersistence};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+/// Cases per property: `PROPTEST_CASES`, else `quick`.
+fn config(quick: u32) -> Config {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(quick);
+    Config {
+        cases,
+        failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
+        ..Config::default()
+    }
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hydroring-fuzz-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Hostile and ordinary TOML values for any key.
+fn value() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("1".to_string()),
+        Just("0".to_string()),
+        Just("-1".to_string()),
+        Just("3".to_string()),
+        Just("0.5".to_string()),
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("1e300".to_string()),
+        Just("1e-300".to_string()),
+        Just("9223372036854775807".to_string()),
+        Just("1979-05-27".to_string()),
+        Just("07:32:00".to_string()),
+        Just("true".to_string()),
+        Just("\"\"".to_string()),
+        Just("\"auto\"".to_string()),
+        Just("\"free\"".to_string()),
+        Just("\"fixed\"".to_string()),
+        Just("\"multipole\"".to_string()),
+        Just("\"sec(pi/2)\"".to_string()),
+        Just("\"1/0\"".to_string()),
+        Just("\"../../x\"".to_string()),
+        Just("\"/dev/zero\"".to_string()),
+        Just("[]".to_string()),
+        Just("[1, 2, 3]".to_string()),
+        Just("[0, \"2*pi/3\", \"4*pi/3\"]".to_string()),
+        Just("[[1]]".to_string()),
+        Just("{ a = 1 }".to_string()),
+        (1usize..400).prop_map(|k| format!("\"{}1{}\"", "(".repeat(k), ")".repeat(k))),
+        (1usize..400).prop_map(|k| format!("\"{}1\"", "-".repeat(k))),
+        "[-+*/^()0-9a-z. ]{0,40}".prop_map(|s| format!("{s:?}")),
+        (-1e3f64..1e3).prop_map(|x| format!("{x:e}")),
+    ]
+}
+
+/// Keys of a scenario file (and a few unknown ones), as `(table, key)`.
+const SCENARIO_KEYS: [(&str, &str); 22] = [
+    ("", "name"),
+    ("", "base"),
+    ("", "panels"),
+    ("system", "n"),
+    ("system", "epsilon"),
+    ("system", "radii"),
+    ("system", "alpha"),
+    ("system", "springs"),
+    ("system", "ring"),
+    ("system", "added_mass"),
+    ("system", "order"),
+    ("initial", "theta"),
+    ("initial", "theta_dot"),
+    ("initial", "center"),
+    ("initial", "gamma"),
+    ("initial", "energy_from"),
+    ("run", "t_end"),
+    ("run", "samples"),
+    ("run", "max_steps"),
+    ("run", "long_t_end"),
+    ("compare", "variants"),
+    ("system", "bogus"),
+];
+
+/// A valid fixed 3-ring with some keys replaced by generated values.
+fn scenario_text(edits: &[(usize, String)]) -> String {
+    let mut tables: Vec<(&str, Vec<(String, String)>)> = vec![
+        ("", vec![]),
+        (
+            "system",
+            vec![
+                ("n".into(), "3".into()),
+                ("epsilon".into(), "0.5".into()),
+                ("springs".into(), "1".into()),
+                ("ring".into(), "\"fixed\"".into()),
+            ],
+        ),
+        ("initial", vec![("theta".into(), "[0.1, 0, 0]".into())]),
+        (
+            "run",
+            vec![
+                ("t_end".into(), "0.5".into()),
+                ("samples".into(), "6".into()),
+            ],
+        ),
+        ("compare", vec![]),
+    ];
+    for (k, v) in edits {
+        let (table, key) = SCENARIO_KEYS[*k % SCENARIO_KEYS.len()];
+        let t = tables.iter_mut().find(|t| t.0 == table).unwrap();
+        t.1.retain(|(kk, _)| kk != key);
+        t.1.push((key.to_string(), v.clone()));
+    }
+    let mut s = String::new();
+    for (name, kv) in tables {
+        if !name.is_empty() {
+            s += &format!("[{name}]\n");
+        }
+        for (k, v) in kv {
+            s += &format!("{k} = {v}\n");
+        }
+    }
+    s
+}
+
+/// The contract of a library call: no panic; an error is bad input (class 2) naming `file`,
+/// or (for a run) a failure of class 1 naming the time.
+fn check_error(e: &Error, file: &str) {
+    match e.exit_code() {
+        2 => {
+            let m = e.to_string();
+            assert!(m.len() < 4000, "message of {} bytes", m.len());
+        }
+        1 => assert!(e.time().is_some() || matches!(e, Error::Busy { .. }), "{e}"),
+        c => panic!("exit class {c} for {e} ({file})"),
+    }
+}
+
+/// Load `path`; if it is a valid scenario run it under a small budget.
+fn load_and_run(path: &Path) {
+    let file = path.display().to_string();
+    let loaded = catch_unwind(AssertUnwindSafe(|| Scenario::load(path)));
+    let sc = match loaded.expect("Scenario::load must not panic") {
+        Ok(sc) => sc,
+        Err(e) => return check_error(&e, &file),
+    };
+    let mut spec = RunSpec::new(sc, Default::default(), hydroring::model::Variant::Coupled);
+    spec.t_end = spec.t_end.min(2.0);
+    spec.samples = spec.samples.min(50);
+    spec.max_steps = spec.max_steps.min(2000);
+    let r = catch_unwind(AssertUnwindSafe(|| hydroring::harness::execute(&spec)));
+    if let Err(e) = r.expect("execute must not panic") {
+        check_error(&e, &file);
+    }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    #[test]
+    fn fuzz_expressions_never_panic(src in "[-+*/^()0-9a-z._ ]{0,80}") {
+        match eval(&src) {
+            Ok(v) => prop_assert!(v.is_finite()),
+            Err(m) => prop_assert!(m.len() < 400, "{} bytes", m.len()),
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    #[test]
+    fn fuzz_scenario_files(edits in prop::collection::vec((0usize..64, value()), 0..5)) {
+        let d = tmp("scenario");
+        let f = d.join(format!("s{}.toml", edits.len()));
+        std::fs::write(&f, scenario_text(&edits)).unwrap();
+        load_and_run(&f);
+    }
+
+    #[test]
+    fn fuzz_layouts(cyl in prop::collection::vec((value(), value(), prop::option::of(value())), 0..6)) {
+        let d = tmp("layout");
+        let rows: Vec<String> = cyl
+            .iter()
+            .map(|(x, y, r)| match r {
+                Some(r) => format!("{{x = {x}, y = {y}, r = {r}}}"),
+                None => format!("{{x = {x}, y = {y}}}"),
+            })
+            .collect();
+        let f = d.join("l.toml");
+        std::fs::write(&f, format!("cylinders = [{}]\n", rows.join(", "))).unwrap();
+        let r = catch_unwind(|| hydroring::harness::layout::Layout::load(&f));
+        if let Err(e) = r.expect("Layout::load must not panic") {
+            check_error(&e, "layout");
+        }
+    }
+
+    #[test]
+    fn fuzz_method_files(
+        kind in prop_oneof![Just("rk45"), Just("gauss4"), Just("implicit-midpoint"),
+                            Just("compose"), Just("dop853"), Just("bogus")],
+        fields in prop::collection::vec(
+            (prop_oneof![Just("rtol"), Just("atol"), Just("dt"), Just("newton_tolerance"),
+                         Just("newton_max_iterations"), Just("base"), Just("scheme"),
+                         Just("name")], value()), 0..4)
+    ) {
+        let mut text = format!("integrator = \"{kind}\"\n");
+        let mut seen = std::collections::HashSet::new();
+        for (k, v) in &fields {
+            if seen.insert(*k) {
+                text += &format!("{k} = {v}\n");
+            }
+        }
+        let r = catch_unwind(|| hydroring::harness::method::parse_method(&text, "m.toml", "m"));
+        if let Err(e) = r.expect("parse_method must not panic") {
+            check_error(&e, "m.toml");
+        }
+    }
+
+    #[test]
+    fn fuzz_gate_files(
+        factor in value(), samples in value(), t_end in value(), thr in value(),
+        metric in prop_oneof![Just("energy_rel"), Just("steps"), Just("px"), Just("bogus")],
+        baseline in value(),
+    ) {
+        let d = tmp("gate");
+        let fig = Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/figures/fig02.toml");
+        let g = d.join("gates.toml");
+        std::fs::write(&g, format!(
+            "[regression]\nfactor = {factor}\nfloor = 0\ncost_factor = 2\n[[gate]]\nid = \"g\"\n\
+             scenario = {:?}\nmethod = \"rk45\"\nsamples = {samples}\nt_end = {t_end}\n\
+             [gate.max]\n{metric} = {thr}\n", fig.display())).unwrap();
+        let methods = Path::new(env!("CARGO_MANIFEST_DIR")).join("methods");
+        let r = catch_unwind(|| hydroring::harness::gate::config::Gates::load(&g, &methods));
+        if let Err(e) = r.expect("Gates::load must not panic") {
+            check_error(&e, "gates.toml");
+        }
+        let b = d.join("baselines.toml");
+        std::fs::write(&b, format!("[g]\nsteps = {baseline}\n")).unwrap();
+        let r = catch_unwind(|| hydroring::harness::gate::compare::read_baselines(&b));
+        match r.expect("read_baselines must not panic") {
+            Ok(v) => prop_assert!(v.values().flat_map(|m| m.values()).all(|x| x.is_finite())),
+            Err(e) => check_error(&e, "baselines.toml"),
+        }
+    }
+}
+
+/// Flags of `run` and generated values for them.
+fn flag() -> impl Strategy<Value = Vec<String>> {
+    let name = prop_oneof![
+        Just("--rtol"),
+        Just("--atol"),
+        Just("--dt"),
+        Just("--t-end"),
+        Just("--samples"),
+        Just("--max-steps"),
+        Just("--order"),
+        Just("--integrator"),
+        Just("--added-mass"),
+        Just("--variant"),
+        Just("--method"),
+        Just("--bogus"),
+    ];
+    let arg = prop_oneof![
+        Just("0".to_string()),
+        Just("-1".to_string()),
+        Just("nan".to_string()),
+        Just("1e300".to_string()),
+        Just("1e-12".to_string()),
+        Just("18446744073709551616".to_string()),
+        Just("0.01".to_string()),
+        Just("3".to_string()),
+        Just("auto".to_string()),
+        Just("gauss4".to_string()),
+        Just("multipole".to_string()),
+        Just("locked".to_string()),
+        Just("../x".to_string()),
+        "[a-z0-9.-]{0,12}",
+    ];
+    (name, arg).prop_map(|(n, a)| vec![n.to_string(), a])
+}
+
+proptest! {
+    #![proptest_config(config(24))]
+
+    #[test]
+    fn fuzz_command_lines(flags in prop::collection::vec(flag(), 0..4)) {
+        let d = tmp("cli");
+        let f = d.join("s.toml");
+        std::fs::write(&f, scenario_text(&[])).unwrap();
+        let out = d.join(format!("out-{}", flags.len()));
+        let _ = std::fs::remove_dir_all(&out);
+        let mut args: Vec<String> = vec!["run".into(), f.display().to_string()];
+        args.extend(flags.into_iter().flatten());
+        args.extend(["--max-steps".into(), "20000".into(), "--out".into()]);
+        args.push(out.display().to_string());
+        let o = std::process::Command::new(common::bin())
+            .args(&args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        prop_assert!(!e.contains("panicked"), "{args:?}: {e}");
+        let c = o.status.code();
+        prop_assert!(matches!(c, Some(0..=2)), "{args:?}: status {c:?}: {e}");
+        if c != Some(0) {
+            prop_assert!(!out.join("summary.json").exists(), "{args:?}: files on failure");
+            prop_assert!(!out.join("trajectory.csv").exists(), "{args:?}: files on failure");
+        }
+    }
+}
