@@ -302,16 +302,22 @@ proptest! {
     #![proptest_config(config(24))]
 
     #[test]
-    fn fuzz_command_lines(flags in prop::collection::vec(flag(), 0..4)) {
+    fn fuzz_command_lines(
+        mass in any::<bool>(),
+        flags in prop::collection::vec(flag(), 0..4),
+    ) {
         let d = tmp("cli");
         let f = d.join("s.toml");
         std::fs::write(&f, scenario_text(&[])).unwrap();
         let out = d.join(format!("out-{}", flags.len()));
         let _ = std::fs::remove_dir_all(&out);
-        let mut args: Vec<String> = vec!["run".into(), f.display().to_string()];
+        let cmd = if mass { "mass" } else { "run" };
+        let mut args: Vec<String> = vec![cmd.into(), f.display().to_string()];
         args.extend(flags.into_iter().flatten());
-        args.extend(["--max-steps".into(), "20000".into(), "--out".into()]);
-        args.push(out.display().to_string());
+        if !mass {
+            args.extend(["--max-steps".into(), "20000".into(), "--out".into()]);
+            args.push(out.display().to_string());
+        }
         let o = std::process::Command::new(common::bin())
             .args(&args)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -325,5 +331,25 @@ proptest! {
             prop_assert!(!out.join("summary.json").exists(), "{args:?}: files on failure");
             prop_assert!(!out.join("trajectory.csv").exists(), "{args:?}: files on failure");
         }
+    }
+}
+
+/// The generators reach valid input too: the unedited scenario and ordinary edits of it load
+/// and run under the fuzz budget.
+#[test]
+fn fuzz_generator_makes_valid_scenarios() {
+    let d = tmp("valid");
+    for edits in [
+        vec![],
+        vec![(4, "0.6".to_string())],
+        vec![(7, "[1, 2, 3]".to_string()), (16, "1".to_string())],
+        vec![(9, "\"multipole\"".to_string())],
+    ] {
+        let f = d.join("v.toml");
+        std::fs::write(&f, scenario_text(&edits)).unwrap();
+        let sc = Scenario::load(&f).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
+        let mut spec = RunSpec::new(sc, Default::default(), hydroring::model::Variant::Coupled);
+        spec.max_steps = 2000;
+        hydroring::harness::execute(&spec).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
     }
 }

@@ -30,8 +30,8 @@ pub use axes::{Axis, AxisInfo, Target};
 pub use points::{Cost, Measure, Row, Status};
 pub use shard::Shard;
 
-use super::files::{io_error, write_atomic};
 use super::method::method_from_table;
+use super::publish::Staging;
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
 use super::scenario::Scenario;
@@ -405,7 +405,9 @@ pub fn points_csv(header: &str, rows: &[Row]) -> String {
     csv
 }
 
-/// Write `DIR/points.csv`, `DIR/summary.json` and (for a whole sweep) the SVGs of `rows`.
+/// Write `DIR/points.csv`, `DIR/summary.json` and (for a whole sweep) the SVGs of `rows`,
+/// published together ([`Staging`]: a reader sees the old set or the new one; `DIR` may hold
+/// nothing else but SVGs of an earlier sweep).
 pub fn write_outputs(
     dir: &Path,
     d: &Description,
@@ -413,10 +415,10 @@ pub fn write_outputs(
     rows: &[Row],
     shard: Option<Shard>,
 ) -> Result<SweepSummary> {
-    std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    let staging = Staging::new(dir)?;
     let svgs = match shard {
         Some(_) => Vec::new(),
-        None => plot::write_all(dir, d, rows)?,
+        None => plot::write_all(staging.path(), d, rows)?,
     };
     let mut status = std::collections::BTreeMap::new();
     for r in rows {
@@ -431,8 +433,10 @@ pub fn write_outputs(
         wall_seconds: rows.iter().map(|r| r.cost.wall_seconds).sum(),
         svgs,
     };
-    write_atomic(&dir.join("points.csv"), points_csv(header, rows).as_bytes())?;
+    staging.write("points.csv", points_csv(header, rows).as_bytes(), true)?;
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n";
-    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    staging.write("summary.json", json.as_bytes(), false)?;
+    let old_svg = |p: &Path| p.is_file() && p.extension().is_some_and(|x| x == "svg");
+    staging.publish(&old_svg)?;
     Ok(summary)
 }
