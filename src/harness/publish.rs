@@ -8,7 +8,9 @@
 //!   changed) when `OUT` holds an entry the new output does not replace, so that nothing the
 //!   command did not write is ever deleted.
 //! - [`Temp`]: a temporary file or directory removed when dropped (on every error path) and by
-//!   the SIGINT/SIGTERM handler ([`install_signal_cleanup`]) while it exists.
+//!   the SIGINT/SIGTERM handler ([`install_signal_cleanup`]) while it exists; those of a
+//!   process killed outright (SIGKILL, a crash) are removed by the next publication of the
+//!   same output.
 //! - A lock (`flock` on `OUT`, or on the replaced file) held while publishing: a second process
 //!   publishing into the same output at the same moment gets [`Error::Busy`] (exit 1).
 //! - A fault hook for tests: with `HYDRORING_FAULT_AFTER=k` the process aborts at the `k`-th
@@ -165,6 +167,7 @@ impl Staging {
         if let Some(p) = parent {
             std::fs::create_dir_all(p).map_err(|e| io_error(p, e))?;
         }
+        remove_abandoned(out);
         let dir = Temp::sibling(out, "staging");
         fault_point();
         std::fs::create_dir(dir.path()).map_err(|e| io_error(dir.path(), e))?;
@@ -242,6 +245,60 @@ impl Staging {
             });
         }
         Ok(())
+    }
+}
+
+/// Remove the temporaries `.NAME.PID-K.TAG` beside `out` that a process no longer running left
+/// (killed by SIGKILL, or crashed, while publishing `out`).
+fn remove_abandoned(out: &Path) {
+    let (Some(name), Some(parent)) = (out.file_name(), out.parent()) else {
+        return;
+    };
+    let prefix = format!(".{}.", name.to_string_lossy());
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
+    };
+    let Ok(rd) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = n.strip_prefix(&prefix) else {
+            continue;
+        };
+        // Exactly `PID-K.TAG`: another output's name must never match.
+        let serial = ["staging", "tmp", "old"]
+            .iter()
+            .find_map(|t| rest.strip_suffix(&format!(".{t}")));
+        let Some((pid, k)) = serial.and_then(|r| r.split_once('-')) else {
+            continue;
+        };
+        let digits = |x: &str| !x.is_empty() && x.bytes().all(|b| b.is_ascii_digit());
+        if digits(pid) && digits(k) && pid.parse().is_ok_and(|p| !alive(p)) {
+            remove(&e.path());
+        }
+    }
+}
+
+/// Whether process `pid` exists (a process of another user counts as alive).
+fn alive(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        let Ok(p) = libc::pid_t::try_from(pid) else {
+            return true;
+        };
+        // SAFETY: signal 0 only checks that the process exists.
+        let r = unsafe { libc::kill(p, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        true
     }
 }
 
