@@ -263,6 +263,43 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config(48))]
+
+    #[test]
+    fn fuzz_report_settings(
+        fields in prop::collection::vec(
+            (prop_oneof![Just("quick.t_end"), Just("quick.rtol_min"),
+                         Just("work_precision.rtol"), Just("work_precision.dt_factors"),
+                         Just("work_precision.atol_per_rtol"), Just("reference_method"),
+                         Just("conservation_plots"), Just("bogus")], value()), 0..4)
+    ) {
+        let d = tmp("settings");
+        let mut tables: std::collections::BTreeMap<&str, Vec<String>> = Default::default();
+        for (key, v) in &fields {
+            let (t, k) = key.rsplit_once('.').unwrap_or(("", key));
+            let lines = tables.entry(t).or_default();
+            if !lines.iter().any(|l| l.starts_with(&format!("{k} ="))) {
+                lines.push(format!("{k} = {v}"));
+            }
+        }
+        let text: String = tables
+            .iter()
+            .map(|(t, l)| {
+                let head = if t.is_empty() { String::new() } else { format!("[{t}]\n") };
+                format!("{head}{}\n", l.join("\n"))
+            })
+            .collect();
+        let f = d.join("report.toml");
+        std::fs::write(&f, text).unwrap();
+        let r = catch_unwind(|| hydroring::harness::report::settings::ReportSettings::load(&f));
+        match r.expect("ReportSettings::load must not panic") {
+            Ok(s) => prop_assert!(s.work_precision.dt_factors.iter().all(|x| x.is_finite())),
+            Err(e) => check_error(&e, "report.toml"),
+        }
+    }
+}
+
 /// Flags of `run` and generated values for them.
 fn flag() -> impl Strategy<Value = Vec<String>> {
     let name = prop_oneof![
