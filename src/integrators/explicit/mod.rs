@@ -18,7 +18,7 @@ pub mod verner98;
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::error::{Error, Result};
 use crate::model::System;
-use std::cell::{Cell, RefCell};
+use std::cell::RefCell;
 
 /// Exponent of the previous error in the step-size rule (Gustafsson's PI control as in Hairer's
 /// codes): on fig. 5 at rtol = 1e-10 it cuts DOP853's rejected steps from 474 to 65 and its RHS
@@ -110,34 +110,69 @@ struct Rk<'a> {
     ytmp: Vec<f64>,
     /// `f(t, y)` at the current state (the first-same-as-last stage).
     f_now: Vec<f64>,
-    /// Stage derivatives, `k[i]` (all stages, dense ones included).
-    k: RefCell<Vec<Vec<f64>>>,
-    /// Whether the dense stages of the last step are computed.
-    dense_ready: Cell<bool>,
+    /// Stage derivatives, stage `j` at `k[j n .. (j + 1) n]` (all stages, dense ones included).
+    k: RefCell<Vec<f64>>,
+    /// The last step's dense-output coefficients ([`Rk::dense_coefficients`]), computed once
+    /// per interpolated step and shared by every sample inside it; `None` until then.
+    cont: RefCell<Option<Vec<f64>>>,
+    /// Scratch of the error estimate (two vectors).
+    err: Vec<f64>,
     steps: usize,
     rejected: usize,
     /// `‖e‖` of the last accepted step (≥ 1e-4), for the step-size rule.
     err_old: f64,
 }
 
-/// `out = y + h Σ_j w_j k_j`.
-fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[Vec<f64>]) {
+/// `out = y + h Σ_j w_j k_j` (stage `j` of `k` at `k[j n ..]`, `n = out.len()`).
+fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
     out.copy_from_slice(y);
-    for (wj, kj) in w.iter().zip(k) {
+    accumulate(out, h, w, k);
+}
+
+/// `out += h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`). The state
+/// lengths of rings on the fast path (even, ≤ 20) get a fixed-size loop that keeps `out` in
+/// registers across the stages; the arithmetic (and so the result) is the same for every length.
+fn accumulate(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    macro_rules! sized {
+        ($($n:literal)*) => {
+            match out.len() {
+                $($n => accumulate_n::<$n>(out.try_into().unwrap(), h, w, k),)*
+                n => {
+                    for (wj, kj) in w.iter().zip(k.chunks_exact(n)) {
+                        if *wj != 0.0 {
+                            let s = h * wj;
+                            for (o, x) in out.iter_mut().zip(kj) {
+                                *o += s * x;
+                            }
+                        }
+                    }
+                }
+            }
+        };
+    }
+    sized!(2 4 6 8 10 12 14 16 18 20)
+}
+
+/// [`accumulate`] for a state of `N` components.
+#[inline(always)]
+fn accumulate_n<const N: usize>(out: &mut [f64; N], h: f64, w: &[f64], k: &[f64]) {
+    let mut o = *out;
+    for (wj, kj) in w.iter().zip(k.chunks_exact(N)) {
         if *wj != 0.0 {
             let s = h * wj;
-            for (o, x) in out.iter_mut().zip(kj) {
+            let kj: &[f64; N] = kj.try_into().unwrap();
+            for (o, x) in o.iter_mut().zip(kj) {
                 *o += s * x;
             }
         }
     }
+    *out = o;
 }
 
 impl<'a> Rk<'a> {
     fn new(m: &'a ExplicitRk, sys: &System, y0: &[f64], t_end: f64) -> Result<Rk<'a>> {
         let n = y0.len();
         let tab = m.tableau;
-        let k = vec![vec![0.0; n]; tab.c.len()];
         let mut rk = Rk {
             m,
             t_end,
@@ -148,14 +183,15 @@ impl<'a> Rk<'a> {
             y_prev: y0.to_vec(),
             ytmp: vec![0.0; n],
             f_now: vec![0.0; n],
-            k: RefCell::new(k),
-            dense_ready: Cell::new(false),
+            k: RefCell::new(vec![0.0; n * tab.c.len()]),
+            cont: RefCell::new(None),
+            err: vec![0.0; 2 * n],
             steps: 0,
             rejected: 0,
             err_old: 1e-4,
         };
         sys.rhs(y0, &mut rk.f_now)?;
-        rk.k.get_mut()[0].copy_from_slice(&rk.f_now);
+        rk.k.get_mut()[..n].copy_from_slice(&rk.f_now);
         rk.h = match m.dt {
             Some(dt) => dt,
             None => rk.initial_step(sys)?,
@@ -170,27 +206,29 @@ impl<'a> Rk<'a> {
     /// Hairer's starting step (HNW I, §II.4): from `‖y₀‖`, `‖f₀‖` and one Euler trial step.
     fn initial_step(&mut self, sys: &System) -> Result<f64> {
         let k = self.k.get_mut();
-        let n = self.y.len() as f64;
-        let rms = |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n).sqrt();
+        let n = self.y.len();
+        let rms =
+            |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n as f64).sqrt();
         let sk: Vec<f64> = self
             .y
             .iter()
             .map(|&v| self.m.atol + self.m.rtol * v.abs())
             .collect();
+        let (k0, rest) = k.split_at_mut(n);
         let d0 = rms(&mut self.y.iter().zip(&sk).map(|(v, s)| v / s));
-        let d1 = rms(&mut k[0].iter().zip(&sk).map(|(v, s)| v / s));
+        let d1 = rms(&mut k0.iter().zip(&sk).map(|(v, s)| v / s));
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6
         } else {
             0.01 * d0 / d1
         };
         let h0 = h0.min(self.t_end);
-        combine(&mut self.ytmp, &self.y, h0, &[1.0], &k[..1]);
-        let (k0, rest) = k.split_at_mut(1);
-        sys.rhs(&self.ytmp, &mut rest[0])?;
-        let d2 = rms(&mut rest[0]
+        combine(&mut self.ytmp, &self.y, h0, &[1.0], k0);
+        let k1 = &mut rest[..n];
+        sys.rhs(&self.ytmp, k1)?;
+        let d2 = rms(&mut k1
             .iter()
-            .zip(&k0[0])
+            .zip(k0.iter())
             .zip(&sk)
             .map(|((a, b), s)| (a - b) / s))
             / h0;
@@ -203,27 +241,36 @@ impl<'a> Rk<'a> {
         Ok((100.0 * h0).min(h1).min(self.t_end))
     }
 
-    /// The scaled error norm of a trial step from `y` to `y1`.
-    fn error_norm(&self, k: &[Vec<f64>], h: f64, y1: &[f64]) -> f64 {
+    /// The scaled error norm of a trial step from `y` to `y1` (`e`: scratch of `2n`): the
+    /// difference vectors are accumulated stage by stage, then scaled once per component.
+    fn error_norm(&self, k: &[f64], h: f64, y1: &[f64], e: &mut [f64]) -> f64 {
         let n = self.y.len();
-        let sum = |w: &[f64], i: usize| -> f64 { w.iter().zip(k).map(|(wj, kj)| wj * kj[i]).sum() };
-        let (mut s5, mut s3) = (0.0, 0.0);
-        for (i, (&y0, &y1)) in self.y.iter().zip(y1).enumerate() {
-            let sk = self.scale(y0, y1);
+        let (ea, eb) = e.split_at_mut(n);
+        let (wa, wb) = match self.m.tableau.error {
+            ErrorEstimate::Embedded(w) => (w, &[][..]),
+            ErrorEstimate::Dop853 { e3, e5 } => (e5, e3),
+        };
+        ea.fill(0.0);
+        accumulate(ea, 1.0, wa, k);
+        eb.fill(0.0);
+        accumulate(eb, 1.0, wb, k);
+        let (mut sa, mut sb) = (0.0, 0.0);
+        for i in 0..n {
+            let sk = self.scale(self.y[i], y1[i]);
             match self.m.tableau.error {
-                ErrorEstimate::Embedded(e) => s5 += (h * sum(e, i) / sk).powi(2),
-                ErrorEstimate::Dop853 { e3, e5 } => {
-                    s5 += (sum(e5, i) / sk).powi(2);
-                    s3 += (sum(e3, i) / sk).powi(2);
+                ErrorEstimate::Embedded(_) => sa += (h * ea[i] / sk).powi(2),
+                ErrorEstimate::Dop853 { .. } => {
+                    sa += (ea[i] / sk).powi(2);
+                    sb += (eb[i] / sk).powi(2);
                 }
             }
         }
         match self.m.tableau.error {
-            ErrorEstimate::Embedded(_) => (s5 / n as f64).sqrt(),
+            ErrorEstimate::Embedded(_) => (sa / n as f64).sqrt(),
             ErrorEstimate::Dop853 { .. } => {
-                let den = s5 + 0.01 * s3;
+                let den = sa + 0.01 * sb;
                 let den = if den > 0.0 { den } else { 1.0 };
-                h.abs() * s5 / (den * n as f64).sqrt()
+                h.abs() * sa / (den * n as f64).sqrt()
             }
         }
     }
@@ -232,50 +279,84 @@ impl<'a> Rk<'a> {
     fn stages(
         &self,
         sys: &System,
-        k: &mut [Vec<f64>],
+        k: &mut [f64],
         (y, h): (&[f64], f64),
         range: std::ops::Range<usize>,
         tmp: &mut [f64],
     ) -> Result<()> {
         let tab = self.m.tableau;
+        let n = y.len();
         for i in range {
-            combine(tmp, y, h, tab.a[i], &k[..i]);
-            sys.rhs(tmp, &mut k[i])?;
+            let (done, rest) = k.split_at_mut(i * n);
+            combine(tmp, y, h, tab.a[i], done);
+            sys.rhs(tmp, &mut rest[..n])?;
         }
         Ok(())
     }
-}
 
+    /// The dense-output stages of the last step and what every sample inside it shares:
+    /// DOP853's `r₀ … r₆` (7 vectors); for a polynomial interpolant nothing beyond the stages.
+    fn dense_coefficients(&self, sys: &System) -> Result<Vec<f64>> {
+        let tab = self.m.tableau;
+        let n = self.y.len();
+        let h = self.t - self.t_prev;
+        let mut k = self.k.borrow_mut();
+        let mut tmp = vec![0.0; n];
+        let range = tab.stages..tab.c.len();
+        self.stages(sys, &mut k, (&self.y_prev, h), range, &mut tmp)?;
+        let Dense::Dop853 { d } = tab.dense else {
+            return Ok(Vec::new());
+        };
+        let mut r = vec![0.0; 7 * n];
+        let (y0, y1) = (&self.y_prev, &self.y);
+        let (f0, f1) = (&k[..n], &k[(tab.stages - 1) * n..tab.stages * n]);
+        for i in 0..n {
+            let dy = y1[i] - y0[i];
+            r[i] = dy;
+            r[n + i] = h * f0[i] - dy;
+            r[2 * n + i] = 2.0 * dy - h * (f0[i] + f1[i]);
+        }
+        for (m, rm) in r[3 * n..].chunks_exact_mut(n).enumerate() {
+            accumulate(rm, 1.0, &d[m], &k);
+            rm.iter_mut().for_each(|v| *v *= h);
+        }
+        Ok(r)
+    }
+}
 impl Rk<'_> {
     /// Trial steps from `(t, y)` until one is accepted; then `y`, `t`, `f_now` hold the new state.
     fn attempt_until_accepted(
         &mut self,
         sys: &System,
-        k: &mut [Vec<f64>],
+        k: &mut [f64],
         tmp: &mut Vec<f64>,
     ) -> Result<()> {
         let tab = self.m.tableau;
         let s = tab.stages;
+        let n = self.y.len();
+        let mut e = std::mem::take(&mut self.err);
         let mut no_growth = false;
-        loop {
+        let r = loop {
             let remaining = self.t_end - self.t;
             // Within round-off of the end: finish there instead of leaving a sliver.
             let last = self.h >= remaining - 1e-12 * self.t_end.abs().max(1.0);
             let h = if last { remaining } else { self.h };
             let fixed = self.m.dt.is_some();
             if h.is_nan() || h <= 1e-14 * self.t.abs().max(1.0) {
-                return Err(Error::Integrator {
+                break Err(Error::Integrator {
                     t: self.t,
                     method: tab.name.into(),
                     reason: format!("step size underflow (h = {h:e})"),
                 });
             }
-            self.stages(sys, k, (&self.y, h), 1..s - 1, tmp)?;
-            combine(tmp, &self.y, h, tab.b, &k[..tab.b.len()]);
+            if let Err(err) = self.stages(sys, k, (&self.y, h), 1..s - 1, tmp) {
+                break Err(err);
+            }
+            combine(tmp, &self.y, h, tab.b, &k[..tab.b.len() * n]);
             let err = if fixed {
                 0.0
             } else {
-                self.error_norm(k, h, tmp)
+                self.error_norm(k, h, tmp, &mut e)
             };
             let fac = 0.9 * err.powf(-(1.0 / tab.error_order as f64 - 0.2 * BETA));
             if err <= 1.0 {
@@ -285,11 +366,13 @@ impl Rk<'_> {
                 self.h = self.m.dt.unwrap_or(h * fac.clamp(0.333, 6.0));
                 std::mem::swap(&mut self.y_prev, &mut self.y);
                 std::mem::swap(&mut self.y, tmp);
-                sys.rhs(&self.y, &mut self.f_now)?;
+                if let Err(err) = sys.rhs(&self.y, &mut self.f_now) {
+                    break Err(err);
+                }
                 self.t_prev = self.t;
                 self.t = if last { self.t_end } else { self.t + h };
                 self.steps += 1;
-                return Ok(());
+                break Ok(());
             }
             // NaN errors (a stage left the physical region) shrink the step the most.
             self.h = h * if err.is_finite() {
@@ -299,24 +382,26 @@ impl Rk<'_> {
             };
             no_growth = true;
             self.rejected += 1;
-        }
+        };
+        self.err = e;
+        r
     }
 }
 
 impl Stepper for Rk<'_> {
     fn step(&mut self, sys: &System) -> Result<()> {
         let tab = self.m.tableau;
-        let s = tab.stages;
+        let (s, n) = (tab.stages, self.y.len());
         let mut k = std::mem::take(self.k.get_mut());
         let mut tmp = std::mem::take(&mut self.ytmp);
-        k[0].copy_from_slice(&self.f_now);
+        k[..n].copy_from_slice(&self.f_now);
         let r = self.attempt_until_accepted(sys, &mut k, &mut tmp);
         if r.is_ok() {
-            k[s - 1].copy_from_slice(&self.f_now);
+            k[(s - 1) * n..s * n].copy_from_slice(&self.f_now);
         }
         self.ytmp = tmp;
         self.k.replace(k);
-        self.dense_ready.set(false);
+        self.cont.get_mut().take();
         r
     }
 
@@ -335,12 +420,9 @@ impl Stepper for Rk<'_> {
     fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()> {
         let tab = self.m.tableau;
         let h = self.t - self.t_prev;
-        let mut k = self.k.borrow_mut();
-        if !self.dense_ready.get() {
-            let mut tmp = vec![0.0; out.len()];
-            let range = tab.stages..tab.c.len();
-            self.stages(sys, &mut k, (&self.y_prev, h), range, &mut tmp)?;
-            self.dense_ready.set(true);
+        let mut cont = self.cont.borrow_mut();
+        if cont.is_none() {
+            *cont = Some(self.dense_coefficients(sys)?);
         }
         let th = if h > 0.0 { (t - self.t_prev) / h } else { 1.0 };
         match tab.dense {
@@ -349,25 +431,16 @@ impl Stepper for Rk<'_> {
                 for (wi, ri) in w.iter_mut().zip(r) {
                     *wi = ri.iter().rev().fold(0.0, |acc, c| (acc + c) * th);
                 }
-                combine(out, &self.y_prev, h, &w[..r.len()], &k);
+                combine(out, &self.y_prev, h, &w[..r.len()], &self.k.borrow());
             }
-            Dense::Dop853 { d } => {
-                let (y0, y1) = (&self.y_prev, &self.y);
-                let (f0, f1) = (&k[0], &k[tab.stages - 1]);
-                for i in 0..out.len() {
-                    let dy = y1[i] - y0[i];
-                    let r1 = h * f0[i] - dy;
-                    let r2 = 2.0 * dy - h * (f0[i] + f1[i]);
-                    let r: [f64; 4] = std::array::from_fn(|m| {
-                        h * d[m]
-                            .iter()
-                            .zip(k.iter())
-                            .map(|(c, kj)| c * kj[i])
-                            .sum::<f64>()
-                    });
-                    let u = 1.0 - th;
-                    let p = r[0] + th * (r[1] + u * (r[2] + th * r[3]));
-                    out[i] = y0[i] + th * (dy + u * (r1 + th * (r2 + u * p)));
+            Dense::Dop853 { .. } => {
+                let n = out.len();
+                let r = cont.as_deref().unwrap_or_default();
+                let (u, y0) = (1.0 - th, &self.y_prev);
+                for (i, o) in out.iter_mut().enumerate() {
+                    let c = |m: usize| r[m * n + i];
+                    let p = c(3) + th * (c(4) + u * (c(5) + th * c(6)));
+                    *o = y0[i] + th * (c(0) + u * (c(1) + th * (c(2) + u * p)));
                 }
             }
         }
