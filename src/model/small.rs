@@ -38,7 +38,7 @@ struct Frame<const N: usize, const D: usize> {
     tangents: [[f64; 2]; N],
     /// `(w, s)` of pair (i, j), i < j.
     pairs: [[((f64, f64), f64); N]; N],
-    /// `R(s w²)` of pair (i, j) as `(re, im)`, symmetric in (i, j).
+    /// `R(s w²)` of pair (i, j), i < j, as `(re, im)`.
     blocks: [[(f64, f64); N]; N],
 }
 
@@ -161,36 +161,21 @@ impl Small {
                     f.pairs[i][j] = (w, s);
                     let b = pair_block(w, s);
                     f.blocks[i][j] = b;
-                    f.blocks[j][i] = b;
                 }
             }
         }
         f
     }
 
-    /// `(G x)_i` for `G = M_cyl + M_add`: `2a_i² x_i + Σ_{j≠i} R(b_ij) x_j`.
+    /// `R(b) v` for the pair block `R(b) = [[re, im], [im, −re]]`.
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // index loops over pairs (i, j) read clearest here
-    fn g_times<const N: usize, const D: usize>(
-        &self,
-        f: &Frame<N, D>,
-        i: usize,
-        x: &[[f64; 2]; N],
-    ) -> [f64; 2] {
-        let mut out = [2.0 * self.a2[i] * x[i][0], 2.0 * self.a2[i] * x[i][1]];
-        if self.model == Pairwise::FarField {
-            for j in 0..N {
-                if j != i {
-                    let (re, im) = f.blocks[i][j];
-                    out[0] += re * x[j][0] + im * x[j][1];
-                    out[1] += im * x[j][0] - re * x[j][1];
-                }
-            }
-        }
-        out
+    fn block_times((re, im): (f64, f64), v: [f64; 2]) -> [f64; 2] {
+        [re * v[0] + im * v[1], im * v[0] - re * v[1]]
     }
 
-    /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its size.
+    /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its
+    /// size. Each pair's blocks `G_ij t_j`, `G_ji t_i` are formed once; unlocked, only the lower
+    /// triangle is written (all the Cholesky factorisation reads).
     #[inline(always)]
     fn mass<const N: usize, const O: usize, const D: usize>(
         &self,
@@ -198,22 +183,24 @@ impl Small {
         m: &mut [[f64; D]; D],
     ) -> usize {
         let mut full = [[0.0; D]; D];
-        for j in 0..N {
-            let tj = f.tangents[j];
-            for i in 0..N {
-                // block i of column Θ_j of G J: G_ij t_j
-                let gt = if i == j {
-                    [2.0 * self.a2[j] * tj[0], 2.0 * self.a2[j] * tj[1]]
-                } else {
-                    let (re, im) = f.blocks[i][j];
-                    [re * tj[0] + im * tj[1], im * tj[0] - re * tj[1]]
-                };
-                let ti = f.tangents[i];
-                full[O + i][O + j] = ti[0] * gt[0] + ti[1] * gt[1];
-                if O == 2 {
-                    full[0][O + j] += gt[0];
-                    full[1][O + j] += gt[1];
+        // Column sums Σ_i G_ij t_j (the x–Θ_j block), accumulated in the order i = 0 … N−1.
+        let mut col = [[0.0; 2]; N];
+        let far = self.model == Pairwise::FarField;
+        for i in 0..N {
+            let ti = f.tangents[i];
+            let gt = [2.0 * self.a2[i] * ti[0], 2.0 * self.a2[i] * ti[1]];
+            full[O + i][O + i] = ti[0] * gt[0] + ti[1] * gt[1];
+            col[i] = [col[i][0] + gt[0], col[i][1] + gt[1]];
+            for j in i + 1..N {
+                if !far {
+                    break;
                 }
+                let tj = f.tangents[j];
+                let b = f.blocks[i][j];
+                let (u, v) = (Self::block_times(b, ti), Self::block_times(b, tj));
+                full[O + j][O + i] = tj[0] * u[0] + tj[1] * u[1];
+                col[i] = [col[i][0] + u[0], col[i][1] + u[1]];
+                col[j] = [col[j][0] + v[0], col[j][1] + v[1]];
             }
         }
         if O == 2 {
@@ -222,28 +209,33 @@ impl Small {
                 s[0][0] += 2.0 * self.a2[i];
                 s[1][1] += 2.0 * self.a2[i];
                 for j in i + 1..N {
+                    if !far {
+                        break;
+                    }
                     let (re, im) = f.blocks[i][j];
                     s[0][0] += 2.0 * re;
                     s[0][1] += 2.0 * im;
                     s[1][1] -= 2.0 * re;
                 }
             }
-            s[1][0] = s[0][1];
-            for r in 0..2 {
-                full[r][..2].copy_from_slice(&s[r]);
-                for j in 0..N {
-                    full[O + j][r] = full[r][O + j];
-                }
+            full[0][0] = s[0][0];
+            full[1][0] = s[0][1];
+            full[1][1] = s[1][1];
+            for (j, c) in col.iter().enumerate() {
+                full[O + j][0] = c[0];
+                full[O + j][1] = c[1];
             }
         }
         if !self.locked {
             *m = full;
             return N + O;
         }
+        // Bᵀ M B: every entry of the symmetric M, the upper from the lower triangle.
         let red = |k: usize| k.min(O);
         *m = [[0.0; D]; D];
-        for (r, row) in full.iter().enumerate().take(N + O) {
-            for (c, v) in row.iter().enumerate().take(N + O) {
+        for r in 0..N + O {
+            for c in 0..N + O {
+                let v = if c <= r { full[r][c] } else { full[c][r] };
                 m[red(r)][red(c)] += v;
             }
         }
@@ -265,10 +257,17 @@ impl Small {
             xdot[i] = [v0[0] + th * f.tangents[i][0], v0[1] + th * f.tangents[i][1]];
         }
         let mut grad = [[0.0; 2]; N];
+        // (G ẋ)_m = 2a_m² ẋ_m + Σ_{j≠m} R(b_mj) ẋ_j, summed over j in increasing order.
+        let mut gx: [[f64; 2]; N] =
+            std::array::from_fn(|i| [2.0 * self.a2[i] * xdot[i][0], 2.0 * self.a2[i] * xdot[i][1]]);
         if self.model == Pairwise::FarField {
             for i in 0..N {
                 let ui = (xdot[i][0], xdot[i][1]);
                 for j in i + 1..N {
+                    let b = f.blocks[i][j];
+                    let (u, v) = (Self::block_times(b, xdot[j]), Self::block_times(b, xdot[i]));
+                    gx[i] = [gx[i][0] + u[0], gx[i][1] + u[1]];
+                    gx[j] = [gx[j][0] + v[0], gx[j][1] + v[1]];
                     let (w, s) = f.pairs[i][j];
                     let (gx, gy) = pair_gradient(w, s, ui, (xdot[j][0], xdot[j][1]));
                     grad[j][0] += gx;
@@ -292,8 +291,8 @@ impl Small {
         }
         for m in 0..N {
             let t = f.tangents[m];
-            let gx = self.g_times::<N, D>(f, m, &xdot);
-            let centripetal = -self.eps * qd[O + m] * (gx[0] * t[1] - gx[1] * t[0]);
+            let g = gx[m];
+            let centripetal = -self.eps * qd[O + m] * (g[0] * t[1] - g[1] * t[0]);
             let fluid = grad[m][0] * t[0] + grad[m][1] * t[1];
             let fm = centripetal + fluid - du[m];
             if self.locked {

@@ -4,7 +4,7 @@
 use super::RunResult;
 use crate::error::Result;
 use crate::harness::files::{io_error, stage};
-use crate::model::{Observation, RingKind};
+use crate::model::{Invariants, Observation, RingKind};
 use std::path::Path;
 
 /// Column names of `trajectory.csv` for a ring.
@@ -32,33 +32,33 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
     cols
 }
 
-fn csv_row(t: f64, o: &Observation, out: &mut String) {
-    super::csv::push_row(out, observation_row(t, o));
-}
-
 /// The values of one `trajectory.csv` row, in the order of [`csv_columns`].
 pub fn observation_row(t: f64, o: &Observation) -> Vec<f64> {
-    let mut vals = vec![t];
-    vals.extend(&o.q);
-    vals.extend(&o.qdot);
-    for inv in [&o.total, &o.body] {
-        vals.push(inv.energy);
-        vals.push(inv.h);
-        vals.extend(inv.px);
-        vals.extend(inv.py);
-    }
-    vals.extend(o.centre_of_mass);
-    vals.extend(o.ring_centre);
-    vals
+    observation_values(t, o).collect()
+}
+
+/// [`observation_row`] without collecting it (the CSV writer formats straight from it).
+fn observation_values(t: f64, o: &Observation) -> impl Iterator<Item = f64> + '_ {
+    let inv = |i: &Invariants| [i.energy, i.h].into_iter().chain(i.px).chain(i.py);
+    std::iter::once(t)
+        .chain(o.q.iter().copied())
+        .chain(o.qdot.iter().copied())
+        .chain(inv(&o.total))
+        .chain(inv(&o.body))
+        .chain(o.centre_of_mass)
+        .chain(o.ring_centre)
 }
 
 /// The trajectory as CSV text (header row, one row per sample).
 pub fn trajectory_csv(r: &RunResult) -> String {
     let ring = &r.spec.scenario.ring;
-    let mut s = csv_columns(ring.kind, ring.n).join(",");
+    let header = csv_columns(ring.kind, ring.n);
+    // At most 24 bytes a field (shortest round-trip form, sign, exponent, comma): one allocation.
+    let mut s = String::with_capacity((r.output.samples.len() + 1) * header.len() * 24);
+    s.push_str(&header.join(","));
     s.push('\n');
     for smp in &r.output.samples {
-        csv_row(smp.t, &smp.obs, &mut s);
+        super::csv::push_row(&mut s, observation_values(smp.t, &smp.obs));
     }
     s
 }
