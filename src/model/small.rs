@@ -64,6 +64,30 @@ macro_rules! dispatch {
     };
 }
 
+/// A fast-path entry point `$name` and its twin `$avx` compiled for AVX2 CPUs, chosen at run
+/// time: three-operand instructions (no register copies around every two-operand SSE2
+/// operation) and wider vectors. Both run the same operations in the same order (no fused
+/// multiply–add, no reassociation), so their results agree bit for bit.
+macro_rules! twin {
+    ($(#[$doc:meta])* fn $name:ident / $avx:ident ($($a:ident: $t:ty),*) => $f:ident) => {
+        $(#[$doc])*
+        pub(crate) fn $name(&self, $($a: $t),*) -> Option<()> {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { self.$avx($($a),*) };
+            }
+            dispatch!(self, $f($($a),*))
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx(&self, $($a: $t),*) -> Option<()> {
+            dispatch!(self, $f($($a),*))
+        }
+    };
+}
+
 impl Small {
     /// The fast path for `ring` with `model`, if the ring is small enough.
     pub(crate) fn new(ring: &Ring, model: Option<Pairwise>, locked: bool) -> Option<Small> {
@@ -90,28 +114,28 @@ impl Small {
         })
     }
 
-    /// Hamilton's equations `dy = (M⁻¹p, ∂L/∂q)` at `y = (q, p)` (system coordinates).
-    pub(crate) fn rhs(&self, y: &[f64], dy: &mut [f64]) -> Option<()> {
-        dispatch!(self, rhs_n(y, dy))
+    twin! {
+        /// Hamilton's equations `dy = (M⁻¹p, ∂L/∂q)` at `y = (q, p)` (system coordinates).
+        fn rhs / rhs_avx2 (y: &[f64], dy: &mut [f64]) => rhs_n
     }
 
-    /// `q̇ = M(q)⁻¹ p`.
-    pub(crate) fn velocity(&self, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Option<()> {
-        dispatch!(self, velocity_n(q, p, qdot))
+    twin! {
+        /// `q̇ = M(q)⁻¹ p`.
+        fn velocity / velocity_avx2 (q: &[f64], p: &[f64], qdot: &mut [f64]) => velocity_n
     }
 
-    /// `∂L/∂q (q, q̇)` (system coordinates).
-    pub(crate) fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Option<()> {
-        dispatch!(self, force_n(q, qdot, f))
+    twin! {
+        /// `∂L/∂q (q, q̇)` (system coordinates).
+        fn lagrangian_force / lagrangian_force_avx2 (q: &[f64], qdot: &[f64], f: &mut [f64]) => force_n
     }
 
-    /// `Some(())` when the configuration certainly passes the per-step checks: no two circles
-    /// touch (`|d|² > (a_i + a_j)²`) and `M_add` is positive definite by the sufficient
-    /// block-Gershgorin condition on `D^{-1/2} M_add D^{-1/2}`, `D = diag(a_i² I₂)`:
-    /// `Σ_{j≠i} 2 a_i a_j / |d_ij|² < 1` for every i (the scaled pair block has spectral norm
-    /// `2 a_i a_j / |d|²`). `None`: inconclusive, run the full check.
-    pub(crate) fn configuration_ok(&self, q: &[f64]) -> Option<()> {
-        dispatch!(self, check_n(q))
+    twin! {
+        /// `Some(())` when the configuration certainly passes the per-step checks: no two circles
+        /// touch (`|d|² > (a_i + a_j)²`) and `M_add` is positive definite by the sufficient
+        /// block-Gershgorin condition on `D^{-1/2} M_add D^{-1/2}`, `D = diag(a_i² I₂)`:
+        /// `Σ_{j≠i} 2 a_i a_j / |d_ij|² < 1` for every i (the scaled pair block has spectral norm
+        /// `2 a_i a_j / |d|²`). `None`: inconclusive, run the full check.
+        fn configuration_ok / configuration_ok_avx2 (q: &[f64]) => check_n
     }
 
     fn dof_sys<const N: usize, const O: usize, const D: usize>(&self) -> usize {
@@ -358,6 +382,7 @@ impl Small {
         Some(())
     }
 
+    #[inline(always)]
     fn velocity_n<const N: usize, const O: usize, const D: usize>(
         &self,
         q: &[f64],
@@ -371,6 +396,7 @@ impl Small {
         Self::solve_sized::<O, D>(&mut m, self.locked, qdot)
     }
 
+    #[inline(always)]
     fn force_n<const N: usize, const O: usize, const D: usize>(
         &self,
         q: &[f64],
@@ -383,6 +409,7 @@ impl Small {
         Some(())
     }
 
+    #[inline(always)]
     fn rhs_n<const N: usize, const O: usize, const D: usize>(
         &self,
         y: &[f64],
@@ -401,6 +428,7 @@ impl Small {
         Some(())
     }
 
+    #[inline(always)]
     fn check_n<const N: usize, const O: usize, const D: usize>(&self, q: &[f64]) -> Option<()> {
         let f = self.frame::<N, O, D>(q);
         let mut row = [0.0; N];

@@ -131,8 +131,28 @@ fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
 
 /// `out += h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`). The state
 /// lengths of rings on the fast path (even, ≤ 20) get a fixed-size loop that keeps `out` in
-/// registers across the stages; the arithmetic (and so the result) is the same for every length.
+/// registers across the stages; the arithmetic (and so the result) is the same for every length,
+/// and the same in the AVX2 build chosen at run time on CPUs that have it (wider vectors, no fused
+/// multiply–add).
 fn accumulate(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { accumulate_avx2(out, h, w, k) };
+    }
+    accumulate_any(out, h, w, k)
+}
+
+/// [`accumulate`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn accumulate_avx2(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    accumulate_any(out, h, w, k)
+}
+
+/// [`accumulate`] for the instruction set of the caller.
+#[inline(always)]
+fn accumulate_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
     macro_rules! sized {
         ($($n:literal)*) => {
             match out.len() {
