@@ -113,8 +113,8 @@ struct Rk<'a> {
     /// Stage derivatives, stage `j` at `k[j n .. (j + 1) n]` (all stages, dense ones included).
     k: RefCell<Vec<f64>>,
     /// The last step's dense-output coefficients ([`Rk::dense_coefficients`]), computed once
-    /// per interpolated step and shared by every sample inside it; `None` until then.
-    cont: RefCell<Option<Vec<f64>>>,
+    /// per interpolated step and shared by every sample inside it.
+    cont: RefCell<Dense853>,
     /// Scratch of the error estimate (two vectors).
     err: Vec<f64>,
     steps: usize,
@@ -204,7 +204,11 @@ impl<'a> Rk<'a> {
             ytmp: vec![0.0; n],
             f_now: vec![0.0; n],
             k: RefCell::new(vec![0.0; n * tab.c.len()]),
-            cont: RefCell::new(None),
+            cont: RefCell::new(Dense853 {
+                ready: false,
+                r: vec![0.0; 7 * n],
+                tmp: vec![0.0; n],
+            }),
             err: vec![0.0; 2 * n],
             steps: 0,
             rejected: 0,
@@ -315,19 +319,18 @@ impl<'a> Rk<'a> {
     }
 
     /// The dense-output stages of the last step and what every sample inside it shares:
-    /// DOP853's `r₀ … r₆` (7 vectors); for a polynomial interpolant nothing beyond the stages.
-    fn dense_coefficients(&self, sys: &System) -> Result<Vec<f64>> {
+    /// DOP853's `r₀ … r₆` (7 vectors, into `c.r`); for a polynomial interpolant only the stages.
+    fn dense_coefficients(&self, sys: &System, c: &mut Dense853) -> Result<()> {
         let tab = self.m.tableau;
         let n = self.y.len();
         let h = self.t - self.t_prev;
         let mut k = self.k.borrow_mut();
-        let mut tmp = vec![0.0; n];
         let range = tab.stages..tab.c.len();
-        self.stages(sys, &mut k, (&self.y_prev, h), range, &mut tmp)?;
+        self.stages(sys, &mut k, (&self.y_prev, h), range, &mut c.tmp)?;
         let Dense::Dop853 { d } = tab.dense else {
-            return Ok(Vec::new());
+            return Ok(());
         };
-        let mut r = vec![0.0; 7 * n];
+        let r = &mut c.r;
         let (y0, y1) = (&self.y_prev, &self.y);
         let (f0, f1) = (&k[..n], &k[(tab.stages - 1) * n..tab.stages * n]);
         for i in 0..n {
@@ -337,12 +340,22 @@ impl<'a> Rk<'a> {
             r[2 * n + i] = 2.0 * dy - h * (f0[i] + f1[i]);
         }
         for (m, rm) in r[3 * n..].chunks_exact_mut(n).enumerate() {
+            rm.fill(0.0);
             accumulate(rm, 1.0, &d[m], &k);
             rm.iter_mut().for_each(|v| *v *= h);
         }
-        Ok(r)
+        Ok(())
     }
 }
+
+/// Dense-output buffers of the last step: DOP853's `r₀ … r₆` and a stage scratch vector.
+struct Dense853 {
+    /// Whether `r` belongs to the last step.
+    ready: bool,
+    r: Vec<f64>,
+    tmp: Vec<f64>,
+}
+
 impl Rk<'_> {
     /// Trial steps from `(t, y)` until one is accepted; then `y`, `t`, `f_now` hold the new state.
     fn attempt_until_accepted(
@@ -421,7 +434,7 @@ impl Stepper for Rk<'_> {
         }
         self.ytmp = tmp;
         self.k.replace(k);
-        self.cont.get_mut().take();
+        self.cont.get_mut().ready = false;
         r
     }
 
@@ -441,8 +454,9 @@ impl Stepper for Rk<'_> {
         let tab = self.m.tableau;
         let h = self.t - self.t_prev;
         let mut cont = self.cont.borrow_mut();
-        if cont.is_none() {
-            *cont = Some(self.dense_coefficients(sys)?);
+        if !cont.ready {
+            self.dense_coefficients(sys, &mut cont)?;
+            cont.ready = true;
         }
         let th = if h > 0.0 { (t - self.t_prev) / h } else { 1.0 };
         match tab.dense {
@@ -455,7 +469,7 @@ impl Stepper for Rk<'_> {
             }
             Dense::Dop853 { .. } => {
                 let n = out.len();
-                let r = cont.as_deref().unwrap_or_default();
+                let r = &cont.r;
                 let (u, y0) = (1.0 - th, &self.y_prev);
                 for (i, o) in out.iter_mut().enumerate() {
                     let c = |m: usize| r[m * n + i];
