@@ -237,7 +237,12 @@ fn errors(kind: &str, dts: &[f64], reference: &RunResult) -> (Vec<f64>, Vec<f64>
 /// precision on fig. 7 (slopes 8.2–8.6 for dt = 0.14 … 0.1, 10–14 above; below dt = 0.1 the
 /// error meets the ≈ 3e-11 disagreement of tight references), so its order 9 and its
 /// interpolant's are asserted exactly by the order conditions above, and here only the observed
-/// slope is bounded, 8 … 10.
+/// slope is bounded, 8 … 10. Not a reference-accuracy limit: on shorter horizons, against
+/// Gauss8 at dt = 0.0025 (which agrees with verner98 at dt = 0.005 to 2e-14 at t = 2, 8e-14 at
+/// t = 5, 2e-13 at t = 10), the slopes between dt = 0.25 and 0.08 are 10–12 (t = 2), 9.7–12
+/// (t = 5), 9.8–10.7 (t = 10), falling towards 9 only where the errors reach ≈ 1e-13: the
+/// pair's principal error coefficients are small by design (Verner's optimisation), so the
+/// next terms dominate at every step whose error double precision resolves.
 #[test]
 fn observed_orders_on_fig07() {
     let reference = run(method("rk45", 1e-13, 1e-15, None), 100.0, 1001);
