@@ -3,6 +3,7 @@
 //! variants the paper compares ([`variant`]).
 
 pub mod ring;
+mod sincos;
 mod small;
 pub mod system;
 pub mod variant;

@@ -5,11 +5,15 @@
 //! `far_field::pair_terms` and are computed once per evaluation, then shared by the mass matrix
 //! (`s w²`) and the configuration force (`∂M/∂q` through `far_field::pair_gradient`).
 //!
+//! The angles' sines and cosines come from [`super::sincos`] (fdlibm's polynomials, within two
+//! ulps of the standard library's, at a third of its cost).
+//!
 //! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
 //! Cholesky factorisation, or the cheap positive-definiteness test was inconclusive); the
 //! caller then runs the general path, which produces the error with its numbers.
 
 use super::ring::{Ring, RingKind};
+use super::sincos::sin_cos;
 use crate::added_mass::far_field::{pair_block, pair_gradient, pair_terms};
 use crate::added_mass::Pairwise;
 
@@ -170,7 +174,7 @@ impl Small {
             blocks: [[(0.0, 0.0); N]; N],
         };
         for i in 0..N {
-            let (s, c) = (self.alpha[i] + self.eps * qf[O + i]).sin_cos();
+            let (s, c) = sin_cos(self.alpha[i] + self.eps * qf[O + i]);
             f.centres[i] = [r0[0] + inv_eps * c, r0[1] + inv_eps * s];
             f.tangents[i] = [-s, c];
         }
