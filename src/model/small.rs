@@ -9,7 +9,7 @@
 //! ulps of the standard library's, at a third of its cost).
 //!
 //! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
-//! Cholesky factorisation, or the cheap positive-definiteness test was inconclusive); the
+//! LDLᵀ factorisation, or the cheap positive-definiteness test was inconclusive); the
 //! caller then runs the general path, which produces the error with its numbers.
 
 use super::ring::{Ring, RingKind};
@@ -203,7 +203,7 @@ impl Small {
 
     /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its
     /// size. Each pair's blocks `G_ij t_j`, `G_ji t_i` are formed once; unlocked, only the lower
-    /// triangle is written (all the Cholesky factorisation reads).
+    /// triangle is written (all the LDLᵀ factorisation reads).
     #[inline(always)]
     fn mass<const N: usize, const O: usize, const D: usize>(
         &self,
@@ -345,28 +345,34 @@ impl Small {
         }
     }
 
-    /// Solve `M x = b` in place by Cholesky `M = L Lᵀ` (`M` of size `d`, lower triangle read;
-    /// the diagonal of `L` is stored inverted); `None` if not positive definite.
+    /// Solve `M x = b` in place by `M = L D Lᵀ` (`L` unit lower triangular; `M` of size `d`,
+    /// lower triangle read; `L` overwrites it below the diagonal, `D⁻¹` on it); `None` if a pivot
+    /// is not positive (`M` not positive definite). No square roots: each column waits for one
+    /// division only, the latency that bounds a small solve.
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // textbook index form of Cholesky and substitution
+    #[allow(clippy::needless_range_loop)] // textbook index form of the factorisation and substitution
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+        let mut piv = [0.0; D];
         for j in 0..d {
+            // w_k = L_jk D_k (k < j); D_j = M_jj − Σ L_jk w_k.
+            let mut w = [0.0; D];
             let mut s = m[j][j];
             for k in 0..j {
-                s -= m[j][k] * m[j][k];
+                w[k] = m[j][k] * piv[k];
+                s -= m[j][k] * w[k];
             }
-            if s.is_nan() || s <= 0.0 {
+            if !(s > 0.0) {
                 return None;
             }
-            let l = s.sqrt();
-            let inv = 1.0 / l;
+            piv[j] = s;
+            let inv = 1.0 / s;
             m[j][j] = inv;
             for i in j + 1..d {
-                let mut s = m[i][j];
+                let mut t = m[i][j];
                 for k in 0..j {
-                    s -= m[i][k] * m[j][k];
+                    t -= m[i][k] * w[k];
                 }
-                m[i][j] = s * inv;
+                m[i][j] = t * inv;
             }
         }
         for i in 0..d {
@@ -374,14 +380,14 @@ impl Small {
             for k in 0..i {
                 s -= m[i][k] * b[k];
             }
-            b[i] = s * m[i][i];
+            b[i] = s;
         }
         for i in (0..d).rev() {
-            let mut s = b[i];
+            let mut s = b[i] * m[i][i];
             for k in i + 1..d {
                 s -= m[k][i] * b[k];
             }
-            b[i] = s * m[i][i];
+            b[i] = s;
         }
         Some(())
     }
