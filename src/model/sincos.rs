@@ -48,8 +48,8 @@ fn poly(p: &[f64; 6], z: f64) -> f64 {
 /// `(sin x, cos x)`.
 #[inline(always)]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    // `!(a < b)` also sends NaN to the standard library.
-    if !(x.abs() < REDUCED_RANGE) {
+    // NaN fails the comparison and goes to the standard library too.
+    if x.abs() >= REDUCED_RANGE || x.is_nan() {
         return x.sin_cos();
     }
     let n = (x * TWO_OVER_PI + ROUND) - ROUND;

@@ -361,7 +361,7 @@ impl Small {
                 w[k] = m[j][k] * piv[k];
                 s -= m[j][k] * w[k];
             }
-            if !(s > 0.0) {
+            if s.is_nan() || s <= 0.0 {
                 return None;
             }
             piv[j] = s;
