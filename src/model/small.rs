@@ -5,11 +5,15 @@
 //! `far_field::pair_terms` and are computed once per evaluation, then shared by the mass matrix
 //! (`s w²`) and the configuration force (`∂M/∂q` through `far_field::pair_gradient`).
 //!
+//! The angles' sines and cosines come from [`super::sincos`] (fdlibm's polynomials, within two
+//! ulps of the standard library's, at a third of its cost).
+//!
 //! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
-//! Cholesky factorisation, or the cheap positive-definiteness test was inconclusive); the
+//! LDLᵀ factorisation, or the cheap positive-definiteness test was inconclusive); the
 //! caller then runs the general path, which produces the error with its numbers.
 
 use super::ring::{Ring, RingKind};
+use super::sincos::sin_cos;
 use crate::added_mass::far_field::{pair_block, pair_gradient, pair_terms};
 use crate::added_mass::Pairwise;
 
@@ -38,7 +42,7 @@ struct Frame<const N: usize, const D: usize> {
     tangents: [[f64; 2]; N],
     /// `(w, s)` of pair (i, j), i < j.
     pairs: [[((f64, f64), f64); N]; N],
-    /// `R(s w²)` of pair (i, j) as `(re, im)`, symmetric in (i, j).
+    /// `R(s w²)` of pair (i, j), i < j, as `(re, im)`.
     blocks: [[(f64, f64); N]; N],
 }
 
@@ -60,6 +64,30 @@ macro_rules! dispatch {
             (7, false) => $self.$f::<7, 0, 7>($($arg),*),
             (8, false) => $self.$f::<8, 0, 8>($($arg),*),
             _ => None,
+        }
+    };
+}
+
+/// A fast-path entry point `$name` and its twin `$avx` compiled for AVX2 CPUs, chosen at run
+/// time: three-operand instructions (no register copies around every two-operand SSE2
+/// operation) and wider vectors. Both run the same operations in the same order (no fused
+/// multiply–add, no reassociation), so their results agree bit for bit.
+macro_rules! twin {
+    ($(#[$doc:meta])* fn $name:ident / $avx:ident ($($a:ident: $t:ty),*) => $f:ident) => {
+        $(#[$doc])*
+        pub(crate) fn $name(&self, $($a: $t),*) -> Option<()> {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { self.$avx($($a),*) };
+            }
+            dispatch!(self, $f($($a),*))
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx(&self, $($a: $t),*) -> Option<()> {
+            dispatch!(self, $f($($a),*))
         }
     };
 }
@@ -90,28 +118,28 @@ impl Small {
         })
     }
 
-    /// Hamilton's equations `dy = (M⁻¹p, ∂L/∂q)` at `y = (q, p)` (system coordinates).
-    pub(crate) fn rhs(&self, y: &[f64], dy: &mut [f64]) -> Option<()> {
-        dispatch!(self, rhs_n(y, dy))
+    twin! {
+        /// Hamilton's equations `dy = (M⁻¹p, ∂L/∂q)` at `y = (q, p)` (system coordinates).
+        fn rhs / rhs_avx2 (y: &[f64], dy: &mut [f64]) => rhs_n
     }
 
-    /// `q̇ = M(q)⁻¹ p`.
-    pub(crate) fn velocity(&self, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Option<()> {
-        dispatch!(self, velocity_n(q, p, qdot))
+    twin! {
+        /// `q̇ = M(q)⁻¹ p`.
+        fn velocity / velocity_avx2 (q: &[f64], p: &[f64], qdot: &mut [f64]) => velocity_n
     }
 
-    /// `∂L/∂q (q, q̇)` (system coordinates).
-    pub(crate) fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Option<()> {
-        dispatch!(self, force_n(q, qdot, f))
+    twin! {
+        /// `∂L/∂q (q, q̇)` (system coordinates).
+        fn lagrangian_force / lagrangian_force_avx2 (q: &[f64], qdot: &[f64], f: &mut [f64]) => force_n
     }
 
-    /// `Some(())` when the configuration certainly passes the per-step checks: no two circles
-    /// touch (`|d|² > (a_i + a_j)²`) and `M_add` is positive definite by the sufficient
-    /// block-Gershgorin condition on `D^{-1/2} M_add D^{-1/2}`, `D = diag(a_i² I₂)`:
-    /// `Σ_{j≠i} 2 a_i a_j / |d_ij|² < 1` for every i (the scaled pair block has spectral norm
-    /// `2 a_i a_j / |d|²`). `None`: inconclusive, run the full check.
-    pub(crate) fn configuration_ok(&self, q: &[f64]) -> Option<()> {
-        dispatch!(self, check_n(q))
+    twin! {
+        /// `Some(())` when the configuration certainly passes the per-step checks: no two circles
+        /// touch (`|d|² > (a_i + a_j)²`) and `M_add` is positive definite by the sufficient
+        /// block-Gershgorin condition on `D^{-1/2} M_add D^{-1/2}`, `D = diag(a_i² I₂)`:
+        /// `Σ_{j≠i} 2 a_i a_j / |d_ij|² < 1` for every i (the scaled pair block has spectral norm
+        /// `2 a_i a_j / |d|²`). `None`: inconclusive, run the full check.
+        fn configuration_ok / configuration_ok_avx2 (q: &[f64]) => check_n
     }
 
     fn dof_sys<const N: usize, const O: usize, const D: usize>(&self) -> usize {
@@ -146,7 +174,7 @@ impl Small {
             blocks: [[(0.0, 0.0); N]; N],
         };
         for i in 0..N {
-            let (s, c) = (self.alpha[i] + self.eps * qf[O + i]).sin_cos();
+            let (s, c) = sin_cos(self.alpha[i] + self.eps * qf[O + i]);
             f.centres[i] = [r0[0] + inv_eps * c, r0[1] + inv_eps * s];
             f.tangents[i] = [-s, c];
         }
@@ -161,36 +189,21 @@ impl Small {
                     f.pairs[i][j] = (w, s);
                     let b = pair_block(w, s);
                     f.blocks[i][j] = b;
-                    f.blocks[j][i] = b;
                 }
             }
         }
         f
     }
 
-    /// `(G x)_i` for `G = M_cyl + M_add`: `2a_i² x_i + Σ_{j≠i} R(b_ij) x_j`.
+    /// `R(b) v` for the pair block `R(b) = [[re, im], [im, −re]]`.
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // index loops over pairs (i, j) read clearest here
-    fn g_times<const N: usize, const D: usize>(
-        &self,
-        f: &Frame<N, D>,
-        i: usize,
-        x: &[[f64; 2]; N],
-    ) -> [f64; 2] {
-        let mut out = [2.0 * self.a2[i] * x[i][0], 2.0 * self.a2[i] * x[i][1]];
-        if self.model == Pairwise::FarField {
-            for j in 0..N {
-                if j != i {
-                    let (re, im) = f.blocks[i][j];
-                    out[0] += re * x[j][0] + im * x[j][1];
-                    out[1] += im * x[j][0] - re * x[j][1];
-                }
-            }
-        }
-        out
+    fn block_times((re, im): (f64, f64), v: [f64; 2]) -> [f64; 2] {
+        [re * v[0] + im * v[1], im * v[0] - re * v[1]]
     }
 
-    /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its size.
+    /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its
+    /// size. Each pair's blocks `G_ij t_j`, `G_ji t_i` are formed once; unlocked, only the lower
+    /// triangle is written (all the LDLᵀ factorisation reads).
     #[inline(always)]
     fn mass<const N: usize, const O: usize, const D: usize>(
         &self,
@@ -198,22 +211,24 @@ impl Small {
         m: &mut [[f64; D]; D],
     ) -> usize {
         let mut full = [[0.0; D]; D];
-        for j in 0..N {
-            let tj = f.tangents[j];
-            for i in 0..N {
-                // block i of column Θ_j of G J: G_ij t_j
-                let gt = if i == j {
-                    [2.0 * self.a2[j] * tj[0], 2.0 * self.a2[j] * tj[1]]
-                } else {
-                    let (re, im) = f.blocks[i][j];
-                    [re * tj[0] + im * tj[1], im * tj[0] - re * tj[1]]
-                };
-                let ti = f.tangents[i];
-                full[O + i][O + j] = ti[0] * gt[0] + ti[1] * gt[1];
-                if O == 2 {
-                    full[0][O + j] += gt[0];
-                    full[1][O + j] += gt[1];
+        // Column sums Σ_i G_ij t_j (the x–Θ_j block), accumulated in the order i = 0 … N−1.
+        let mut col = [[0.0; 2]; N];
+        let far = self.model == Pairwise::FarField;
+        for i in 0..N {
+            let ti = f.tangents[i];
+            let gt = [2.0 * self.a2[i] * ti[0], 2.0 * self.a2[i] * ti[1]];
+            full[O + i][O + i] = ti[0] * gt[0] + ti[1] * gt[1];
+            col[i] = [col[i][0] + gt[0], col[i][1] + gt[1]];
+            for j in i + 1..N {
+                if !far {
+                    break;
                 }
+                let tj = f.tangents[j];
+                let b = f.blocks[i][j];
+                let (u, v) = (Self::block_times(b, ti), Self::block_times(b, tj));
+                full[O + j][O + i] = tj[0] * u[0] + tj[1] * u[1];
+                col[i] = [col[i][0] + u[0], col[i][1] + u[1]];
+                col[j] = [col[j][0] + v[0], col[j][1] + v[1]];
             }
         }
         if O == 2 {
@@ -222,28 +237,33 @@ impl Small {
                 s[0][0] += 2.0 * self.a2[i];
                 s[1][1] += 2.0 * self.a2[i];
                 for j in i + 1..N {
+                    if !far {
+                        break;
+                    }
                     let (re, im) = f.blocks[i][j];
                     s[0][0] += 2.0 * re;
                     s[0][1] += 2.0 * im;
                     s[1][1] -= 2.0 * re;
                 }
             }
-            s[1][0] = s[0][1];
-            for r in 0..2 {
-                full[r][..2].copy_from_slice(&s[r]);
-                for j in 0..N {
-                    full[O + j][r] = full[r][O + j];
-                }
+            full[0][0] = s[0][0];
+            full[1][0] = s[0][1];
+            full[1][1] = s[1][1];
+            for (j, c) in col.iter().enumerate() {
+                full[O + j][0] = c[0];
+                full[O + j][1] = c[1];
             }
         }
         if !self.locked {
             *m = full;
             return N + O;
         }
+        // Bᵀ M B: every entry of the symmetric M, the upper from the lower triangle.
         let red = |k: usize| k.min(O);
         *m = [[0.0; D]; D];
-        for (r, row) in full.iter().enumerate().take(N + O) {
-            for (c, v) in row.iter().enumerate().take(N + O) {
+        for r in 0..N + O {
+            for c in 0..N + O {
+                let v = if c <= r { full[r][c] } else { full[c][r] };
                 m[red(r)][red(c)] += v;
             }
         }
@@ -265,10 +285,17 @@ impl Small {
             xdot[i] = [v0[0] + th * f.tangents[i][0], v0[1] + th * f.tangents[i][1]];
         }
         let mut grad = [[0.0; 2]; N];
+        // (G ẋ)_m = 2a_m² ẋ_m + Σ_{j≠m} R(b_mj) ẋ_j, summed over j in increasing order.
+        let mut gx: [[f64; 2]; N] =
+            std::array::from_fn(|i| [2.0 * self.a2[i] * xdot[i][0], 2.0 * self.a2[i] * xdot[i][1]]);
         if self.model == Pairwise::FarField {
             for i in 0..N {
                 let ui = (xdot[i][0], xdot[i][1]);
                 for j in i + 1..N {
+                    let b = f.blocks[i][j];
+                    let (u, v) = (Self::block_times(b, xdot[j]), Self::block_times(b, xdot[i]));
+                    gx[i] = [gx[i][0] + u[0], gx[i][1] + u[1]];
+                    gx[j] = [gx[j][0] + v[0], gx[j][1] + v[1]];
                     let (w, s) = f.pairs[i][j];
                     let (gx, gy) = pair_gradient(w, s, ui, (xdot[j][0], xdot[j][1]));
                     grad[j][0] += gx;
@@ -292,8 +319,8 @@ impl Small {
         }
         for m in 0..N {
             let t = f.tangents[m];
-            let gx = self.g_times::<N, D>(f, m, &xdot);
-            let centripetal = -self.eps * qd[O + m] * (gx[0] * t[1] - gx[1] * t[0]);
+            let g = gx[m];
+            let centripetal = -self.eps * qd[O + m] * (g[0] * t[1] - g[1] * t[0]);
             let fluid = grad[m][0] * t[0] + grad[m][1] * t[1];
             let fm = centripetal + fluid - du[m];
             if self.locked {
@@ -318,28 +345,34 @@ impl Small {
         }
     }
 
-    /// Solve `M x = b` in place by Cholesky `M = L Lᵀ` (`M` of size `d`, lower triangle read;
-    /// the diagonal of `L` is stored inverted); `None` if not positive definite.
+    /// Solve `M x = b` in place by `M = L D Lᵀ` (`L` unit lower triangular; `M` of size `d`,
+    /// lower triangle read; `L` overwrites it below the diagonal, `D⁻¹` on it); `None` if a pivot
+    /// is not positive (`M` not positive definite). No square roots: each column waits for one
+    /// division only, the latency that bounds a small solve.
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // textbook index form of Cholesky and substitution
+    #[allow(clippy::needless_range_loop)] // textbook index form of the factorisation and substitution
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+        let mut piv = [0.0; D];
         for j in 0..d {
+            // w_k = L_jk D_k (k < j); D_j = M_jj − Σ L_jk w_k.
+            let mut w = [0.0; D];
             let mut s = m[j][j];
             for k in 0..j {
-                s -= m[j][k] * m[j][k];
+                w[k] = m[j][k] * piv[k];
+                s -= m[j][k] * w[k];
             }
             if s.is_nan() || s <= 0.0 {
                 return None;
             }
-            let l = s.sqrt();
-            let inv = 1.0 / l;
+            piv[j] = s;
+            let inv = 1.0 / s;
             m[j][j] = inv;
             for i in j + 1..d {
-                let mut s = m[i][j];
+                let mut t = m[i][j];
                 for k in 0..j {
-                    s -= m[i][k] * m[j][k];
+                    t -= m[i][k] * w[k];
                 }
-                m[i][j] = s * inv;
+                m[i][j] = t * inv;
             }
         }
         for i in 0..d {
@@ -347,18 +380,19 @@ impl Small {
             for k in 0..i {
                 s -= m[i][k] * b[k];
             }
-            b[i] = s * m[i][i];
+            b[i] = s;
         }
         for i in (0..d).rev() {
-            let mut s = b[i];
+            let mut s = b[i] * m[i][i];
             for k in i + 1..d {
                 s -= m[k][i] * b[k];
             }
-            b[i] = s * m[i][i];
+            b[i] = s;
         }
         Some(())
     }
 
+    #[inline(always)]
     fn velocity_n<const N: usize, const O: usize, const D: usize>(
         &self,
         q: &[f64],
@@ -372,6 +406,7 @@ impl Small {
         Self::solve_sized::<O, D>(&mut m, self.locked, qdot)
     }
 
+    #[inline(always)]
     fn force_n<const N: usize, const O: usize, const D: usize>(
         &self,
         q: &[f64],
@@ -384,6 +419,7 @@ impl Small {
         Some(())
     }
 
+    #[inline(always)]
     fn rhs_n<const N: usize, const O: usize, const D: usize>(
         &self,
         y: &[f64],
@@ -402,6 +438,7 @@ impl Small {
         Some(())
     }
 
+    #[inline(always)]
     fn check_n<const N: usize, const O: usize, const D: usize>(&self, q: &[f64]) -> Option<()> {
         let f = self.frame::<N, O, D>(q);
         let mut row = [0.0; N];
