@@ -3,7 +3,6 @@
 //! variants the paper compares ([`variant`]).
 
 pub mod ring;
-mod sincos;
 mod small;
 pub mod system;
 pub mod variant;

@@ -5,17 +5,17 @@
 //! `far_field::pair_terms` and are computed once per evaluation, then shared by the mass matrix
 //! (`s w²`) and the configuration force (`∂M/∂q` through `far_field::pair_gradient`).
 //!
-//! The angles' sines and cosines come from [`super::sincos`] (fdlibm's polynomials, within two
-//! ulps of the standard library's, at a third of its cost).
+//! The angles' sines and cosines come from `libm::sincos` (one range reduction for both, inlined:
+//! the standard library's two calls were a quarter of an n = 3 right-hand side).
 //!
 //! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
 //! LDLᵀ factorisation, or the cheap positive-definiteness test was inconclusive); the
 //! caller then runs the general path, which produces the error with its numbers.
 
 use super::ring::{Ring, RingKind};
-use super::sincos::sin_cos;
 use crate::added_mass::far_field::{pair_block, pair_gradient, pair_terms};
 use crate::added_mass::Pairwise;
+use libm::sincos as sin_cos;
 
 /// Largest ring on the fast path.
 pub(crate) const MAX_N: usize = 8;
