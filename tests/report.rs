@@ -452,3 +452,123 @@ fn a_failing_run_is_reported_not_fatal() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 15: the long-time study of a (non-quick) report on figs. 2, 4a and 4b, far-field only
+/// and to t = 12000 to stay cheap: the fitted growth rate of fig. 4b's window means agrees with
+/// the Floquet rate of its periodic orbit within 10 %, the two methods agree, report.json
+/// carries the study and fig. 4b's verdict names both windows.
+#[test]
+fn long_time_study_fits_the_floquet_rate_and_names_both_windows() {
+    let dir = temp("long");
+    let (sc, me) = (dir.join("scenarios"), dir.join("methods"));
+    std::fs::create_dir_all(&sc).unwrap();
+    std::fs::create_dir_all(&me).unwrap();
+    for f in ["fig02", "fig04a", "fig04b"] {
+        let name = format!("{f}.toml");
+        std::fs::copy(
+            root().join("validation/figures").join(&name),
+            sc.join(&name),
+        )
+        .unwrap();
+    }
+    std::fs::copy(root().join("methods/rk45.toml"), me.join("rk45.toml")).unwrap();
+    let settings = dir.join("report.toml");
+    std::fs::write(
+        &settings,
+        "conservation_plots = []\n[work_precision]\nscenarios = []\n\
+         [[cap]]\nadded_mass = [\"multipole\"]\nt_end = 5\nreason = \"test budget\"\n\
+         [long_time]\nfloquet = [\"far-field\"]\n\
+         [[long_time.method]]\nname = \"g6\"\nintegrator = \"gauss6\"\ndt = 0.3\n\
+         [[long_time.runs]]\nadded_mass = \"far-field\"\nmethods = [\"g6\", \"rk45\"]\nt_end = 12000\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let o = run(&[
+        "report",
+        "--scenarios",
+        &p(&sc),
+        "--methods",
+        &p(&me),
+        "--settings",
+        &p(&settings),
+        "--out",
+        &p(&out),
+    ]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let lt = &json["long_time"];
+    let runs = lt["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 6, "3 scenarios x 2 methods");
+    assert!(
+        runs.iter().any(|r| r["reused"] == true),
+        "fig04a's long runs are fig02's"
+    );
+    let rate = |r: &serde_json::Value| r["series"]["fit"]["rate"].as_f64();
+    let fig04b: Vec<&serde_json::Value> =
+        runs.iter().filter(|r| r["scenario"] == "fig04b").collect();
+    let pred = lt["predictions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["scenario"] == "fig04b")
+        .expect("a Floquet prediction for fig04b");
+    let floquet = pred["rate"].as_f64().expect("an orbit");
+    for r in &fig04b {
+        let fitted = rate(r).expect("an exponential regime");
+        assert!(
+            (fitted - floquet).abs() < 0.1 * floquet,
+            "{}: fitted {fitted:e} vs Floquet {floquet:e}",
+            r["method"]
+        );
+    }
+    let dev = fig04b[1]["max_deviation_from_primary"].as_f64().unwrap();
+    let top = fig04b[0]["series"]["mean_gamma1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!(dev < 1e-3 * top, "rk45 vs Gauss6: {dev:e} of {top:e}");
+    let v = lt["verdicts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["scenario"] == "fig04b")
+        .unwrap();
+    assert_eq!(v["paper_window"], "reproduced", "{v}");
+    assert_eq!(v["beyond"], "unstable", "{v}");
+    let t = v["text"].as_str().unwrap();
+    assert!(
+        t.contains("reproduced over the paper's window (t ≤ 2500)")
+            && t.contains("unstable beyond it")
+            && t.contains("doubling time"),
+        "{t}"
+    );
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    assert!(
+        md.contains("## Long-time dynamics") && md.contains(t),
+        "{md}"
+    );
+    for f in ["fig04b-linear.svg", "fig04b-log.svg"] {
+        assert!(out.join("long_time").join(f).exists(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_long_time_setting_names_the_key() {
+    let dir = temp("long-bad");
+    let settings = dir.join("report.toml");
+    std::fs::write(&settings, "[long_time]\nwindow = 0\n").unwrap();
+    let o = run(&[
+        "report",
+        "--quick",
+        "--settings",
+        settings.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("long_time.window"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

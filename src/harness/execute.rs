@@ -7,7 +7,8 @@
 //!   runs instead of recomputing them.
 //! - Failures: a run that fails (collision, loss of positive definiteness, a failed Newton solve,
 //!   even a panic inside an integrator) becomes an `Err(message)` result; it never aborts a batch.
-//! - Order: the longest runs start first; the output is in the order of the tasks.
+//! - Order: the longest runs (by an estimate, or named by the caller) start first, taken from one
+//!   shared queue; the output is in the order of the tasks.
 
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
@@ -16,6 +17,7 @@ use crate::integrators::MethodConfig;
 use crate::model::Variant;
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// Everything that determines the numbers of a run (not the names it is filed under).
@@ -85,15 +87,26 @@ fn cost_estimate(spec: &RunSpec) -> f64 {
 /// Execute every distinct run of `tasks` in parallel (longest first), one progress tick each.
 /// The output is in the order of `tasks` and does not depend on the scheduling.
 pub fn run_tasks(tasks: &[Task], progress: &BatchProgress) -> Vec<TaskResult> {
-    let mut first: HashMap<String, usize> = HashMap::new();
+    run_tasks_first(tasks, 0..0, progress)
+}
+
+/// [`run_tasks`], with the tasks of `first` started before all others (the report's long runs):
+/// each worker thread takes the next run of one shared queue, so the order is kept exactly
+/// (rayon's splitting of a slice would start its halves at once).
+pub fn run_tasks_first(
+    tasks: &[Task],
+    first: std::ops::Range<usize>,
+    progress: &BatchProgress,
+) -> Vec<TaskResult> {
+    let mut first_seen: HashMap<String, usize> = HashMap::new();
     let mut origin = Vec::with_capacity(tasks.len());
     let mut unique: Vec<usize> = Vec::new();
     for (i, t) in tasks.iter().enumerate() {
         let f = fingerprint(&t.spec);
-        match first.get(&f) {
+        match first_seen.get(&f) {
             Some(&j) => origin.push(Some(j)),
             None => {
-                first.insert(f, i);
+                first_seen.insert(f, i);
                 unique.push(i);
                 origin.push(None);
             }
@@ -101,30 +114,28 @@ pub fn run_tasks(tasks: &[Task], progress: &BatchProgress) -> Vec<TaskResult> {
     }
     let mut order = unique.clone();
     order.sort_by(|&a, &b| {
-        cost_estimate(&tasks[b].spec)
-            .partial_cmp(&cost_estimate(&tasks[a].spec))
-            .unwrap_or(std::cmp::Ordering::Equal)
+        first
+            .contains(&b)
+            .cmp(&first.contains(&a))
+            .then(
+                cost_estimate(&tasks[b].spec)
+                    .partial_cmp(&cost_estimate(&tasks[a].spec))
+                    .unwrap_or(std::cmp::Ordering::Equal),
+            )
             .then(a.cmp(&b))
     });
-    let done: Vec<(usize, std::result::Result<Arc<RunResult>, String>)> = order
-        .par_iter()
+    let next = AtomicUsize::new(0);
+    let done: Vec<(usize, std::result::Result<Arc<RunResult>, String>)> = (0
+        ..rayon::current_num_threads())
+        .into_par_iter()
         .with_max_len(1)
-        .map(|&i| {
-            let t = &tasks[i];
-            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(&t.spec)));
-            let r = match r {
-                Ok(Ok(r)) => Ok(Arc::new(r)),
-                Ok(Err(e)) => Err(e.to_string()),
-                Err(p) => Err(format!(
-                    "panic: {}",
-                    p.downcast_ref::<String>()
-                        .cloned()
-                        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                        .unwrap_or_else(|| "unknown".into())
-                )),
-            };
-            progress.done(&t.label);
-            (i, r)
+        .flat_map_iter(|_| {
+            std::iter::from_fn(|| {
+                let &i = order.get(next.fetch_add(1, Ordering::Relaxed))?;
+                let r = run_one(&tasks[i].spec);
+                progress.done(&tasks[i].label);
+                Some((i, r))
+            })
         })
         .collect();
     let mut by_index: HashMap<usize, std::result::Result<Arc<RunResult>, String>> =
@@ -140,4 +151,19 @@ pub fn run_tasks(tasks: &[Task], progress: &BatchProgress) -> Vec<TaskResult> {
         }
     }
     out.into_iter().map(|o| o.expect("filled")).collect()
+}
+
+/// One run; a panic inside becomes an error message.
+fn run_one(spec: &RunSpec) -> std::result::Result<Arc<RunResult>, String> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(spec))) {
+        Ok(Ok(r)) => Ok(Arc::new(r)),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(p) => Err(format!(
+            "panic: {}",
+            p.downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown".into())
+        )),
+    }
 }

@@ -104,17 +104,30 @@ fn order_of(s: &Option<String>, default: Order) -> Result<Order> {
     }
 }
 
-/// The system and its initial state for the arguments.
-fn setup(a: &StabilityArgs, sc: &Scenario) -> Result<(System, Vec<f64>, Model)> {
-    let name = a.added_mass.unwrap_or(sc.added_mass);
-    let model = name.build(order_of(&a.order, sc.order)?);
-    let (variant, mapping) = (a.variant, a.locked_momentum);
+/// The system of `variant` with the added-mass model `name` truncated at `order`, and the
+/// scenario's initial state in its coordinates (shared with the report's Floquet predictions).
+pub fn scenario_system(
+    sc: &Scenario,
+    variant: Variant,
+    name: Model,
+    order: Order,
+    mapping: LockedMomentum,
+) -> Result<(System, Vec<f64>)> {
+    let model = name.build(order);
     let sys = variant.system(&sc.ring, &model);
     let deformable = System::new(sc.ring.clone(), model.clone());
     let y0 = sc
         .initial_for(variant, &model)?
         .state(&sys, &deformable, mapping)
         .map_err(|e| e.at_time(0.0))?;
+    Ok((sys, y0))
+}
+
+/// The system and its initial state for the arguments.
+fn setup(a: &StabilityArgs, sc: &Scenario) -> Result<(System, Vec<f64>, Model)> {
+    let name = a.added_mass.unwrap_or(sc.added_mass);
+    let order = order_of(&a.order, sc.order)?;
+    let (sys, y0) = scenario_system(sc, a.variant, name, order, a.locked_momentum)?;
     Ok((sys, y0, name))
 }
 

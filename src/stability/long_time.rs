@@ -12,14 +12,15 @@
 //! first five values and before `D_k` first reaches a fifth of its maximum (the linear regime
 //! of an instability). A Floquet growth rate ([`super::floquet`]) predicts the same λ when the
 //! run starts near an unstable periodic orbit. Window means are computed from the run's output
-//! samples (trapezoidal rule).
+//! samples (trapezoidal rule). [`saturation`] finds where the growth stops; [`charts`] draws
+//! the means on linear and log axes (`hydroring stability --long` and `hydroring report`).
 
 use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::analysis;
 use crate::harness::files::write_atomic;
 use crate::harness::plots::{palette, render, Chart, Series};
-use crate::harness::run::{execute, RunSpec};
+use crate::harness::run::{execute, RunResult, RunSpec};
 use crate::harness::Scenario;
 use crate::integrators::MethodConfig;
 use crate::model::Variant;
@@ -52,6 +53,17 @@ pub struct GrowthFit {
     pub windows: usize,
 }
 
+/// Where the growth stops: the centre `t` of the first lag interval after the fit over which
+/// ⟨Γ1⟩ changes by less than a tenth of the largest change over any earlier lag interval, and
+/// the window mean `level` at its end.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Saturation {
+    /// Time of saturation (units 1/ω_n).
+    pub t: f64,
+    /// ⟨Γ1⟩ there.
+    pub level: f64,
+}
+
 /// One long run's window means.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LongTimeSeries {
@@ -65,6 +77,8 @@ pub struct LongTimeSeries {
     pub mean_gamma1: Vec<f64>,
     /// Exponential growth fit, where the data show one.
     pub fit: Option<GrowthFit>,
+    /// End of the exponential growth, where the run shows one after the fit.
+    pub saturation: Option<Saturation>,
     /// Wall time of the run (s).
     pub wall_seconds: f64,
 }
@@ -72,14 +86,19 @@ pub struct LongTimeSeries {
 /// Lag of the differences of [`fit_growth`], in windows.
 pub const LAG: usize = 10;
 
+/// `D_k = |⟨Γ1⟩_{k+L} − ⟨Γ1⟩_k|`.
+fn lagged(m: &[f64]) -> Vec<f64> {
+    (0..m.len().saturating_sub(LAG))
+        .map(|k| (m[k + LAG] - m[k]).abs())
+        .collect()
+}
+
 /// The fit of the module doc; `None` without a clear linear regime (at least 5 windows).
 pub fn fit_growth(t: &[f64], m: &[f64]) -> Option<GrowthFit> {
     if m.len() < LAG + 10 {
         return None;
     }
-    let dev: Vec<f64> = (0..m.len() - LAG)
-        .map(|k| (m[k + LAG] - m[k]).abs())
-        .collect();
+    let dev = lagged(m);
     let floor = 10.0 * dev[..5].iter().copied().fold(0.0, f64::max);
     let top = 0.2 * dev.iter().copied().fold(0.0, f64::max);
     let end = dev.iter().position(|d| *d >= top)?;
@@ -103,6 +122,58 @@ pub fn fit_growth(t: &[f64], m: &[f64]) -> Option<GrowthFit> {
     })
 }
 
+/// [`Saturation`] after `fit` (window centres `t`, means `m`); `None` if the growth is still
+/// on at the end of the run.
+pub fn saturation(t: &[f64], m: &[f64], fit: &GrowthFit) -> Option<Saturation> {
+    let dev = lagged(m);
+    let start = t.iter().position(|x| *x >= fit.t_to)?;
+    let mut peak = 0.0f64;
+    for (k, d) in dev.iter().enumerate().skip(start) {
+        peak = peak.max(*d);
+        if *d < 0.1 * peak {
+            return Some(Saturation {
+                t: 0.5 * (t[k] + t[k + LAG]),
+                level: m[k + LAG],
+            });
+        }
+    }
+    None
+}
+
+/// Window centres and means `⟨Γ1⟩_k` of windows `[kW, (k+1)W]` of a run (trapezoidal rule over
+/// its samples).
+pub fn window_means(r: &RunResult, window: f64) -> (Vec<f64>, Vec<f64>) {
+    let times = analysis::times(r);
+    let g1 = &analysis::gamma(r)[0];
+    let windows = (r.spec.t_end / window + 1e-9).floor() as usize;
+    let rm = analysis::running_mean(&times, g1, window);
+    let (mut t, mut m) = (Vec::with_capacity(windows), Vec::with_capacity(windows));
+    for k in 0..windows {
+        let a = k as f64 * window;
+        let j = rm.partition_point(|(s, _)| *s < a - 1e-9);
+        if let Some((_, v)) = rm.get(j) {
+            t.push(a + 0.5 * window);
+            m.push(*v);
+        }
+    }
+    (t, m)
+}
+
+/// Window means, fit and saturation of a finished run.
+pub fn series_of(r: &RunResult, window: f64) -> LongTimeSeries {
+    let (t, m) = window_means(r, window);
+    let fit = fit_growth(&t, &m);
+    LongTimeSeries {
+        method: r.spec.method.name.clone(),
+        added_mass: r.spec.model_used().name().into(),
+        saturation: fit.as_ref().and_then(|f| saturation(&t, &m, f)),
+        fit,
+        t,
+        mean_gamma1: m,
+        wall_seconds: r.output.stats.wall_seconds,
+    }
+}
+
 /// Run `scenario` (coupled) to `opts.t_end` with `method` and `added_mass`; window means and fit.
 pub fn study(
     sc: &Scenario,
@@ -114,44 +185,26 @@ pub fn study(
     spec.added_mass = added_mass;
     spec.t_end = opts.t_end;
     spec.samples = (opts.t_end * opts.samples_per_unit).ceil() as usize + 1;
-    let r = execute(&spec)?;
-    let times = analysis::times(&r);
-    let g1 = &analysis::gamma(&r)[0];
-    let windows = (opts.t_end / opts.window).floor() as usize;
-    let rm = analysis::running_mean(&times, g1, opts.window);
-    let (mut t, mut m) = (Vec::with_capacity(windows), Vec::with_capacity(windows));
-    for k in 0..windows {
-        let a = k as f64 * opts.window;
-        let j = rm.partition_point(|(s, _)| *s < a - 1e-9);
-        if let Some((_, v)) = rm.get(j) {
-            t.push(a + 0.5 * opts.window);
-            m.push(*v);
-        }
-    }
-    Ok(LongTimeSeries {
-        method: spec.method.name.clone(),
-        added_mass: added_mass.name().into(),
-        fit: fit_growth(&t, &m),
-        t,
-        mean_gamma1: m,
-        wall_seconds: r.output.stats.wall_seconds,
-    })
+    Ok(series_of(&execute(&spec)?, opts.window))
 }
 
-/// `long_time.csv`, `long_time.svg` (linear), `long_time_log.svg` (|⟨Γ1⟩ − ⟨Γ1⟩_0|, log axis)
-/// and `long_time.json` under `dir`. `paper_t_end` is marked; `floquet_rate`, if any, is drawn
-/// through the middle of each fit.
-pub fn write(
-    dir: &Path,
-    sc: &Scenario,
-    runs: &[LongTimeSeries],
-    floquet_rate: Option<f64>,
-) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| crate::harness::files::io_error(dir, e))?;
-    let mut lin = Chart::new(format!("{}: window means of Γ1", sc.name), "t", "⟨Γ1⟩");
+/// The two charts of a scenario's long runs: ⟨Γ1⟩ against t (linear) and
+/// `|⟨Γ1⟩ − ⟨Γ1⟩₀|` (log axis), the paper's window `t ≤ paper_t_end` marked by a vertical
+/// line. `floquet(model)` is the Floquet rate of a model, drawn through the middle of each fit.
+pub fn charts(
+    name: &str,
+    paper_t_end: f64,
+    runs: &[&LongTimeSeries],
+    floquet: &dyn Fn(&str) -> Option<f64>,
+) -> (Chart, Chart) {
+    let mut lin = Chart::new(
+        format!("{name}: window means of Γ1"),
+        "t (units 1/ω_n)",
+        "⟨Γ1⟩",
+    );
     let mut log = Chart::new(
-        format!("{}: |⟨Γ1⟩ − ⟨Γ1⟩₀|", sc.name),
-        "t",
+        format!("{name}: |⟨Γ1⟩ − ⟨Γ1⟩₀|"),
+        "t (units 1/ω_n)",
         "|⟨Γ1⟩ − ⟨Γ1⟩₀|",
     );
     log.y_log = true;
@@ -180,24 +233,37 @@ pub fn write(
         }
         lin.series
             .push(Series::line(label.clone(), pts, palette(k)));
-        if let (Some(f), Some(rate)) = (&r.fit, floquet_rate) {
+        if let (Some(f), Some(rate)) = (&r.fit, floquet(&r.added_mass)) {
             log.series.extend(floquet_line(f, &dev, rate, &label, k));
         }
         log.series.push(Series::line(label, dev, palette(k)));
     }
-    let te = sc.t_end;
-    lin.series.push(Series::line(
-        format!("paper's window t = {te}"),
-        vec![(te, lo), (te, hi)],
-        palette(7),
-    ));
-    if lhi > 0.0 {
-        log.series.push(Series::line(
-            format!("paper's window t = {te}"),
-            vec![(te, llo), (te, lhi)],
-            palette(7),
-        ));
+    let mark = format!("paper's window t ≤ {paper_t_end}");
+    if hi >= lo {
+        let line = vec![(paper_t_end, lo), (paper_t_end, hi)];
+        lin.series
+            .push(Series::line(mark.clone(), line, palette(7)));
     }
+    if lhi > 0.0 {
+        let line = vec![(paper_t_end, llo), (paper_t_end, lhi)];
+        log.series.push(Series::line(mark, line, palette(7)));
+    }
+    (lin, log)
+}
+
+/// `long_time.csv`, `long_time.svg` (linear), `long_time_log.svg` (|⟨Γ1⟩ − ⟨Γ1⟩_0|, log axis)
+/// and `long_time.json` under `dir`. The paper's window is marked; `floquet_rate`, if any, is
+/// drawn through the middle of each fit.
+pub fn write(
+    dir: &Path,
+    sc: &Scenario,
+    runs: &[LongTimeSeries],
+    floquet_rate: Option<f64>,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| crate::harness::files::io_error(dir, e))?;
+    let refs: Vec<&LongTimeSeries> = runs.iter().collect();
+    let (lin, log) = charts(&sc.name, sc.t_end, &refs, &|_| floquet_rate);
+    let te = sc.t_end;
     let json = serde_json::json!({ "scenario": sc.name, "paper_t_end": te, "floquet_rate": floquet_rate, "runs": runs });
     write_atomic(&dir.join("long_time.csv"), series_csv(runs).as_bytes())?;
     write_atomic(&dir.join("long_time.svg"), render(&lin)?.as_bytes())?;

@@ -1,6 +1,7 @@
 //! `OUT/report.json`: every number of the report (settings, methods, runs with their summaries,
-//! assessments, work–precision points, notes). Wall times sit under keys containing `wall`.
+//! assessments, work–precision points, the long-time study, notes). Wall times sit under keys containing `wall`.
 
+use super::long_time::LongTimeResults;
 use super::settings::ReportSettings;
 use super::workprec::PointResult;
 use super::ReportData;
@@ -39,6 +40,7 @@ struct JsonReport<'a> {
     runs: Vec<JsonRun<'a>>,
     assessments: &'a [Assessment],
     work_precision: &'a [PointResult],
+    long_time: &'a LongTimeResults,
     notes: &'a [String],
     wall_seconds_total: f64,
 }
@@ -71,6 +73,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         runs,
         assessments: &d.assessments,
         work_precision: &d.wp,
+        long_time: &d.long_time,
         notes: &d.notes,
         wall_seconds_total: wall_total,
     };

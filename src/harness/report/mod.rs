@@ -1,7 +1,7 @@
 //! `hydroring report`: runs the whole matrix ([`matrix`]), judges every scenario's checks
 //! ([`crate::harness::claims`]), redraws each scenario's declared panels
 //! ([`crate::harness::plots`]), tabulates conservation and cost, runs the work–precision study
-//! ([`workprec`]) and writes `OUT/index.md`, `OUT/index.html` (self-contained, SVGs beside it),
+//! ([`workprec`]) and the long-time study ([`long_time`]), and writes `OUT/index.md`, `OUT/index.html` (self-contained, SVGs beside it),
 //! `OUT/report.json` (every number, [`json`]) and `OUT/plots.json` (what every SVG holds).
 //!
 //! Settings ([`settings`]) come from a TOML file, by default `validation/report.toml`; without it
@@ -10,6 +10,7 @@
 
 pub mod document;
 pub mod json;
+pub mod long_time;
 pub mod matrix;
 pub mod sections;
 pub mod settings;
@@ -18,7 +19,7 @@ pub mod workprec;
 use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::claims::{self, Assessment, Verdict};
-use crate::harness::execute::{distinct_runs, run_tasks, Task};
+use crate::harness::execute::{distinct_runs, run_tasks_first, Task};
 use crate::harness::files::{io_error, toml_files, write_atomic};
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
@@ -110,6 +111,8 @@ pub struct ReportData<'a> {
     pub notes: Vec<String>,
     /// Distinct computations.
     pub distinct: usize,
+    /// The long-time study.
+    pub long_time: long_time::LongTimeResults,
 }
 
 impl ReportData<'_> {
@@ -166,6 +169,8 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         quick.map(|q| q.t_end),
         &mut notes,
     );
+    let lt = &settings.long_time;
+    let long_jobs = long_time::plan(&scenarios, &methods, lt, quick, &mut notes);
     let mut tasks: Vec<Task> = jobs
         .iter()
         .map(|j| Task {
@@ -174,12 +179,23 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         })
         .collect();
     tasks.extend(workprec::tasks(&wp_points));
+    let long_from = tasks.len();
+    tasks.extend(long_time::tasks(&long_jobs));
     let distinct = distinct_runs(&tasks);
     let progress = BatchProgress::new(distinct as u64, opts.progress);
-    let mut results = run_tasks(&tasks, &progress);
+    let (mut results, predictions) = rayon::join(
+        || run_tasks_first(&tasks, long_from..tasks.len(), &progress),
+        || long_time::predictions(&scenarios, lt, opts.quick),
+    );
     progress.finish();
+    let long_results = results.split_off(long_from);
     let wp_results = results.split_off(jobs.len());
     let wp = workprec::collect(&wp_points, &wp_results);
+    let long_time = long_time::LongTimeResults {
+        runs: long_time::collect(&long_jobs, &long_results, lt.window),
+        predictions,
+        ..Default::default()
+    };
     Ok(ReportData {
         opts,
         settings,
@@ -196,6 +212,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         wp_files: Vec::new(),
         notes,
         distinct,
+        long_time,
     })
 }
 
@@ -224,6 +241,9 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
         }
     }
     d.wp_files = workprec::charts(sink, &d.wp)?;
+    d.long_time.verdicts =
+        long_time::verdicts(&d.long_time, &d.scenarios, &d.assessments, &d.reference);
+    long_time::draw(sink, &mut d.long_time, &d.scenarios)?;
     Ok(())
 }
 
@@ -268,10 +288,15 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
     let d = &data;
     Ok(ReportSummary {
         index: out.join("index.md"),
-        runs: d.outcomes.len() + d.wp.len(),
+        runs: d.outcomes.len() + d.wp.len() + d.long_time.runs.len(),
         distinct_runs: d.distinct,
         failed_runs: d.outcomes.iter().filter(|o| o.result.is_err()).count()
-            + d.wp.iter().filter(|p| p.failure.is_some()).count(),
+            + d.wp.iter().filter(|p| p.failure.is_some()).count()
+            + d.long_time
+                .runs
+                .iter()
+                .filter(|r| r.error.is_some())
+                .count(),
         svgs: sink.written.len(),
         wall_seconds: wall0.elapsed().as_secs_f64(),
         verdicts: d

@@ -1,7 +1,8 @@
 //! The settings file of `hydroring report` (`validation/report.toml`): reference method, quick
-//! mode, budget caps, conservation plots and the work–precision grids. Every key is optional;
+//! mode, budget caps, conservation plots, the work–precision grids and the long-time study. Every key is optional;
 //! the defaults are documented on the fields.
 
+use super::long_time::LongTimeSettings;
 use super::matrix::{Cap, QuickSettings};
 use super::workprec::WorkPrecisionSettings;
 use crate::error::{Error, Result};
@@ -29,6 +30,9 @@ pub struct ReportSettings {
     /// The work–precision study.
     #[serde(default)]
     pub work_precision: WorkPrecisionSettings,
+    /// The long-time study ([`super::long_time`]).
+    #[serde(default)]
+    pub long_time: LongTimeSettings,
 }
 
 impl ReportSettings {
@@ -55,6 +59,7 @@ impl ReportSettings {
         if !(s.quick.t_end.is_finite() && s.quick.t_end > 0.0) {
             return Err(Error::input(&file, "quick.t_end", "must be > 0"));
         }
+        s.long_time.check(&file)?;
         Ok(s)
     }
 
@@ -78,6 +83,7 @@ impl Default for ReportSettings {
             cap: Vec::new(),
             conservation_plots: Self::default_conservation(),
             work_precision: WorkPrecisionSettings::default(),
+            long_time: LongTimeSettings::default(),
         }
     }
 }

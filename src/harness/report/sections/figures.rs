@@ -76,6 +76,7 @@ fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
         .collect();
     d.labelled("Verdict", format!("(reference method {}):", c.reference));
     d.push(Block::List(items));
+    super::long_time::figure_note(d, c, sc);
     model_comparison(d, c, sc, &head);
     checks_table(d, c, &head);
     verdict_by_method(d, c, sc);

@@ -1,10 +1,11 @@
 //! The sections of the report document, in order: the header (setup), the summary of verdicts,
-//! the rules and measures, one section per figure, conservation and cost, work–precision, and
-//! the failed runs.
+//! the rules and measures, one section per figure, the long-time dynamics, conservation and cost,
+//! work–precision, and the failed runs.
 
 mod conservation;
 mod failures;
 mod figures;
+mod long_time;
 mod summary;
 mod work_precision;
 
@@ -69,7 +70,7 @@ fn setup_items(c: &ReportData) -> Vec<String> {
         format!("settings: {}", c.settings_source),
         format!(
             "{} runs in the matrix, {} distinct computations (scenarios with `base` and identical parameters reuse their base's runs; decoupled runs are shared across models), on {} threads",
-            c.outcomes.len() + c.wp.len(),
+            c.outcomes.len() + c.wp.len() + c.long_time.runs.len(),
             c.distinct,
             rayon::current_num_threads()
         ),
@@ -118,6 +119,7 @@ pub fn build(c: &ReportData, wall_total: f64) -> Doc {
     summary::summary_section(&mut d, c);
     summary::rules_section(&mut d, c);
     figures::figure_sections(&mut d, c);
+    long_time::long_time_section(&mut d, c);
     conservation::conservation_section(&mut d, c);
     work_precision::workprec_section(&mut d, c);
     failures::failures_section(&mut d, c);
