@@ -190,7 +190,8 @@ pub fn study(
 
 /// The two charts of a scenario's long runs: ⟨Γ1⟩ against t (linear) and
 /// `|⟨Γ1⟩ − ⟨Γ1⟩₀|` (log axis), the paper's window `t ≤ paper_t_end` marked by a vertical
-/// line. `floquet(model)` is the Floquet rate of a model, drawn through the middle of each fit.
+/// line. `floquet(model)` is the Floquet rate of a model, drawn through the middle of the fit of
+/// the model's first run.
 pub fn charts(
     name: &str,
     paper_t_end: f64,
@@ -233,7 +234,8 @@ pub fn charts(
         }
         lin.series
             .push(Series::line(label.clone(), pts, palette(k)));
-        if let (Some(f), Some(rate)) = (&r.fit, floquet(&r.added_mass)) {
+        let first_of_model = runs[..k].iter().all(|p| p.added_mass != r.added_mass);
+        if let (true, Some(f), Some(rate)) = (first_of_model, &r.fit, floquet(&r.added_mass)) {
             log.series.extend(floquet_line(f, &dev, rate, &label, k));
         }
         log.series.push(Series::line(label, dev, palette(k)));

@@ -48,7 +48,9 @@ pub struct LongTimeSettings {
     /// Gauss6 at dt = 0.3).
     #[serde(default = "LongTimeSettings::default_methods")]
     pub method: Vec<MethodConfig>,
-    /// The runs: per model, the methods and an optional shorter horizon.
+    /// The runs: per model, the methods and an optional shorter horizon (default: far-field
+    /// `gauss6-long`, `rk45-tight` to `long_t_end`; multipole `gauss6-long` to 20000; multipole
+    /// `rk45` to 2500, the matrix's run of figs. 4a/4b, reused).
     #[serde(default = "LongTimeSettings::default_runs")]
     pub runs: Vec<LongRuns>,
     /// `--quick`.
@@ -135,7 +137,7 @@ impl LongTimeSettings {
         };
         vec![
             run(Model::FarField, &["gauss6-long", "rk45-tight"], None),
-            run(Model::Multipole, &["gauss6-long"], Some(12000.0)),
+            run(Model::Multipole, &["gauss6-long"], Some(20000.0)),
             run(Model::Multipole, &["rk45"], Some(2500.0)),
         ]
     }
