@@ -235,7 +235,7 @@ fn long_json(
         "t_end": opts.t_end,
         "window": opts.window,
         "floquet_rate": rate,
-        "fits": runs.iter().map(|r| json!({ "method": r.method, "fit": r.fit, "wall_seconds": r.wall_seconds })).collect::<Vec<_>>(),
+        "fits": runs.iter().map(|r| json!({ "method": r.method, "fit": r.fit, "saturation": r.saturation, "wall_seconds": r.wall_seconds })).collect::<Vec<_>>(),
     }))
 }
 
