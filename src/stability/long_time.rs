@@ -308,3 +308,33 @@ fn floquet_line(
         palette(k + 5),
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Window means of a logistic `b − A/(1 + e^{−λ(t − t0)})`: early on a pure exponential of
+    /// rate λ; its lagged differences follow `m'`, which falls below a tenth of its peak where
+    /// `σ(1 − σ) < 0.025`, i.e. `σ > 0.9737`, `t − t0 > ln(0.9737/0.0263)/λ ≈ 3.61/λ`. The fit
+    /// ends where the differences reach a fifth of their maximum, where the logistic is already
+    /// about 4 % below its exponential, so the fitted rate is biased low by a few per cent (on
+    /// the ring's runs the regime is cleaner: 0.01 % from the Floquet rate for fig. 4b).
+    #[test]
+    fn fit_and_saturation_of_a_logistic() {
+        let (lambda, t0, a, b, w) = (1e-3, 10000.0, 12.0, -0.003, 50.0);
+        let t: Vec<f64> = (0..600).map(|k| (k as f64 + 0.5) * w).collect();
+        let m: Vec<f64> = t
+            .iter()
+            .map(|x| b - a / (1.0 + (-lambda * (x - t0)).exp()))
+            .collect();
+        let fit = fit_growth(&t, &m).expect("an exponential regime");
+        assert!((fit.rate - lambda).abs() < 0.03 * lambda, "{fit:?}");
+        let s = saturation(&t, &m, &fit).expect("saturates");
+        let expected = t0 + (0.9737f64 / 0.0263).ln() / lambda;
+        assert!(
+            (s.t - expected).abs() < LAG as f64 * w,
+            "{s:?} vs {expected}"
+        );
+        assert!((s.level - (b - a)).abs() < 0.05 * a, "{s:?}");
+    }
+}
