@@ -398,21 +398,26 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         quick: a.quick,
         progress: true,
     })?;
-    let count = |v: harness::claims::Verdict| s.verdicts.iter().filter(|x| x.3 == v).count();
-    use harness::claims::Verdict as V;
+    let counts: Vec<String> = s
+        .scenario_counts
+        .iter()
+        .map(|(m, judged, n)| {
+            format!(
+                "{m}: {} reproduced, {} partly, {} not reproduced, {} not testable of {judged}",
+                n[0], n[1], n[2], n[3]
+            )
+        })
+        .collect();
     eprintln!(
-        "report: {} ({} runs, {} distinct, {} failed; {} SVGs) in {:.1} s; verdicts (reference method): \
-         {} reproduced, {} partly, {} not reproduced, {} not testable",
+        "report: {} ({} runs, {} distinct, {} failed; {} SVGs) in {:.1} s; scenarios by best verdict \
+         (reference method): {}",
         s.index.display(),
         s.runs,
         s.distinct_runs,
         s.failed_runs,
         s.svgs,
         s.wall_seconds,
-        count(V::Reproduced),
-        count(V::PartlyReproduced),
-        count(V::NotReproduced),
-        count(V::NotTestable)
+        counts.join("; ")
     );
     Ok(())
 }

@@ -452,3 +452,170 @@ fn a_failing_run_is_reported_not_fatal() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The number after `dash ` in a `plots.json` style (`None` for solid lines).
+fn dash_of(style: &str) -> Option<String> {
+    let d = style.strip_prefix("dash ")?.split(',').next()?.to_string();
+    (d != "solid").then_some(d)
+}
+
+/// Issue 12: the HTML is self-contained, paths keep sub-pixel coordinates, the series of a chart
+/// are told apart by their styles, every panel has its data beside it, and the shape-driven
+/// displacement of fig. 5 is the distance between the final centres of mass of its coupled and
+/// locked (`total`) runs, recomputed here from their final coordinates.
+#[test]
+fn report_panels_are_legible_self_contained_and_carry_their_data() {
+    let dir = temp("legible");
+    let (sc, me) = (dir.join("scenarios"), dir.join("methods"));
+    std::fs::create_dir_all(&sc).unwrap();
+    std::fs::create_dir_all(&me).unwrap();
+    for f in ["fig05", "fig10"] {
+        let name = format!("{f}.toml");
+        std::fs::copy(
+            root().join("validation/figures").join(&name),
+            sc.join(&name),
+        )
+        .unwrap();
+    }
+    let loose = root().join("methods/rk45-loose.toml");
+    std::fs::copy(&loose, me.join("rk45-loose.toml")).unwrap();
+    let (o, out) = common::quick_report(&dir, &sc, &me, 100.0);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    assert!(
+        !html.contains("<img") && !html.contains("src="),
+        "no external images"
+    );
+    assert!(!html.contains(".svg\""), "no links to SVG files");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plots.json")).unwrap()).unwrap();
+    let entries = manifest.as_array().unwrap();
+    assert_eq!(html.matches("<svg class=\"plot\"").count(), entries.len());
+
+    for e in entries {
+        let rel = e["file"].as_str().unwrap();
+        let svg = std::fs::read_to_string(out.join(rel)).unwrap();
+        // The data beside the plot: one row per plotted point, linked from both documents.
+        let data = e["data"].as_str().unwrap();
+        let csv = std::fs::read_to_string(out.join(data)).unwrap();
+        let series: Vec<&serde_json::Value> = e["series"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s[2] != "outline")
+            .collect();
+        let points: u64 = series.iter().map(|s| s[1].as_u64().unwrap()).sum();
+        assert!(csv.starts_with("series,x,y\n"), "{data}");
+        assert_eq!(csv.lines().count() as u64, points + 1, "{data}");
+        assert!(md.contains(&format!("]({data})")) && html.contains(&format!("href=\"{data}\"")));
+        // Every series of a multi-series chart has its own style, drawn in the SVG.
+        let styles: std::collections::HashSet<&str> =
+            series.iter().map(|s| s[2].as_str().unwrap()).collect();
+        assert_eq!(styles.len(), series.len(), "{rel}: styles {styles:?}");
+        for d in styles.iter().filter_map(|s| dash_of(s)) {
+            assert!(
+                svg.contains(&format!("stroke-dasharray=\"{d}\"")),
+                "{rel}: dash {d}"
+            );
+        }
+    }
+
+    // Fig. 10's coupled path keeps its curvature: sub-pixel y coordinates.
+    let svg = std::fs::read_to_string(out.join("fig10/far-field-path-com.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let coupled = doc
+        .descendants()
+        .filter(|n| n.tag_name().name() == "polyline" && n.attribute("stroke") == Some("#1F77B4"))
+        .map(|n| n.attribute("points").unwrap().split_whitespace().count())
+        .max()
+        .unwrap();
+    assert!(
+        coupled > 500,
+        "the coupled path holds its samples ({coupled})"
+    );
+    let ys: std::collections::BTreeSet<String> = doc
+        .descendants()
+        .filter(|n| n.tag_name().name() == "polyline" && n.attribute("stroke") == Some("#1F77B4"))
+        .flat_map(|n| {
+            n.attribute("points")
+                .unwrap()
+                .split_whitespace()
+                .map(|p| p.split(',').nth(1).unwrap().to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(ys.len() >= 100, "{} distinct y coordinates", ys.len());
+
+    // Shape-driven displacement of fig. 5, against the two runs' final configurations.
+    assert!(md.contains("shape-driven displacement"));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let row = report["locomotion"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["scenario"] == "fig05" && l["added_mass"] == "far-field")
+        .expect("fig05 far-field locomotion");
+    let method = hydroring::harness::report::matrix::quick_method(
+        &hydroring::harness::load_method(&loose).unwrap(),
+        &hydroring::harness::report::matrix::QuickSettings::default(),
+    );
+    let fig05 = common::figure("fig05");
+    let com = |v, mapping| {
+        let r = common::run(&fig05, method.clone(), v, mapping, "far-field");
+        let q = &r.summary.final_state.q;
+        let (ring, mut c, mut m) = (&fig05.ring, [0.0, 0.0], 0.0);
+        for (x, a) in ring.centres(q).iter().zip(&ring.radii) {
+            c = [c[0] + a * a * x[0], c[1] + a * a * x[1]];
+            m += a * a;
+        }
+        [c[0] / m, c[1] / m]
+    };
+    use hydroring::model::{LockedMomentum, Variant};
+    let a = com(Variant::Coupled, LockedMomentum::Total);
+    let b = com(Variant::Locked, LockedMomentum::Total);
+    let expected = (a[0] - b[0]).hypot(a[1] - b[1]);
+    let got = row["shape_driven_displacement"].as_f64().unwrap();
+    assert!(
+        (got - expected).abs() <= 1e-12,
+        "report {got}, recomputed {expected}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 12: `zero_momentum = true` makes the total linear momentum zero at t = 0 under both
+/// added-mass models; under the exact added mass fig. 11 then needs a ring-centre velocity near
+/// (−0.0314, 0.0038), where the caption gives (−0.03, 0).
+#[test]
+fn zero_momentum_initial_data_have_no_linear_momentum() {
+    use hydroring::added_mass::{Model, Order};
+    use hydroring::model::{System, Variant};
+    for name in ["fig11-zero-p", "fig12-zero-p"] {
+        let sc = common::figure(name);
+        assert!(sc.zero_momentum, "{name}");
+        for model in [Model::FarField, Model::Multipole] {
+            let am = model.build(Order::Auto);
+            for v in [Variant::Coupled, Variant::Decoupled] {
+                let sys = v.system(&sc.ring, &am);
+                let init = sc.initial_for(v, &am).unwrap();
+                let p = sys.momentum(&init.q, &init.qdot).unwrap();
+                let norm = p[0].hypot(p[1]);
+                assert!(norm < 1e-12, "{name} {model} {v:?}: |p(0)| = {norm:e}");
+            }
+        }
+    }
+    let sc = common::figure("fig11-zero-p");
+    let am = Model::Multipole.build(Order::Auto);
+    let init = sc.initial_for(Variant::Coupled, &am).unwrap();
+    assert!(
+        (init.qdot[0] + 0.0314).abs() < 5e-4 && (init.qdot[1] - 0.0038).abs() < 5e-4,
+        "centre velocity {:?}",
+        &init.qdot[..2]
+    );
+    let caption = common::figure("fig11");
+    let sys = System::new(caption.ring.clone(), am.clone());
+    let c = caption.initial_for(Variant::Coupled, &am).unwrap();
+    let p = sys.momentum(&c.q, &c.qdot).unwrap();
+    assert!(p[0].hypot(p[1]) > 1e-2, "the caption's data carry momentum");
+}

@@ -239,6 +239,31 @@ pub fn path_stats(t: &[f64], p: &[[f64; 2]]) -> PathStats {
     }
 }
 
+/// `|X_com(t_end) − X_com(0)|` of a run: how far its centre of mass ends from its start
+/// (units a; the endpoints, not the smoothed path of [`PathStats`]).
+pub fn end_to_end_displacement(r: &RunResult) -> f64 {
+    let (a, b) = (
+        r.output.initial.centre_of_mass,
+        r.output.last.centre_of_mass,
+    );
+    (b[0] - a[0]).hypot(b[1] - a[1])
+}
+
+/// Shape-driven displacement `|X_com,coupled(t_end) − X_com,locked(t_end)|` (units a): how far
+/// the deformable ring ends up from the rigid ring (locked variant, `total` momentum mapping)
+/// started from the same positions with the same total momentum of bodies + fluid, so what the
+/// shape changes add to coasting. NaN when the final times differ.
+pub fn shape_driven_displacement(coupled: &RunResult, locked: &RunResult) -> f64 {
+    if coupled.spec.t_end != locked.spec.t_end {
+        return f64::NAN;
+    }
+    let (a, b) = (
+        coupled.output.last.centre_of_mass,
+        locked.output.last.centre_of_mass,
+    );
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 /// Largest distance between two paths at equal sample index (over the common samples).
 pub fn path_difference(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     a.iter()

@@ -32,10 +32,11 @@ pub fn fingerprint(spec: &RunSpec) -> String {
         .map(|s| std::fs::canonicalize(&s.path).unwrap_or_else(|_| s.path.clone()));
     let locked = (spec.variant == Variant::Locked).then_some(spec.locked_momentum);
     format!(
-        "{:?}|{:?}|{:?}|{}|{:?}|{:?}|{:?}|{:?}|{:016x}|{}",
+        "{:?}|{:?}|{:?}|{}|{}|{:?}|{:?}|{:?}|{:?}|{:016x}|{}",
         sc.ring,
         sc.initial,
         energy_from,
+        sc.zero_momentum,
         model,
         spec.order,
         method,
@@ -59,16 +60,24 @@ pub struct Task {
 /// of the first task with the same fingerprint when this one reused it.
 pub type TaskResult = (std::result::Result<Arc<RunResult>, String>, Option<usize>);
 
-/// Number of distinct runs among `tasks` (what [`run_tasks`] actually executes).
-pub fn distinct_runs(tasks: &[Task]) -> usize {
+/// The distinct runs among `tasks` (what [`run_tasks`] actually executes): the first task of
+/// each fingerprint.
+pub fn unique_tasks(tasks: &[Task]) -> impl Iterator<Item = &Task> {
     let mut seen = std::collections::HashSet::new();
     tasks
         .iter()
-        .filter(|t| seen.insert(fingerprint(&t.spec)))
-        .count()
+        .filter(move |t| seen.insert(fingerprint(&t.spec)))
 }
 
-fn cost_estimate(spec: &RunSpec) -> f64 {
+/// Number of distinct runs among `tasks` (what [`run_tasks`] actually executes).
+pub fn distinct_runs(tasks: &[Task]) -> usize {
+    unique_tasks(tasks).count()
+}
+
+/// The expected cost of a run (arbitrary units, for ordering and the progress ETA): `t_end` ×
+/// the model's cost per evaluation (multipole ≈ 30 × the closed forms) × the steps per unit time
+/// (`1/dt`, or `rtol^(-1/5)` for adaptive methods).
+pub fn cost_estimate(spec: &RunSpec) -> f64 {
     // The multipole series costs far more per evaluation than the closed-form models.
     let model = if spec.model_used() != Model::Multipole {
         1.0

@@ -41,9 +41,9 @@ pub enum Measure {
     GammaMaxAbs,
     /// Net rotation `ε |⟨Θ̄⟩_last − ⟨Θ̄⟩_first|` (radians).
     NetRotation,
-    /// `max |h_Γ|`, `h_Γ = ∂L/∂Γ̇1` (fixed ring).
+    /// `max |h_Γ|`, `h_Γ = ∂L/∂(dΓ1/dt)` (fixed ring).
     HGammaMaxAbs,
-    /// `max |h_rot|`, `h_rot = (VᵀMV)₁₁ Γ̇1` (fixed ring).
+    /// `max |h_rot|`, `h_rot = (VᵀMV)₁₁ dΓ1/dt` (fixed ring).
     HRotMaxAbs,
     /// Half the range of `h_rot`.
     HRotHalfRange,
@@ -187,8 +187,8 @@ impl Measure {
             GammaRange => "max Γ_mode − min Γ_mode over the samples (units a)",
             GammaMaxAbs => "max |Γ_mode| over the samples (units a)",
             NetRotation => "net rotation ε |⟨Θ̄⟩_last tenth − ⟨Θ̄⟩_first tenth| of the mean arc coordinate Θ̄ = ΣΘ_i/n (radians)",
-            HGammaMaxAbs => "max |h_Γ| with h_Γ = ∂L/∂Γ̇1 = (Vᵀp_Θ)₁ (fixed ring; units ρπa³ω_n)",
-            HRotMaxAbs => "max |h_rot| with h_rot = (VᵀMV)₁₁ Γ̇1 (fixed ring; units ρπa³ω_n)",
+            HGammaMaxAbs => "max |h_Γ| with h_Γ = ∂L/∂(dΓ1/dt) = (Vᵀp_Θ)₁ (fixed ring; units ρπa³ω_n)",
+            HRotMaxAbs => "max |h_rot| with h_rot = (VᵀMV)₁₁ dΓ1/dt (fixed ring; units ρπa³ω_n)",
             HRotHalfRange => "half of max h_rot − min h_rot",
             HRotMeanAbs => "|mean of h_rot over the samples|",
             HRotSignFraction => "fraction of the time the forward running mean h̄_rot(t) = (1/T)∫_t^{t+T} h_rot over T = `window` has the sign of its average (0 when the average is 0)",

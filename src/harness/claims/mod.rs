@@ -124,9 +124,45 @@ pub fn num(x: f64) -> String {
         format!("{x}")
     } else if x.abs() >= 1e-3 && x.abs() < 1e5 {
         let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
-        format!("{x:.digits$}")
+        unsigned_zero(format!("{x:.digits$}"))
     } else {
         format!("{x:.3e}")
+    }
+}
+
+/// `-0`, `-0.000` → without the sign (a negative number that rounds to zero).
+fn unsigned_zero(s: String) -> String {
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// A parameter in exponent form with at most 12 significant digits, so that float noise does
+/// not show: `1e-14` (not `1.0000000000000002e-14`), `2.5e-3`.
+pub fn short_e(x: f64) -> String {
+    let s = format!("{x:.11e}");
+    match s.split_once('e') {
+        Some((m, e)) => {
+            let m = if m.contains('.') {
+                m.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                m
+            };
+            format!("{m}e{e}")
+        }
+        None => s,
+    }
+}
+
+/// A relative change in per cent with one decimal and a sign (`+14.2%`), `0.0%` when it rounds
+/// to zero.
+pub fn change_percent(rel: f64) -> String {
+    let s = format!("{:+.1}%", 100.0 * rel);
+    if s == "+0.0%" || s == "-0.0%" {
+        "0.0%".into()
+    } else {
+        s
     }
 }
 

@@ -96,9 +96,9 @@ impl Measure {
     /// when it cannot be computed.
     pub fn value(self, run: &RunResult, locked: Option<&RunResult>) -> f64 {
         let Some((m, args)) = self.claim() else {
-            let a = run.summary.final_state.centre_of_mass;
-            let b = locked.map_or([f64::NAN; 2], |l| l.summary.final_state.centre_of_mass);
-            return (a[0] - b[0]).hypot(a[1] - b[1]);
+            return locked.map_or(f64::NAN, |l| {
+                super::super::analysis::shape_driven_displacement(run, l)
+            });
         };
         let no_split = |_: &RunResult| Err("no angular-momentum split in a sweep".to_string());
         measures::evaluate(m, &args, run, None, &no_split).unwrap_or(f64::NAN)

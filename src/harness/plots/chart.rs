@@ -7,6 +7,7 @@
 //! maximum of each bucket ([`decimate`]), which keeps the envelope of fast oscillations.
 
 use crate::error::{Error, Result};
+use crate::harness::analysis;
 use crate::harness::files::write_atomic;
 use crate::model::{LockedMomentum, Variant};
 use plotters::coord::combinators::IntoLogRange;
@@ -193,34 +194,219 @@ pub fn log_tick(v: f64) -> String {
     }
 }
 
-/// Width (pixels) of the legend column for these labels (0 when there is none).
-fn legend_width(chart: &Chart) -> u32 {
-    let longest = chart
-        .series
-        .iter()
-        .map(|s| s.label.chars().count())
-        .max()
-        .unwrap_or(0);
+/// Drawing scale: plotters' SVG backend writes whole units, so a chart is drawn `SCALE` times
+/// larger and written back at its logical size with two decimals ([`unscale`]): sub-pixel
+/// coordinates, so a slowly curving path keeps its curvature.
+const SCALE: u32 = 100;
+
+/// `v` logical pixels in drawing units.
+fn sp(v: u32) -> u32 {
+    v * SCALE
+}
+
+/// `v` logical pixels in drawing units (signed).
+fn si(v: i32) -> i32 {
+    v * SCALE as i32
+}
+
+/// Font sizes as given to plotters (logical px; the SVG backend writes text at 1/1.24 of them,
+/// so 14 → 11.3 px: every text is at least 11 px when the chart is shown at its size).
+const LABEL_FONT: f64 = 15.0;
+const DESC_FONT: f64 = 16.0;
+const LEGEND_FONT: f64 = 14.0;
+const TITLE_FONT: f64 = 19.0;
+
+fn font(px: f64) -> (&'static str, f64) {
+    ("sans-serif", px * SCALE as f64)
+}
+
+/// Margin, label areas and caption height of a chart (logical px).
+const MARGIN: u32 = 15;
+const X_AREA: u32 = 55;
+const Y_AREA: u32 = 90;
+const CAPTION: u32 = 34;
+
+/// Dash patterns (SVG `stroke-dasharray`, logical px) of the series of a chart, in order.
+pub const DASHES: [&str; 8] = [
+    "",
+    "9 4",
+    "2 3",
+    "12 4 2 4",
+    "5 5",
+    "16 4",
+    "10 3 2 3 2 3",
+    "1 6",
+];
+
+/// Marker shapes of the series of a chart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marker {
+    /// Filled circle.
+    Circle,
+    /// Filled triangle, point up.
+    Triangle,
+    /// Filled square.
+    Square,
+    /// Filled diamond.
+    Diamond,
+    /// Open circle.
+    CircleOpen,
+    /// Filled triangle, point down.
+    TriangleDown,
+    /// Open square.
+    SquareOpen,
+    /// Plus sign.
+    Plus,
+}
+
+const MARKERS: [Marker; 8] = [
+    Marker::Circle,
+    Marker::Triangle,
+    Marker::Square,
+    Marker::Diamond,
+    Marker::CircleOpen,
+    Marker::TriangleDown,
+    Marker::SquareOpen,
+    Marker::Plus,
+];
+
+/// The style of the k-th series of a chart: its dash pattern and marker (distinct for k < 64).
+pub fn style_of(k: usize) -> (&'static str, Marker) {
+    (
+        DASHES[k % DASHES.len()],
+        MARKERS[(k + k / DASHES.len()) % MARKERS.len()],
+    )
+}
+
+/// `dash 9 4, marker triangle` (what `plots.json` records).
+pub fn style_name(k: usize) -> String {
+    let (d, m) = style_of(k);
+    let d = if d.is_empty() { "solid" } else { d };
+    format!("dash {d}, marker {m:?}")
+}
+
+/// Markers along a line series (at most; `markers` series have one per point).
+const MARKERS_PER_SERIES: usize = 8;
+/// Marker radius (logical px).
+const MARKER_R: i32 = 4;
+/// A path whose extent is below this share of the axis span is drawn as "stays in place".
+const IN_PLACE: f64 = 5e-3;
+
+/// Width (logical px) of the legend column for these labels (0 when there is none).
+fn legend_width(labels: &[String]) -> u32 {
+    let longest = labels.iter().map(|s| s.chars().count()).max().unwrap_or(0);
     if longest == 0 {
         0
     } else {
-        (longest as u32 * 7 + 50).clamp(120, 280)
+        (longest as u32 * 7 + 60).clamp(190, 360)
     }
 }
 
-/// The legend, drawn in its own column right of the chart so it never hides data.
+/// The stroke width that tags the k-th series: [`unscale`] reads `k` back to add its dashes.
+fn tagged_width(width: u32, k: usize) -> u32 {
+    sp(width) + (k as u32 % (SCALE - 1)) + 1
+}
+
+macro_rules! draw_markers {
+    (@emit series $area:expr, $e:expr) => {
+        $area
+            .draw_series(std::iter::once($e))
+            .map(|_| ())
+            .map_err(plot_err)?
+    };
+    (@emit area $area:expr, $e:expr) => {
+        $area.draw(&$e).map_err(plot_err)?
+    };
+    ($how:ident $area:expr, $pts:expr, $kind:expr, $r:expr, $color:expr) => {{
+        let r: i32 = $r;
+        let line = ShapeStyle::from(&$color).stroke_width(sp(2));
+        let fill = ShapeStyle::from(&$color).filled();
+        let w = (r / 3).max(1);
+        for p in $pts {
+            let at = EmptyElement::at(p);
+            match $kind {
+                Marker::Circle => draw_markers!(@emit $how $area, at + Circle::new((0, 0), r, fill)),
+                Marker::CircleOpen => {
+                    draw_markers!(@emit $how $area, at + Circle::new((0, 0), r, line))
+                }
+                Marker::Square => draw_markers!(@emit $how $area,
+                    at + Rectangle::new([(-r, -r), (r, r)], fill)),
+                Marker::SquareOpen => draw_markers!(@emit $how $area,
+                    at + Rectangle::new([(-r, -r), (r, r)], line)),
+                Marker::Triangle => draw_markers!(@emit $how $area,
+                    at + Polygon::new(vec![(0, -r), (r, r), (-r, r)], fill)),
+                Marker::TriangleDown => draw_markers!(@emit $how $area,
+                    at + Polygon::new(vec![(0, r), (r, -r), (-r, -r)], fill)),
+                Marker::Diamond => draw_markers!(@emit $how $area,
+                    at + Polygon::new(vec![(0, -r), (r, 0), (0, r), (-r, 0)], fill)),
+                Marker::Plus => draw_markers!(@emit $how $area,
+                    at + Rectangle::new([(-r, -w), (r, w)], fill)
+                        + Rectangle::new([(-w, -r), (w, r)], fill)),
+            }
+        }
+    }};
+}
+
+/// The legend, drawn in its own column right of the chart so it never hides data: entries in
+/// drawing order (the last is on top), each with its dash pattern and marker.
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     chart: &Chart,
+    labels: &[String],
 ) -> Result<()> {
-    let mut y = 60;
-    for s in chart.series.iter().filter(|s| !s.label.is_empty()) {
-        let style = ShapeStyle::from(&s.color).stroke_width(3);
-        area.draw(&PathElement::new(vec![(8, y), (32, y)], style))
+    let text = |s: &str, y: i32, area: &DrawingArea<DB, plotters::coord::Shift>| {
+        area.draw(&Text::new(
+            s.to_string(),
+            (si(8), y - si(8)),
+            font(LEGEND_FONT),
+        ))
+        .map_err(plot_err)
+    };
+    let mut y = si(48);
+    text("drawn in this order", y, area)?;
+    y += si(18);
+    text("(last on top):", y, area)?;
+    y += si(26);
+    for (k, s) in chart.series.iter().enumerate() {
+        if s.label.is_empty() {
+            continue;
+        }
+        let style = ShapeStyle::from(&s.color).stroke_width(tagged_width(s.width.max(2), k));
+        area.draw(&PathElement::new(vec![(si(8), y), (si(40), y)], style))
             .map_err(plot_err)?;
-        area.draw(&Text::new(s.label.clone(), (38, y - 7), ("sans-serif", 13)))
-            .map_err(plot_err)?;
-        y += 20;
+        draw_markers!(
+            area area,
+            std::iter::once((si(24), y)),
+            style_of(k).1,
+            si(MARKER_R),
+            s.color
+        );
+        area.draw(&Text::new(
+            labels[k].clone(),
+            (si(46), y - si(8)),
+            font(LEGEND_FONT),
+        ))
+        .map_err(plot_err)?;
+        y += si(22);
+    }
+    if chart.equal_aspect {
+        y += si(8);
+        let grey = RGBColor(90, 90, 90);
+        draw_markers!(
+            area area,
+            std::iter::once((si(16), y)),
+            Marker::CircleOpen,
+            si(6),
+            grey
+        );
+        area.draw(&Text::new(
+            "start of each path;".to_string(),
+            (si(30), y - si(8)),
+            font(LEGEND_FONT),
+        ))
+        .map_err(plot_err)?;
+        y += si(18);
+        text("large marker: its end", y, area)?;
     }
     Ok(())
 }
@@ -266,14 +452,36 @@ fn plot_err(e: impl std::fmt::Display) -> Error {
     }
 }
 
+/// Indices of the markers along a series of `len` points: [`MARKERS_PER_SERIES`] evenly spaced,
+/// shifted by the series' rank so that the markers of coincident curves do not cover each other.
+fn marker_indices(len: usize, k: usize, count: usize) -> Vec<usize> {
+    if len < 2 {
+        return (0..len).collect();
+    }
+    let phase = (k as f64 + 1.0) / (count as f64 + 1.0);
+    (0..MARKERS_PER_SERIES)
+        .map(|j| {
+            let f = (j as f64 + phase) / MARKERS_PER_SERIES as f64;
+            ((f * (len - 1) as f64).round() as usize).min(len - 1)
+        })
+        .collect()
+}
+
+/// Whether a path stays within [`IN_PLACE`] of the larger axis span.
+fn stays_in_place(s: &Series, span: f64) -> bool {
+    let (x, y): (Vec<f64>, Vec<f64>) = s.points.iter().copied().unzip();
+    s.points.len() > 1 && analysis::range(&x).max(analysis::range(&y)) < IN_PLACE * span
+}
+
 macro_rules! draw_chart {
-    ($root:expr, $chart:expr, $xr:expr, $yr:expr, $spans:expr) => {{
+    ($root:expr, $chart:expr, $xr:expr, $yr:expr, $spans:expr, $in_place:expr) => {{
         let chart: &Chart = $chart;
+        let in_place: &[bool] = $in_place;
         let mut cc = ChartBuilder::on($root)
-            .caption(&chart.title, ("sans-serif", 20))
-            .margin(15)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
+            .caption(&chart.title, font(TITLE_FONT))
+            .margin(sp(MARGIN))
+            .x_label_area_size(sp(X_AREA))
+            .y_label_area_size(sp(Y_AREA))
             .build_cartesian_2d($xr, $yr)
             .map_err(plot_err)?;
         let (xspan, yspan) = $spans;
@@ -296,11 +504,13 @@ macro_rules! draw_chart {
             .y_desc(chart.y_label.as_str())
             .x_label_formatter(&xf)
             .y_label_formatter(&yf)
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 15))
-            .light_line_style(RGBColor(238, 238, 238))
+            .label_style(font(LABEL_FONT))
+            .axis_desc_style(font(DESC_FONT))
+            .set_all_tick_mark_size(sp(5))
+            .axis_style(ShapeStyle::from(&BLACK).stroke_width(sp(1)))
+            .light_line_style(ShapeStyle::from(&RGBColor(238, 238, 238)).stroke_width(sp(1)))
             .max_light_lines(4)
-            .bold_line_style(RGBColor(210, 210, 210))
+            .bold_line_style(ShapeStyle::from(&RGBColor(210, 210, 210)).stroke_width(sp(1)))
             .draw()
             .map_err(plot_err)?;
         let clamp = |p: &(f64, f64)| -> (f64, f64) {
@@ -310,36 +520,73 @@ macro_rules! draw_chart {
             )
         };
         for s in &chart.shapes {
-            let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+            let style = ShapeStyle::from(&s.color).stroke_width(sp(s.width));
             cc.draw_series(std::iter::once(PathElement::new(
                 s.points.iter().map(clamp).collect::<Vec<_>>(),
                 style,
             )))
             .map_err(plot_err)?;
         }
-        for s in &chart.series {
-            let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+        let count = chart.series.len();
+        for (k, s) in chart.series.iter().enumerate() {
+            let style = ShapeStyle::from(&s.color).stroke_width(tagged_width(s.width, k));
             let pts: Vec<(f64, f64)> = s.points.iter().map(clamp).collect();
             cc.draw_series(std::iter::once(PathElement::new(pts.clone(), style)))
                 .map_err(plot_err)?;
-            if s.markers {
-                cc.draw_series(pts.iter().map(|p| Circle::new(*p, 3, style.filled())))
-                    .map_err(plot_err)?;
+            let marker = style_of(k).1;
+            let at: Vec<(f64, f64)> = if s.markers {
+                pts.clone()
+            } else {
+                marker_indices(pts.len(), k, count).into_iter().map(|i| pts[i]).collect()
+            };
+            draw_markers!(series cc, at.into_iter(), marker, si(MARKER_R), s.color);
+            if chart.equal_aspect && !pts.is_empty() {
+                draw_markers!(series cc, std::iter::once(pts[0]), Marker::CircleOpen, si(6), s.color);
+                draw_markers!(series cc, std::iter::once(pts[pts.len() - 1]), marker, si(6), s.color);
+                if in_place[k] {
+                    draw_markers!(series cc, std::iter::once(pts[0]), Marker::CircleOpen, si(11), s.color);
+                }
             }
         }
     }};
 }
 
-/// Draw `chart` as SVG text.
+/// Draw `chart` as SVG text (logical size `chart.size`, coordinates to 0.01 px).
 pub fn render(chart: &Chart) -> Result<String> {
     let all: Vec<&Series> = chart.series.iter().chain(&chart.shapes).collect();
     let (mut x0, mut x1) = bounds(&all, |p| p.0, chart.x_log);
     let (mut y0, mut y1) = bounds(&all, |p| p.1, chart.y_log);
-    let lw = legend_width(chart);
+    let all_x: Vec<f64> = all
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let all_y: Vec<f64> = all
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .collect();
+    let span = analysis::range(&all_x).max(analysis::range(&all_y));
+    let in_place: Vec<bool> = chart
+        .series
+        .iter()
+        .map(|s| chart.equal_aspect && stays_in_place(s, span))
+        .collect();
+    let labels: Vec<String> = chart
+        .series
+        .iter()
+        .zip(&in_place)
+        .map(|(s, &still)| {
+            if still {
+                format!("{} (stays in place)", s.label)
+            } else {
+                s.label.clone()
+            }
+        })
+        .collect();
+    let lw = legend_width(&labels);
     if chart.equal_aspect && !chart.x_log && !chart.y_log {
-        // Plot area: size minus legend, margins (2 × 15), label areas (80, 50) and caption (≈ 30).
-        let w = chart.size.0 as f64 - lw as f64 - 30.0 - 80.0;
-        let h = chart.size.1 as f64 - 30.0 - 50.0 - 30.0;
+        // Plot area: size minus legend, margins, label areas and caption.
+        let w = chart.size.0 as f64 - lw as f64 - 2.0 * MARGIN as f64 - Y_AREA as f64;
+        let h = chart.size.1 as f64 - 2.0 * MARGIN as f64 - X_AREA as f64 - CAPTION as f64;
         let (dx, dy) = (x1 - x0, y1 - y0);
         if dx / w < dy / h {
             let nx = dy * w / h;
@@ -353,30 +600,145 @@ pub fn render(chart: &Chart) -> Result<String> {
     }
     let mut svg = String::new();
     {
-        let full = SVGBackend::with_string(&mut svg, chart.size).into_drawing_area();
+        let size = (sp(chart.size.0), sp(chart.size.1));
+        let full = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         full.fill(&WHITE).map_err(plot_err)?;
-        let (root, legend) = full.split_horizontally(chart.size.0 - lw);
+        let (root, legend) = full.split_horizontally(sp(chart.size.0 - lw));
         if lw > 0 {
-            draw_legend(&legend, chart)?;
+            draw_legend(&legend, chart, &labels)?;
         }
         let spans = (x1 - x0, y1 - y0);
         match (chart.x_log, chart.y_log) {
-            (false, false) => draw_chart!(&root, chart, x0..x1, y0..y1, spans),
-            (false, true) => draw_chart!(&root, chart, x0..x1, (y0..y1).log_scale(), spans),
-            (true, false) => draw_chart!(&root, chart, (x0..x1).log_scale(), y0..y1, spans),
+            (false, false) => draw_chart!(&root, chart, x0..x1, y0..y1, spans, &in_place),
+            (false, true) => {
+                draw_chart!(&root, chart, x0..x1, (y0..y1).log_scale(), spans, &in_place)
+            }
+            (true, false) => {
+                draw_chart!(&root, chart, (x0..x1).log_scale(), y0..y1, spans, &in_place)
+            }
             (true, true) => {
                 draw_chart!(
                     &root,
                     chart,
                     (x0..x1).log_scale(),
                     (y0..y1).log_scale(),
-                    spans
+                    spans,
+                    &in_place
                 )
             }
         }
         full.present().map_err(plot_err)?;
     }
-    Ok(svg)
+    Ok(unscale(&svg))
+}
+
+/// `v / SCALE` with at most two decimals (no `-0`).
+fn logical(v: f64) -> String {
+    let s = format!("{:.2}", v / SCALE as f64);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+/// Attributes holding lengths in drawing units.
+const LENGTHS: [&str; 13] = [
+    "x",
+    "y",
+    "x1",
+    "y1",
+    "x2",
+    "y2",
+    "width",
+    "height",
+    "cx",
+    "cy",
+    "r",
+    "font-size",
+    "viewBox",
+];
+
+/// One attribute value back in logical px; a tagged stroke width (see [`tagged_width`]) sets
+/// `dash` to its series' pattern.
+fn attribute(name: &str, value: &str, dash: &mut Option<&'static str>) -> String {
+    let num = |t: &str| {
+        t.parse::<f64>()
+            .map(logical)
+            .unwrap_or_else(|_| t.to_string())
+    };
+    match name {
+        "points" => value
+            .split_whitespace()
+            .map(|p| {
+                let (a, b) = p.split_once(',').unwrap_or((p, ""));
+                format!("{},{}", num(a), num(b))
+            })
+            .collect::<Vec<_>>()
+            .join(" "),
+        "stroke-width" => {
+            let w: u32 = value.parse().unwrap_or(SCALE);
+            let tag = w % SCALE;
+            if tag != 0 {
+                *dash = Some(style_of(tag as usize - 1).0);
+            }
+            logical((w - tag) as f64)
+        }
+        "transform" => match value
+            .strip_prefix("rotate(")
+            .and_then(|v| v.strip_suffix(')'))
+        {
+            Some(args) => {
+                let mut parts = args.split(',').map(str::trim);
+                let angle = parts.next().unwrap_or("0").to_string();
+                let rest: Vec<String> = parts.map(num).collect();
+                format!("rotate({})", [vec![angle], rest].concat().join(", "))
+            }
+            None => value.to_string(),
+        },
+        n if LENGTHS.contains(&n) => value.split(' ').map(num).collect::<Vec<_>>().join(" "),
+        _ => value.to_string(),
+    }
+}
+
+/// One tag `<… a="v" …>` back in logical px, with the dash pattern of a tagged series.
+fn unscale_tag(t: &str) -> String {
+    let mut out = String::with_capacity(t.len());
+    let mut dash = None;
+    let mut rest = t;
+    while let Some(k) = rest.find("=\"") {
+        let name_start = rest[..k].rfind(' ').map_or(0, |s| s + 1);
+        let vs = k + 2;
+        let ve = rest[vs..].find('"').map_or(rest.len(), |e| vs + e);
+        out.push_str(&rest[..vs]);
+        out.push_str(&attribute(&rest[name_start..k], &rest[vs..ve], &mut dash));
+        rest = &rest[ve..];
+    }
+    out.push_str(rest);
+    match dash {
+        Some(d) if !d.is_empty() => out.replacen(
+            " stroke-width=",
+            &format!(" stroke-dasharray=\"{d}\" stroke-width="),
+            1,
+        ),
+        _ => out,
+    }
+}
+
+/// The SVG drawn at [`SCALE`] back at logical size: every length divided by `SCALE` and
+/// written with two decimals, tagged series given their dash patterns.
+fn unscale(svg: &str) -> String {
+    let mut out = String::with_capacity(svg.len());
+    let mut rest = svg;
+    while let Some(i) = rest.find('<') {
+        out.push_str(&rest[..i]);
+        let j = rest[i..].find('>').map_or(rest.len(), |j| i + j + 1);
+        out.push_str(&unscale_tag(&rest[i..j]));
+        rest = &rest[j..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// What one written SVG holds (the report's `plots.json`).
@@ -384,10 +746,26 @@ pub fn render(chart: &Chart) -> Result<String> {
 pub struct Written {
     /// Path relative to the report directory.
     pub file: String,
+    /// The plotted series as CSV (`series,x,y`), beside the SVG.
+    pub data: String,
     /// Title.
     pub title: String,
-    /// `(label, number of points)` of every series and shape, in drawing order.
-    pub series: Vec<(String, usize)>,
+    /// `(label, number of points, style)` of every shape and series, in drawing order; the
+    /// style is `outline` for shapes, else [`style_name`] (distinct within a chart).
+    pub series: Vec<(String, usize, String)>,
+}
+
+/// The series of a chart as CSV: `series,x,y`, one row per plotted point, in drawing order
+/// (numbers in Rust's shortest round-trip form; labels quoted).
+pub fn series_csv(chart: &Chart) -> String {
+    let mut out = String::from("series,x,y\n");
+    for s in &chart.series {
+        let label = format!("\"{}\"", s.label.replace('"', "\"\""));
+        for (x, y) in &s.points {
+            out.push_str(&format!("{label},{x},{y}\n"));
+        }
+    }
+    out
 }
 
 /// Writes charts under a report directory and remembers what it wrote.
@@ -396,6 +774,8 @@ pub struct PlotSink {
     root: PathBuf,
     /// What was written, in order.
     pub written: Vec<Written>,
+    /// The SVG text of every file written, by relative path (for the self-contained HTML).
+    pub svgs: std::collections::BTreeMap<String, String>,
 }
 
 impl PlotSink {
@@ -404,10 +784,12 @@ impl PlotSink {
         PlotSink {
             root: root.to_path_buf(),
             written: Vec::new(),
+            svgs: Default::default(),
         }
     }
 
-    /// Render `chart` to `root/rel` (directories created); returns `rel`.
+    /// Render `chart` to `root/rel` and its series to `root/rel` with `.csv` (directories
+    /// created); returns `rel`.
     pub fn write(&mut self, rel: &str, chart: &Chart) -> Result<String> {
         let svg = render(chart)?;
         let path = self.root.join(rel);
@@ -418,17 +800,33 @@ impl PlotSink {
             })?;
         }
         write_atomic(&path, svg.as_bytes())?;
+        let data = data_file(rel);
+        write_atomic(&self.root.join(&data), series_csv(chart).as_bytes())?;
+        let shapes = chart
+            .shapes
+            .iter()
+            .map(|s| (s.label.clone(), s.points.len(), "outline".to_string()));
+        let lines = chart
+            .series
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (s.label.clone(), s.points.len(), style_name(k)));
         self.written.push(Written {
             file: rel.to_string(),
+            data,
             title: chart.title.clone(),
-            series: chart
-                .shapes
-                .iter()
-                .chain(&chart.series)
-                .map(|s| (s.label.clone(), s.points.len()))
-                .collect(),
+            series: shapes.chain(lines).collect(),
         });
+        self.svgs.insert(rel.to_string(), svg);
         Ok(rel.to_string())
+    }
+}
+
+/// The CSV beside an SVG: `a/b.svg` → `a/b.csv`.
+pub fn data_file(svg: &str) -> String {
+    match svg.strip_suffix(".svg") {
+        Some(stem) => format!("{stem}.csv"),
+        None => format!("{svg}.csv"),
     }
 }
 

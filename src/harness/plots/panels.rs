@@ -251,7 +251,7 @@ impl<'r> Canvas<'_, 'r> {
         let mut ch = Chart::new(
             format!("angular momentum, coupled  [{sub}]"),
             "t (units 1/ω_n)",
-            "∂L/∂Γ̇1 (units ρπa³ω_n)",
+            "h_Γ = ∂L/∂(dΓ1/dt) (units ρπa³ω_n)",
         );
         let red = RGBColor(214, 39, 40);
         ch.series.push(Series::line(
@@ -262,7 +262,7 @@ impl<'r> Canvas<'_, 'r> {
         ch.series.push(with_width(
             1,
             Series::line(
-                "h_rot = (VᵀMV)₁₁ Γ̇1",
+                "h_rot = (VᵀMV)₁₁ dΓ1/dt",
                 time_series(&t, &hr),
                 RGBColor(31, 119, 180),
             ),
@@ -275,10 +275,10 @@ impl<'r> Canvas<'_, 'r> {
         let mut mean = Chart::new(
             format!("running mean of h_rot over T = {window}  [{sub}]"),
             "t (units 1/ω_n)",
-            "h̄_rot (units ρπa³ω_n)",
+            "mean h_rot (units ρπa³ω_n)",
         );
         mean.series
-            .push(Series::line("h̄_rot", time_series(&rt, &rv), red));
+            .push(Series::line("mean h_rot", time_series(&rt, &rv), red));
         self.write("angular-momentum", &ch)?;
         self.write("running-mean", &mean)
     }
@@ -338,7 +338,78 @@ impl<'r> Canvas<'_, 'r> {
                 variant_color(*v, *m),
             ));
         }
-        self.write(&format!("path-{}", p.slug()), &ch)
+        self.write(&format!("path-{}", p.slug()), &ch)?;
+        self.difference(p, only, true)
+    }
+
+    /// Coupled minus each other drawn run against time, where the curves may coincide at plot
+    /// resolution: the distance `|X_coupled − X_other|` of a path point (`norm`), else `Δx`.
+    fn difference(&mut self, p: PathPoint, only: &Option<Vec<Variant>>, norm: bool) -> Result<()> {
+        let Some(c) = self.coupled() else {
+            return Ok(());
+        };
+        let (pc, t) = (analysis::path(c, p), analysis::times(c));
+        let (sym, slug) = if norm {
+            ("|X_coupled − X_other|", "path")
+        } else {
+            ("x_coupled − x_other", "x")
+        };
+        let mut ch = Chart::new(
+            format!(
+                "{} of the {}: coupled − other  [{}]",
+                if norm { "distance" } else { "x difference" },
+                p.label(),
+                self.sub
+            ),
+            "t (units 1/ω_n)",
+            format!("{sym} (units a)"),
+        );
+        let others = self
+            .runs
+            .iter()
+            .filter(|x| x.0 != Variant::Coupled && only.as_ref().is_none_or(|o| o.contains(&x.0)));
+        for (v, m, r) in others {
+            let pv = analysis::path(r, p);
+            if pv.len() != pc.len() {
+                continue;
+            }
+            let d: Vec<f64> = pc
+                .iter()
+                .zip(&pv)
+                .map(|(a, b)| {
+                    if norm {
+                        (a[0] - b[0]).hypot(a[1] - b[1])
+                    } else {
+                        a[0] - b[0]
+                    }
+                })
+                .collect();
+            ch.series.push(Series::line(
+                format!("coupled − {}", variant_label(*v, *m)),
+                time_series(&t, &d),
+                variant_color(*v, *m),
+            ));
+        }
+        if ch.series.is_empty() {
+            return Ok(());
+        }
+        // Distances spanning decades (a ring that coasts beside one that stays in place): log y,
+        // without the t = 0 sample where every distance is 0.
+        let peaks: Vec<f64> = ch
+            .series
+            .iter()
+            .map(|s| s.points.iter().fold(0.0, |m: f64, q| m.max(q.1.abs())))
+            .collect();
+        let (lo, hi) = peaks
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        if norm && lo > 0.0 && hi / lo > 50.0 {
+            ch.y_log = true;
+            for s in &mut ch.series {
+                s.points.retain(|q| q.0 > 0.0);
+            }
+        }
+        self.write(&format!("{slug}-{}-difference", p.slug()), &ch)
     }
 
     fn x_vs_t(&mut self, p: PathPoint) -> Result<()> {
@@ -355,7 +426,8 @@ impl<'r> Canvas<'_, 'r> {
                 variant_color(*v, *m),
             ));
         }
-        self.write(&format!("x-{}", p.slug()), &ch)
+        self.write(&format!("x-{}", p.slug()), &ch)?;
+        self.difference(p, &None, false)
     }
 
     fn exchange(&mut self) -> Result<()> {
@@ -372,7 +444,7 @@ impl<'r> Canvas<'_, 'r> {
             ("E", "energy", "E (units ρπa²ω_n²a²)", |i| {
                 Some(i.energy)
             }),
-            ("h", "angular momentum", "h (units ρπa³ω_n)", |i| {
+            ("h", "angular momentum", "h (units ρπa⁴ω_n)", |i| {
                 Some(i.h)
             }),
             ("px", "horizontal momentum", "p_x (units ρπa³ω_n)", |i| i.px),
@@ -498,7 +570,7 @@ pub fn conservation_panels(
         (
             "h",
             "angular momentum error |h − h₀|",
-            "|Δh| (units ρπa³ω_n)",
+            "|Δh| (units ρπa⁴ω_n)",
         ),
     ] {
         let mut ch = Chart::new(

@@ -1,9 +1,13 @@
 //! A small document model rendered both as Markdown (`index.md`) and as a self-contained HTML page
-//! (`index.html`, inline CSS, SVGs beside it), so that the two always say the same thing.
+//! (`index.html`: inline CSS, every SVG inline at the full content width, a table of contents,
+//! verdicts as coloured badges, wide tables scrolling sideways, `code` as code), so that the two
+//! always say the same thing. Every panel links the CSV of its plotted series.
 //!
 //! Wall-clock times are the only non-reproducible numbers of the report; they are marked so tools
 //! can mask them: table cells of a column headed [`WALL_HEADER`], [`Block::Wall`] lines (Markdown:
 //! the line holds [`WALL_TEXT`]; HTML: `<span class="wall">`, cells `<td class="wall">`).
+
+use std::collections::BTreeMap;
 
 /// Header of table columns holding wall-clock seconds.
 pub const WALL_HEADER: &str = "wall (s)";
@@ -17,20 +21,34 @@ pub struct Cell {
     pub text: String,
     /// The cell holds a wall-clock time.
     pub wall: bool,
+    /// The cell holds verdicts (drawn as badges in HTML).
+    pub verdict: bool,
+}
+
+impl Cell {
+    /// A cell of verdicts (or check results `pass` / `FAIL`).
+    pub fn verdict(text: impl Into<String>) -> Cell {
+        Cell {
+            text: text.into(),
+            wall: false,
+            verdict: true,
+        }
+    }
 }
 
 impl From<String> for Cell {
     fn from(text: String) -> Cell {
-        Cell { text, wall: false }
+        Cell {
+            text,
+            wall: false,
+            verdict: false,
+        }
     }
 }
 
 impl From<&str> for Cell {
     fn from(text: &str) -> Cell {
-        Cell {
-            text: text.into(),
-            wall: false,
-        }
+        Cell::from(text.to_string())
     }
 }
 
@@ -52,7 +70,7 @@ pub enum Block {
         /// Rows of cells.
         rows: Vec<Vec<Cell>>,
     },
-    /// Images (relative paths) shown side by side when they fit.
+    /// SVG panels (relative paths), each with the CSV of its series beside it.
     Images(Vec<String>),
     /// `label: <seconds> s` (a wall-clock time).
     Wall(String, f64),
@@ -75,6 +93,87 @@ fn html(s: &str) -> String {
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
+
+/// Escaped text with `code` spans as `<code>` (an unpaired backtick stays as it is).
+fn html_text(s: &str) -> String {
+    let parts: Vec<&str> = s.split('`').collect();
+    if parts.len().is_multiple_of(2) {
+        return html(s);
+    }
+    parts
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            if k % 2 == 1 {
+                format!("<code>{}</code>", html(p))
+            } else {
+                html(p)
+            }
+        })
+        .collect()
+}
+
+/// Verdict words and their badge classes, longest first where one contains another.
+const BADGES: [(&str, &str); 7] = [
+    ("NOT reproduced", "bad"),
+    ("partly reproduced", "partly"),
+    ("not testable", "untested"),
+    ("no rule", "untested"),
+    ("reproduced", "good"),
+    ("pass", "good"),
+    ("FAIL", "bad"),
+];
+
+/// Escaped text with every verdict word as a coloured badge.
+fn badges(s: &str) -> String {
+    let mut out = String::new();
+    let mut rest = s;
+    'scan: while let Some(c) = rest.chars().next() {
+        for (word, class) in BADGES {
+            if let Some(after) = rest.strip_prefix(word) {
+                out.push_str(&format!("<span class=\"badge {class}\">{word}</span>"));
+                rest = after;
+                continue 'scan;
+            }
+        }
+        out.push_str(&html(&c.to_string()));
+        rest = &rest[c.len_utf8()..];
+    }
+    out
+}
+
+/// A list item: a verdict sentence (`… → verdict`) gets its verdict as a badge.
+fn html_item(s: &str) -> String {
+    match s.rsplit_once(" → ") {
+        Some((head, v)) => format!("{} → {}", html_text(head), badges(v)),
+        None => html_text(s),
+    }
+}
+
+/// `<svg width="W" height="H" viewBox=…` as a panel scaled to the content width.
+fn inline_svg(svg: &str) -> String {
+    let body = svg.trim_start_matches(|c| c != '<');
+    match body.find(" viewBox=") {
+        Some(k) if body.starts_with("<svg") => {
+            format!("<svg class=\"plot\" role=\"img\"{}", &body[k..])
+        }
+        _ => body.to_string(),
+    }
+}
+
+const CSS: &str = "<style>\n\
+body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;line-height:1.45;color:#222}\n\
+.scroll{overflow-x:auto;margin:0.8em 0}\n\
+table{border-collapse:collapse;font-size:0.88em}\n\
+th,td{border:1px solid #ccc;padding:0.25em 0.5em;text-align:left;vertical-align:top}\n\
+th{background:#f2f2f2}\ntd.nw{white-space:nowrap}\n\
+figure{margin:1em 0;border:1px solid #eee}\nfigcaption{font-size:0.85em;padding:0.2em 0.5em;color:#555}\n\
+svg.plot{display:block;width:100%;height:auto}\n\
+code{background:#f4f4f4;padding:0 0.2em;border-radius:3px;font-size:0.92em}\n\
+.badge{display:inline-block;padding:0 0.45em;border-radius:0.7em;font-size:0.9em;white-space:nowrap;color:#fff}\n\
+.badge.good{background:#2c8a2c}.badge.partly{background:#c77c00}.badge.bad{background:#c62828}.badge.untested{background:#777}\n\
+nav{background:#fafafa;border:1px solid #ddd;padding:0.5em 1em}\nnav ul ul{font-size:0.9em}\n\
+</style>\n";
 
 impl Doc {
     /// Append a block.
@@ -152,9 +251,9 @@ impl Doc {
                 }
                 Block::Images(srcs) => {
                     for src in srcs {
-                        s.push_str(&format!("![{src}]({src})\n"));
+                        let csv = crate::harness::plots::chart::data_file(src);
+                        s.push_str(&format!("![{src}]({src})\n[data: {csv}]({csv})\n\n"));
                     }
-                    s.push('\n');
                 }
                 Block::Wall(label, secs) => {
                     s.push_str(&format!("{label} ({WALL_TEXT}): {secs:.1} s\n\n"));
@@ -164,97 +263,119 @@ impl Doc {
         s
     }
 
-    /// A self-contained HTML page (the images are files beside it).
-    pub fn to_html(&self, title: &str) -> String {
+    /// A self-contained HTML page: `svgs` holds the text of every panel (by relative path),
+    /// drawn inline; a panel missing from it is named, not referenced.
+    pub fn to_html(&self, title: &str, svgs: &BTreeMap<String, String>) -> String {
         let mut s = String::new();
         s.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
         s.push_str(&format!("<title>{}</title>\n", html(title)));
-        s.push_str(
-            "<style>\nbody{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;line-height:1.45;color:#222}\n\
-             table{border-collapse:collapse;margin:0.8em 0;font-size:0.88em}\n\
-             th,td{border:1px solid #ccc;padding:0.25em 0.5em;text-align:left;vertical-align:top}\n\
-             th{background:#f2f2f2}\nimg{max-width:100%;border:1px solid #eee;margin:0.3em}\n\
-             .imgs{display:flex;flex-wrap:wrap;gap:0.5em}\n.imgs img{max-width:48%}\n\
-             nav{background:#fafafa;border:1px solid #ddd;padding:0.5em 1em}\n</style>\n</head>\n<body>\n",
-        );
-        let toc: Vec<(String, String)> = self
-            .blocks
-            .iter()
-            .filter_map(|b| match b {
-                Block::Heading(2, id, t) => Some((id.clone(), t.clone())),
-                _ => None,
-            })
-            .collect();
+        s.push_str(CSS);
+        s.push_str("</head>\n<body>\n");
         let mut toc_done = false;
         for b in &self.blocks {
             match b {
                 Block::Heading(l, id, t) => {
                     if *l == 2 && !toc_done {
-                        s.push_str("<nav><strong>Contents</strong><ul>\n");
-                        for (id, t) in &toc {
-                            s.push_str(&format!(
-                                "<li><a href=\"#{}\">{}</a></li>\n",
-                                html(id),
-                                html(t)
-                            ));
-                        }
-                        s.push_str("</ul></nav>\n");
+                        self.html_toc(&mut s);
                         toc_done = true;
                     }
-                    s.push_str(&format!("<h{l} id=\"{}\">{}</h{l}>\n", html(id), html(t)));
+                    s.push_str(&format!(
+                        "<h{l} id=\"{}\">{}</h{l}>\n",
+                        html(id),
+                        html_text(t)
+                    ));
                 }
-                Block::Para(t) => s.push_str(&format!("<p>{}</p>\n", html(t))),
+                Block::Para(t) => s.push_str(&format!("<p>{}</p>\n", html_text(t))),
                 Block::Labelled(l, t) => s.push_str(&format!(
                     "<p><strong>{}</strong> {}</p>\n",
-                    html(l),
-                    html(t)
+                    html_text(l),
+                    html_text(t)
                 )),
                 Block::List(items) => {
                     s.push_str("<ul>\n");
                     for i in items {
-                        s.push_str(&format!("<li>{}</li>\n", html(i)));
+                        s.push_str(&format!("<li>{}</li>\n", html_item(i)));
                     }
                     s.push_str("</ul>\n");
                 }
                 Block::Table { header, rows } => html_table(&mut s, header, rows),
                 Block::Images(srcs) => {
-                    s.push_str("<div class=\"imgs\">\n");
                     for src in srcs {
+                        let csv = crate::harness::plots::chart::data_file(src);
+                        let body = svgs
+                            .get(src)
+                            .map(|svg| inline_svg(svg))
+                            .unwrap_or_else(|| format!("<p>(panel {} not drawn)</p>", html(src)));
                         s.push_str(&format!(
-                            "<a href=\"{0}\"><img src=\"{0}\" alt=\"{0}\" loading=\"lazy\"></a>\n",
-                            html(src)
+                            "<figure>\n{body}\n<figcaption>{} · <a href=\"{}\">data (CSV)</a></figcaption>\n</figure>\n",
+                            html(src),
+                            html(&csv)
                         ));
                     }
-                    s.push_str("</div>\n");
                 }
                 Block::Wall(label, secs) => s.push_str(&format!(
                     "<p>{} ({WALL_TEXT}): <span class=\"wall\">{secs:.1}</span> s</p>\n",
-                    html(label)
+                    html_text(label)
                 )),
             }
         }
         s.push_str("</body>\n</html>\n");
         s
     }
+
+    /// The table of contents: every level-2 heading, with its level-3 headings under it.
+    fn html_toc(&self, s: &mut String) {
+        s.push_str("<nav><strong>Contents</strong><ul>\n");
+        let mut open = false;
+        for b in &self.blocks {
+            let Block::Heading(l, id, t) = b else {
+                continue;
+            };
+            let link = format!("<a href=\"#{}\">{}</a>", html(id), html_text(t));
+            match l {
+                2 => {
+                    if open {
+                        s.push_str("</ul></li>\n");
+                    }
+                    s.push_str(&format!("<li>{link}<ul>\n"));
+                    open = true;
+                }
+                3 if open => s.push_str(&format!("<li>{link}</li>\n")),
+                _ => {}
+            }
+        }
+        if open {
+            s.push_str("</ul></li>\n");
+        }
+        s.push_str("</ul></nav>\n");
+    }
 }
 
-/// An HTML table; wall-clock cells carry `class="wall"`.
+/// An HTML table in a sideways-scrolling box; wall-clock cells carry `class="wall"`, short
+/// cells (numbers) do not wrap, verdict cells show badges.
 fn html_table(s: &mut String, header: &[String], rows: &[Vec<Cell>]) {
-    s.push_str("<table>\n<tr>");
+    s.push_str("<div class=\"scroll\"><table>\n<tr>");
     for h in header {
-        s.push_str(&format!("<th>{}</th>", html(h)));
+        s.push_str(&format!("<th>{}</th>", html_text(h)));
     }
     s.push_str("</tr>\n");
     for r in rows {
         s.push_str("<tr>");
         for c in r {
-            if c.wall {
-                s.push_str(&format!("<td class=\"wall\">{}</td>", html(&c.text)));
+            let body = if c.verdict {
+                badges(&c.text)
             } else {
-                s.push_str(&format!("<td>{}</td>", html(&c.text)));
+                html_text(&c.text)
+            };
+            if c.wall {
+                s.push_str(&format!("<td class=\"wall\">{body}</td>"));
+            } else if c.text.chars().count() <= 28 {
+                s.push_str(&format!("<td class=\"nw\">{body}</td>"));
+            } else {
+                s.push_str(&format!("<td>{body}</td>"));
             }
         }
         s.push_str("</tr>\n");
     }
-    s.push_str("</table>\n");
+    s.push_str("</table></div>\n");
 }

@@ -1,5 +1,6 @@
 //! `OUT/report.json`: every number of the report (settings, methods, runs with their summaries,
-//! assessments, work–precision points, notes). Wall times sit under keys containing `wall`.
+//! assessments, work–precision points, the coasting and shape-driven displacements under
+//! `locomotion`, notes). Wall times sit under keys containing `wall`.
 
 use super::settings::ReportSettings;
 use super::workprec::PointResult;
@@ -39,6 +40,8 @@ struct JsonReport<'a> {
     runs: Vec<JsonRun<'a>>,
     assessments: &'a [Assessment],
     work_precision: &'a [PointResult],
+    /// Coupled, coasting and shape-driven displacements (reference method).
+    locomotion: &'a [super::locomotion::Locomotion],
     notes: &'a [String],
     wall_seconds_total: f64,
 }
@@ -71,6 +74,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         runs,
         assessments: &d.assessments,
         work_precision: &d.wp,
+        locomotion: &d.locomotion,
         notes: &d.notes,
         wall_seconds_total: wall_total,
     };

@@ -1,8 +1,9 @@
 //! `hydroring report`: runs the whole matrix ([`matrix`]), judges every scenario's checks
 //! ([`crate::harness::claims`]), redraws each scenario's declared panels
 //! ([`crate::harness::plots`]), tabulates conservation and cost, runs the work–precision study
-//! ([`workprec`]) and writes `OUT/index.md`, `OUT/index.html` (self-contained, SVGs beside it),
-//! `OUT/report.json` (every number, [`json`]) and `OUT/plots.json` (what every SVG holds).
+//! ([`workprec`]) and writes `OUT/index.md`, `OUT/index.html` (self-contained: every SVG inline),
+//! `OUT/report.json` (every number, [`json`]) and `OUT/plots.json` (what every SVG holds); each
+//! SVG has the CSV of its plotted series beside it.
 //!
 //! Settings ([`settings`]) come from a TOML file, by default `validation/report.toml`; without it
 //! built-in defaults apply and the report says so. Output is deterministic apart from wall-clock
@@ -10,6 +11,7 @@
 
 pub mod document;
 pub mod json;
+pub mod locomotion;
 pub mod matrix;
 pub mod sections;
 pub mod settings;
@@ -18,7 +20,7 @@ pub mod workprec;
 use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::claims::{self, Assessment, Verdict};
-use crate::harness::execute::{distinct_runs, run_tasks, Task};
+use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks, unique_tasks, Task};
 use crate::harness::files::{io_error, toml_files, write_atomic};
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
@@ -66,6 +68,10 @@ pub struct ReportSummary {
     pub wall_seconds: f64,
     /// `(scenario, model, mapping, verdict)` under the reference method.
     pub verdicts: Vec<(String, Model, Option<LockedMomentum>, Verdict)>,
+    /// Per coupled model: scenarios with a rule, and of them `[reproduced, partly, not
+    /// reproduced, not testable]` by their best verdict over the locked mappings (what the
+    /// report's summary and the README count).
+    pub scenario_counts: Vec<(Model, usize, [usize; 4])>,
 }
 
 /// Every scenario file of `dir`, by file name.
@@ -106,6 +112,8 @@ pub struct ReportData<'a> {
     pub wp: Vec<PointResult>,
     /// `(scenario, model, files)` of the work–precision charts.
     pub wp_files: Vec<(String, Model, Vec<String>)>,
+    /// Coasting against swimming, per free-ring scenario and model ([`locomotion`]).
+    pub locomotion: Vec<locomotion::Locomotion>,
     /// Notes shown in the setup list.
     pub notes: Vec<String>,
     /// Distinct computations.
@@ -176,6 +184,13 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
     tasks.extend(workprec::tasks(&wp_points));
     let distinct = distinct_runs(&tasks);
     let progress = BatchProgress::new(distinct as u64, opts.progress);
+    progress.plan(unique_tasks(&tasks).map(|t| {
+        let group = match t.label.strip_prefix("work–precision ") {
+            Some(rest) => format!("work–precision {}", rest.split(' ').next().unwrap_or("")),
+            None => t.label.split(" / ").next().unwrap_or("").to_string(),
+        };
+        (t.label.clone(), group, cost_estimate(&t.spec))
+    }));
     let mut results = run_tasks(&tasks, &progress);
     progress.finish();
     let wp_results = results.split_off(jobs.len());
@@ -194,6 +209,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         conservation_files: Vec::new(),
         wp,
         wp_files: Vec::new(),
+        locomotion: Vec::new(),
         notes,
         distinct,
     })
@@ -206,6 +222,8 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     for sc in &d.scenarios {
         d.assessments
             .extend(claims::assess_scenario(&lookup, sc, &names, &d.models));
+        d.locomotion
+            .extend(locomotion::compute(&lookup, sc, &d.reference, &d.models));
         for &model in &d.models {
             let files = panels::figure_panels(sink, &lookup, sc, &d.reference, model)?;
             d.panels.push((sc.name.clone(), model, files));
@@ -227,7 +245,7 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     Ok(())
 }
 
-/// Remove the SVGs a previous report listed in `plots.json` (so no stale chart survives).
+/// Remove the SVGs (and their CSVs) a previous report listed in `plots.json` (so no stale chart survives).
 fn remove_previous(out: &Path) {
     let Ok(text) = std::fs::read_to_string(out.join("plots.json")) else {
         return;
@@ -239,6 +257,7 @@ fn remove_previous(out: &Path) {
         if let Some(f) = w.get("file").and_then(|f| f.as_str()) {
             if f.ends_with(".svg") && !f.contains("..") {
                 let _ = std::fs::remove_file(out.join(f));
+                let _ = std::fs::remove_file(out.join(crate::harness::plots::chart::data_file(f)));
             }
         }
     }
@@ -258,7 +277,8 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
     write_atomic(&out.join("index.md"), doc.to_markdown().as_bytes())?;
     write_atomic(
         &out.join("index.html"),
-        doc.to_html("hydroring validation report").as_bytes(),
+        doc.to_html("hydroring validation report", &sink.svgs)
+            .as_bytes(),
     )?;
     json::write(&out.join("report.json"), &data, wall_total)?;
     write_atomic(
@@ -274,6 +294,7 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
             + d.wp.iter().filter(|p| p.failure.is_some()).count(),
         svgs: sink.written.len(),
         wall_seconds: wall0.elapsed().as_secs_f64(),
+        scenario_counts: sections::summary::scenario_counts(d),
         verdicts: d
             .assessments
             .iter()

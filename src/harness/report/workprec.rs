@@ -15,6 +15,7 @@
 
 use crate::added_mass::Model;
 use crate::error::Result;
+use crate::harness::claims::short_e;
 use crate::harness::execute::{Task, TaskResult};
 use crate::harness::plots::{palette, Chart, PlotSink, Series};
 use crate::harness::run::{RunResult, RunSpec};
@@ -204,7 +205,7 @@ fn curves(
             };
             out.push(point(
                 Role::Curve(label.clone()),
-                format!("rtol = {rt:e}"),
+                format!("rtol = {}", short_e(rt)),
                 &mc,
             ));
         }
@@ -285,7 +286,7 @@ pub fn plan(
 fn format_tol(m: &MethodConfig) -> String {
     match (m.rtol, m.atol, m.dt) {
         (_, _, Some(dt)) => format!("dt = {dt}"),
-        (Some(r), Some(a), None) => format!("rtol = {r:e}, atol = {a:e}"),
+        (Some(r), Some(a), None) => format!("rtol = {}, atol = {}", short_e(r), short_e(a)),
         _ => "defaults".into(),
     }
 }

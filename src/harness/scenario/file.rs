@@ -47,6 +47,7 @@ pub(super) struct RawInitial {
     pub gamma: Option<Vec<Num>>,
     pub gamma_dot: Option<Vec<Num>>,
     pub energy_from: Option<String>,
+    pub zero_momentum: Option<bool>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]

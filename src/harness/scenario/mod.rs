@@ -10,6 +10,9 @@
 //! - `[initial] energy_from = "fig04a.toml"`: scale the initial displacement (the ring must start
 //!   at rest) so that E(0) equals that scenario's E(0) under the same variant and added-mass model;
 //!   the file is read and validated when this one loads;
+//! - `[initial] zero_momentum = true` (free ring): replace the ring-centre velocity by the one
+//!   that makes the total linear momentum (bodies + fluid) zero under the run's added-mass model
+//!   ([`zero_momentum_velocity`]);
 //! - `[system] added_mass`, `order`: the scenario's default added-mass model;
 //! - `[compare] locked_momentum = ["total", "bodies"]`: which locked mappings the report shows;
 //! - `[[check]]`: the claim ([`crate::harness::claims::checks`]); `panels = [...]`: the figure's
@@ -64,6 +67,9 @@ pub struct Scenario {
     pub initial: InitialCondition,
     /// Scenario whose E(0) this one matches (see the module docs), loaded.
     pub energy_from: Option<Box<Scenario>>,
+    /// `[initial] zero_momentum`: the ring-centre velocity is solved for zero total linear
+    /// momentum under the run's added-mass model (free ring only; default false).
+    pub zero_momentum: bool,
     /// Final time (scaled).
     pub t_end: f64,
     /// Output samples, 0 and `t_end` included.
@@ -278,6 +284,13 @@ impl Scenario {
         let ini = raw.initial.clone().unwrap_or_default();
         let initial = initial_of(&v, &ini, &ring)?;
         let energy_from = energy_source(&v, path, &ini, &initial.qdot, depth)?;
+        let zero_momentum = ini.zero_momentum.unwrap_or(false);
+        if zero_momentum && ring.kind == RingKind::Fixed {
+            return Err(v.err(
+                "initial.zero_momentum",
+                "a fixed ring has no linear momentum to set",
+            ));
+        }
         let (t_end, samples, long_t_end) = run_of(&v, &raw)?;
         let cmp = raw.compare.clone().unwrap_or_default();
         let variants = cmp.variants.unwrap_or_else(|| vec![Variant::Coupled]);
@@ -318,6 +331,7 @@ impl Scenario {
             order,
             initial,
             energy_from,
+            zero_momentum,
             t_end,
             samples,
             long_t_end,
@@ -329,8 +343,32 @@ impl Scenario {
     }
 
     /// The initial condition for a run of `variant` with the coupled model `added_mass`, after
-    /// `energy_from` scaling: the displacement is multiplied by `√(E_target / U(q0))`.
+    /// `energy_from` scaling (the displacement is multiplied by `√(E_target / U(q0))`) and the
+    /// `zero_momentum` correction of the ring-centre velocity (under the system the variant
+    /// runs; the locked variant starts from the coupled state, so under the coupled system).
     pub fn initial_for(
+        &self,
+        variant: Variant,
+        added_mass: &Arc<dyn AddedMass>,
+    ) -> Result<InitialCondition> {
+        let mut init = self.energy_scaled(variant, added_mass)?;
+        if self.zero_momentum {
+            let v = if variant == Variant::Locked {
+                Variant::Coupled
+            } else {
+                variant
+            };
+            let sys = v.system(&self.ring, added_mass);
+            let vc = zero_momentum_velocity(&sys, &init.q, &init.qdot).map_err(|e| {
+                Error::input(self.path.display().to_string(), "initial.zero_momentum", e)
+            })?;
+            init.qdot[..2].copy_from_slice(&vc);
+        }
+        Ok(init)
+    }
+
+    /// [`Scenario::initial_for`] before the `zero_momentum` correction.
+    fn energy_scaled(
         &self,
         variant: Variant,
         added_mass: &Arc<dyn AddedMass>,
@@ -379,4 +417,27 @@ impl Scenario {
             .map_err(|e| err(format!("at t = 0: {e}")))?;
         Ok(init)
     }
+}
+
+/// The ring-centre velocity `(ẋ0, ẏ0)` that makes the total linear momentum of a free ring zero
+/// at `(q, q̇)`. The momentum `(p_x, p_y) = (M q̇)_{0,1}` is linear in the centre velocity
+/// (docs/model.md §5): with `M_cc` the 2 × 2 centre block and `M_cΘ` the centre–angle block of
+/// `M(q)`, `M_cc ẋ_c + M_cΘ Θ̇ = 0` gives `ẋ_c = −M_cc⁻¹ M_cΘ Θ̇` (units a ω_n).
+pub fn zero_momentum_velocity(
+    sys: &crate::model::System,
+    q: &[f64],
+    qdot: &[f64],
+) -> std::result::Result<[f64; 2], String> {
+    let m = sys.mass_matrix(q).map_err(|e| e.to_string())?;
+    let d = m.nrows();
+    let mut rhs = nalgebra::Vector2::zeros();
+    for r in 0..2 {
+        rhs[r] = -(2..d).map(|c| m[(r, c)] * qdot[c]).sum::<f64>();
+    }
+    let mcc = nalgebra::Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let v = mcc
+        .lu()
+        .solve(&rhs)
+        .ok_or("singular centre block of M(q) at t = 0")?;
+    Ok([v[0], v[1]])
 }

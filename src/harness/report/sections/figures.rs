@@ -3,8 +3,9 @@
 //! verdict of every method, the runs that failed or were shortened, and the panels.
 
 use super::mapping_label;
-use crate::harness::claims::{num, rule_text, Assessment, Verdict};
+use crate::harness::claims::{change_percent, num, rule_text, Assessment, Verdict};
 use crate::harness::report::document::{Block, Cell, Doc};
+use crate::harness::report::locomotion::{self, Locomotion};
 use crate::harness::report::matrix::{variant_label, Outcome};
 use crate::harness::report::ReportData;
 use crate::harness::scenario::Scenario;
@@ -77,6 +78,7 @@ fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
     d.labelled("Verdict", format!("(reference method {}):", c.reference));
     d.push(Block::List(items));
     model_comparison(d, c, sc, &head);
+    coasting_block(d, c, sc);
     checks_table(d, c, &head);
     verdict_by_method(d, c, sc);
     runs_block(d, c, sc);
@@ -116,7 +118,7 @@ fn comparison_rows(
                     continue;
                 };
                 let rel = if m.value != 0.0 {
-                    format!("{:+.1}%", 100.0 * (mb.value - m.value) / m.value.abs())
+                    change_percent((mb.value - m.value) / m.value.abs())
                 } else {
                     "—".into()
                 };
@@ -185,6 +187,51 @@ fn model_comparison(d: &mut Doc, c: &ReportData, sc: &Scenario, head: &[&Assessm
     d.table(&["quantity", "locked mapping", &h1, &other, "change"], rows);
 }
 
+/// The coasting and shape-driven displacements of `sc` and what they mean for its claim.
+fn coasting_block(d: &mut Doc, c: &ReportData, sc: &Scenario) {
+    let rows: Vec<&Locomotion> = c
+        .locomotion
+        .iter()
+        .filter(|l| l.scenario == sc.name)
+        .collect();
+    let Some(text) = locomotion::interpretation(sc, &rows) else {
+        return;
+    };
+    d.labelled("Coasting or swimming.", text);
+    d.table(
+        &LOCOMOTION_HEADER,
+        rows.iter().map(|l| locomotion_row(l)).collect(),
+    );
+}
+
+/// Columns of the coasting tables.
+pub const LOCOMOTION_HEADER: [&str; 7] = [
+    "scenario",
+    "model",
+    "|p(0)|",
+    "coupled |X(t_end) − X(0)|",
+    "locked (total), coasting",
+    locomotion::LABEL,
+    "share",
+];
+
+/// A row of [`LOCOMOTION_HEADER`].
+pub fn locomotion_row(l: &Locomotion) -> Vec<Cell> {
+    vec![
+        l.scenario.clone().into(),
+        l.added_mass.to_string().into(),
+        num(l.initial_momentum).into(),
+        num(l.coupled_displacement).into(),
+        num(l.coasting_displacement).into(),
+        num(l.shape_driven_displacement).into(),
+        if l.share().is_nan() {
+            "—".into()
+        } else {
+            format!("{} %", num(100.0 * l.share())).into()
+        },
+    ]
+}
+
 fn checks_table(d: &mut Doc, c: &ReportData, head: &[&Assessment]) {
     let mut rows = Vec::new();
     for a in head {
@@ -195,7 +242,7 @@ fn checks_table(d: &mut Doc, c: &ReportData, head: &[&Assessment]) {
                 ch.claim.clone().into(),
                 ch.value.clone().into(),
                 ch.rule.clone().into(),
-                (if ch.pass { "pass" } else { "FAIL" }).into(),
+                Cell::verdict(if ch.pass { "pass" } else { "FAIL" }),
             ]);
         }
     }
@@ -252,7 +299,7 @@ fn verdict_by_method(d: &mut Doc, c: &ReportData, sc: &Scenario) {
                     disagree.push(who);
                 }
             }
-            row.push(a.map(|a| a.verdict.label()).unwrap_or("—").into());
+            row.push(Cell::verdict(a.map(|a| a.verdict.label()).unwrap_or("—")));
         }
         rows.push(row);
     }

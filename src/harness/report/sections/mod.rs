@@ -5,11 +5,12 @@
 mod conservation;
 mod failures;
 mod figures;
-mod summary;
+pub(super) mod summary;
 mod work_precision;
 
 use super::document::{Block, Cell, Doc};
 use super::ReportData;
+use crate::harness::claims::short_e;
 use crate::integrators::MethodConfig;
 use crate::model::LockedMomentum;
 
@@ -26,6 +27,7 @@ pub(super) fn wall(x: Option<f64>) -> Cell {
     Cell {
         text: x.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into()),
         wall: true,
+        verdict: false,
     }
 }
 
@@ -38,10 +40,10 @@ pub(super) fn mapping_label(m: Option<LockedMomentum>) -> String {
 fn method_desc(m: &MethodConfig) -> String {
     let mut p = vec![format!("integrator {}", m.integrator)];
     if let Some(r) = m.rtol {
-        p.push(format!("rtol {r:e}"));
+        p.push(format!("rtol {}", short_e(r)));
     }
     if let Some(a) = m.atol {
-        p.push(format!("atol {a:e}"));
+        p.push(format!("atol {}", short_e(a)));
     }
     if let Some(d) = m.dt {
         p.push(format!("dt {d}"));
@@ -100,10 +102,12 @@ fn header(d: &mut Doc, c: &ReportData, wall_total: f64) {
         d.labelled(
             "QUICK MODE.",
             format!(
-                "Every run stops at t = {} and adaptive tolerances are coarsened to rtol ≥ {:e}, atol ≥ {:e}: \
+                "Every run stops at t = {} and adaptive tolerances are coarsened to rtol ≥ {}, atol ≥ {}: \
                  the verdicts below are computed the same way but on runs too short for the captions' claims; \
                  they check the machinery, not the paper.",
-                q.t_end, q.rtol_min, q.atol_min
+                q.t_end,
+                short_e(q.rtol_min),
+                short_e(q.atol_min)
             ),
         );
     }
@@ -116,6 +120,7 @@ pub fn build(c: &ReportData, wall_total: f64) -> Doc {
     let mut d = Doc::default();
     header(&mut d, c, wall_total);
     summary::summary_section(&mut d, c);
+    summary::locomotion_section(&mut d, c);
     summary::rules_section(&mut d, c);
     figures::figure_sections(&mut d, c);
     conservation::conservation_section(&mut d, c);

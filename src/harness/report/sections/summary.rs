@@ -2,9 +2,12 @@
 //! each scenario's checks in words, generated from the checks that compute the verdicts, with
 //! the definition of every measure they use.
 
+use super::figures;
+use crate::added_mass::Model;
 use crate::harness::claims::measures::Measure;
 use crate::harness::claims::{rule_text, Assessment, Verdict};
 use crate::harness::report::document::{Block, Cell, Doc};
+use crate::harness::report::locomotion;
 use crate::harness::report::ReportData;
 
 fn verdict_cell(list: &[&Assessment]) -> String {
@@ -30,24 +33,35 @@ fn rank(v: Verdict) -> usize {
     }
 }
 
-/// Counts per model: each scenario counted once, by its best verdict over the locked mappings.
+/// Per coupled model: the number of scenarios with a rule and how many of them are reproduced,
+/// partly reproduced, not reproduced, not testable (each scenario counted once, by its best
+/// verdict over the locked mappings). The summary and the command line's last line both print
+/// these.
+pub fn scenario_counts(c: &ReportData) -> Vec<(Model, usize, [usize; 4])> {
+    c.models
+        .iter()
+        .map(|m| {
+            let mut n = [0usize; 5];
+            for sc in &c.scenarios {
+                let best = c
+                    .headline(&sc.name)
+                    .iter()
+                    .filter(|a| &a.added_mass == m)
+                    .map(|a| rank(a.verdict))
+                    .min();
+                if let Some(b) = best {
+                    n[b] += 1;
+                }
+            }
+            (*m, n[..4].iter().sum(), [n[0], n[1], n[2], n[3]])
+        })
+        .collect()
+}
+
+/// The counts of [`scenario_counts`] in words.
 fn counts(c: &ReportData) -> Vec<String> {
     let mut items = Vec::new();
-    for m in &c.models {
-        let mut n = [0usize; 5];
-        let mut judged = 0;
-        for sc in &c.scenarios {
-            let best = c
-                .headline(&sc.name)
-                .iter()
-                .filter(|a| &a.added_mass == m)
-                .map(|a| rank(a.verdict))
-                .min();
-            if let Some(b) = best {
-                n[b] += 1;
-                judged += 1;
-            }
-        }
+    for (m, judged, n) in scenario_counts(c) {
         items.push(format!(
             "{m}: of {judged} scenarios with a rule, {} reproduced, {} partly reproduced, {} not reproduced, {} not testable (best verdict over the locked mappings)",
             n[0], n[1], n[2], n[3]
@@ -73,11 +87,11 @@ pub fn summary_section(d: &mut Doc, c: &ReportData) {
         let mut row: Vec<Cell> = vec![sc.name.clone().into(), sc.claim.clone().into()];
         for m in &c.models {
             let list: Vec<&Assessment> = h.iter().copied().filter(|a| &a.added_mass == m).collect();
-            row.push(if sc.checks.is_empty() {
-                "no rule".into()
+            row.push(Cell::verdict(if sc.checks.is_empty() {
+                "no rule".to_string()
             } else {
-                verdict_cell(&list).into()
-            });
+                verdict_cell(&list)
+            }));
         }
         rows.push(row);
     }
@@ -125,4 +139,30 @@ pub fn rules_section(d: &mut Doc, c: &ReportData) {
                 .collect(),
         ));
     }
+}
+
+/// `## Coasting and swimming`: the shape-driven displacement of every free ring beside the
+/// coasting of the rigid ring with the same momentum.
+pub fn locomotion_section(d: &mut Doc, c: &ReportData) {
+    if c.locomotion.is_empty() {
+        return;
+    }
+    d.heading(2, "coasting", "Coasting and swimming");
+    d.para(format!(
+        "A free ring whose initial velocities give bodies + fluid a net momentum moves even when rigid. \
+         The locked ring under the `total` mapping starts from the same positions with the same total momentum, \
+         so it shows the coasting alone; the {} |X_com,coupled(t_end) − X_com,locked(t_end)| is what the \
+         shape changes add (units a, reference method {}; `share` = {} / coupled displacement). \
+         Each figure's section says what this means for its claim.",
+        locomotion::LABEL,
+        c.reference,
+        locomotion::LABEL
+    ));
+    d.table(
+        &figures::LOCOMOTION_HEADER,
+        c.locomotion
+            .iter()
+            .map(figures::locomotion_row)
+            .collect(),
+    );
 }

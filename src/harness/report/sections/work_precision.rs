@@ -2,6 +2,7 @@
 //! model, with the table of every point and the charts.
 
 use super::{sci, wall};
+use crate::harness::claims::short_e;
 use crate::harness::report::document::{Block, Cell, Doc, WALL_HEADER};
 use crate::harness::report::workprec::{PointResult, Role};
 use crate::harness::report::ReportData;
@@ -44,11 +45,11 @@ pub fn workprec_section(d: &mut Doc, c: &ReportData) {
          methods: rtol swept over {} with atol = {:e} × rtol; fixed-step methods: their dt times {}. Wall \
          times are measured while other runs share the machine.",
         s.reference.integrator,
-        s.reference.rtol.map(|x| format!("{x:e}")).unwrap_or_default(),
-        s.reference.atol.map(|x| format!("{x:e}")).unwrap_or_default(),
+        s.reference.rtol.map(short_e).unwrap_or_default(),
+        s.reference.atol.map(short_e).unwrap_or_default(),
         if c.opts.quick { &s.quick.rtol } else { &s.rtol }
             .iter()
-            .map(|x| format!("{x:e}"))
+            .map(|x| short_e(*x))
             .collect::<Vec<_>>()
             .join(", "),
         s.atol_per_rtol,
