@@ -48,6 +48,7 @@ pub fn figure_sections(d: &mut Doc, c: &ReportData) {
 fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
     d.heading(3, &sc.name, format!("{} — {}", sc.name, sc.title));
     d.labelled("Claim.", sc.claim.clone());
+    initial_data_note(d, c, sc);
     if let Some(b) = &sc.base {
         d.para(format!(
             "Extends {} (`base`); runs with identical parameters are reused, not recomputed.",
@@ -83,6 +84,39 @@ fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
     verdict_by_method(d, c, sc);
     runs_block(d, c, sc);
     panels_block(d, c, sc);
+}
+
+/// Which initial data the verdicts are for: momentum-corrected (`zero_momentum`) or the
+/// caption's, naming the scenario that reruns the other.
+fn initial_data_note(d: &mut Doc, c: &ReportData, sc: &Scenario) {
+    let same = |a: &std::path::Path, b: &std::path::Path| {
+        std::fs::canonicalize(a).ok().is_some_and(|x| std::fs::canonicalize(b).ok() == Some(x))
+    };
+    if sc.zero_momentum {
+        d.labelled(
+            "Initial data: momentum-corrected.",
+            "`[initial] zero_momentum = true`: the ring-centre velocity is solved for zero total linear \
+             momentum (bodies + fluid) under each added-mass model, so |p(0)| = 0 to round-off; the verdicts \
+             below are for the corrected data.",
+        );
+        return;
+    }
+    let corrected: Vec<&str> = c
+        .scenarios
+        .iter()
+        .filter(|o| o.zero_momentum && o.base.as_deref().is_some_and(|b| same(b, &sc.path)))
+        .map(|o| o.name.as_str())
+        .collect();
+    if !corrected.is_empty() {
+        d.labelled(
+            "Initial data: as captioned.",
+            format!(
+                "The verdicts below are for the caption's initial velocities as printed; {} reruns them \
+                 momentum-corrected (`zero_momentum = true`).",
+                corrected.join(", ")
+            ),
+        );
+    }
 }
 
 /// Rows `(quantity, mapping, value under the first model, under the other, change)` and the
