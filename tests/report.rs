@@ -410,12 +410,18 @@ fn quick_report_parses_holds_its_series_and_is_deterministic() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn a_failing_run_is_reported_not_fatal() {
-    let dir = temp("failing");
+/// Empty `dir/scenarios` and `dir/methods` for a report of chosen files.
+fn input_dirs(dir: &Path) -> (PathBuf, PathBuf) {
     let (sc, me) = (dir.join("scenarios"), dir.join("methods"));
     std::fs::create_dir_all(&sc).unwrap();
     std::fs::create_dir_all(&me).unwrap();
+    (sc, me)
+}
+
+#[test]
+fn a_failing_run_is_reported_not_fatal() {
+    let dir = temp("failing");
+    let (sc, me) = input_dirs(&dir);
     // Two cylinders driven towards each other collide within t = 1.
     std::fs::write(
         sc.join("crash.toml"),
@@ -466,9 +472,7 @@ fn dash_of(style: &str) -> Option<String> {
 #[test]
 fn report_panels_are_legible_self_contained_and_carry_their_data() {
     let dir = temp("legible");
-    let (sc, me) = (dir.join("scenarios"), dir.join("methods"));
-    std::fs::create_dir_all(&sc).unwrap();
-    std::fs::create_dir_all(&me).unwrap();
+    let (sc, me) = input_dirs(&dir);
     for f in ["fig05", "fig10"] {
         let name = format!("{f}.toml");
         std::fs::copy(

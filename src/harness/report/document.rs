@@ -326,27 +326,30 @@ impl Doc {
     /// The table of contents: every level-2 heading, with its level-3 headings under it.
     fn html_toc(&self, s: &mut String) {
         s.push_str("<nav><strong>Contents</strong><ul>\n");
-        let mut open = false;
+        let mut sub: Option<Vec<String>> = None;
+        let close = |s: &mut String, sub: Option<Vec<String>>| match sub {
+            Some(items) if !items.is_empty() => {
+                s.push_str(&format!("<ul>\n{}</ul></li>\n", items.concat()))
+            }
+            Some(_) => s.push_str("</li>\n"),
+            None => {}
+        };
         for b in &self.blocks {
             let Block::Heading(l, id, t) = b else {
                 continue;
             };
             let link = format!("<a href=\"#{}\">{}</a>", html(id), html_text(t));
-            match l {
-                2 => {
-                    if open {
-                        s.push_str("</ul></li>\n");
-                    }
-                    s.push_str(&format!("<li>{link}<ul>\n"));
-                    open = true;
+            match (l, sub.as_mut()) {
+                (2, _) => {
+                    close(s, sub.take());
+                    s.push_str(&format!("<li>{link}"));
+                    sub = Some(Vec::new());
                 }
-                3 if open => s.push_str(&format!("<li>{link}</li>\n")),
+                (3, Some(items)) => items.push(format!("<li>{link}</li>\n")),
                 _ => {}
             }
         }
-        if open {
-            s.push_str("</ul></li>\n");
-        }
+        close(s, sub);
         s.push_str("</ul></nav>\n");
     }
 }

@@ -39,7 +39,13 @@ pub fn figure_sections(d: &mut Doc, c: &ReportData) {
             format!("Scenario {f}")
         };
         d.heading(2, &format!("figure-{f}"), title);
-        for sc in c.scenarios.iter().filter(|s| &figure_of(&s.name).0 == f) {
+        let mut mine: Vec<&Scenario> = c
+            .scenarios
+            .iter()
+            .filter(|s| &figure_of(&s.name).0 == f)
+            .collect();
+        mine.sort_by_key(|s| s.zero_momentum); // the captioned data first, then the corrected
+        for sc in mine {
             figure_section(d, c, sc);
         }
     }
@@ -90,7 +96,9 @@ fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
 /// caption's, naming the scenario that reruns the other.
 fn initial_data_note(d: &mut Doc, c: &ReportData, sc: &Scenario) {
     let same = |a: &std::path::Path, b: &std::path::Path| {
-        std::fs::canonicalize(a).ok().is_some_and(|x| std::fs::canonicalize(b).ok() == Some(x))
+        std::fs::canonicalize(a)
+            .ok()
+            .is_some_and(|x| std::fs::canonicalize(b).ok() == Some(x))
     };
     if sc.zero_momentum {
         d.labelled(

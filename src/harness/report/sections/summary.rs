@@ -160,9 +160,6 @@ pub fn locomotion_section(d: &mut Doc, c: &ReportData) {
     ));
     d.table(
         &figures::LOCOMOTION_HEADER,
-        c.locomotion
-            .iter()
-            .map(figures::locomotion_row)
-            .collect(),
+        c.locomotion.iter().map(figures::locomotion_row).collect(),
     );
 }
