@@ -83,9 +83,10 @@ pub fn compute(
 }
 
 impl Locomotion {
-    /// The shape-driven share of the coupled displacement (NaN when the ring does not move).
+    /// The shape-driven share of the coupled displacement (NaN when the coupled ring stays
+    /// within the checks' "in place" bound of its start: no locomotion to split).
     pub fn share(&self) -> f64 {
-        if self.coupled_displacement > 0.0 {
+        if self.coupled_displacement >= STAYS {
             self.shape_driven_displacement / self.coupled_displacement
         } else {
             f64::NAN
@@ -105,11 +106,13 @@ impl Locomotion {
             num(self.initial_momentum),
             num(self.coasting_displacement),
             num(self.shape_driven_displacement),
-            percent(share)
+            if share.is_nan() {
+                String::new()
+            } else {
+                format!(" ({} of the coupled displacement)", percent(share))
+            }
         );
         let meaning = if share.is_nan() {
-            "the coupled ring does not move".to_string()
-        } else if self.coupled_displacement < STAYS {
             format!(
                 "the coupled ring stays within {STAYS} of its start, so there is no locomotion to split \
                  (the differences come from rotation of a ring whose centre of mass is off its centre)"
@@ -127,8 +130,8 @@ impl Locomotion {
     }
 }
 
-/// `12 %`, `0.3 %`, `—`.
-fn percent(x: f64) -> String {
+/// `12.00 %`, `0.3000 %`, `—` (NaN).
+pub fn percent(x: f64) -> String {
     if x.is_nan() {
         "—".into()
     } else {
@@ -143,10 +146,8 @@ pub fn interpretation(sc: &Scenario, rows: &[&Locomotion]) -> Option<String> {
         return None;
     }
     let shown: Vec<String> = rows.iter().map(|l| l.sentence()).collect();
-    let coasting = rows
-        .iter()
-        .any(|l| l.share() < COASTING_SHARE && l.coupled_displacement >= STAYS);
-    let moving = rows.iter().any(|l| l.coupled_displacement >= STAYS);
+    let coasting = rows.iter().any(|l| l.share() < COASTING_SHARE);
+    let moving = rows.iter().any(|l| !l.share().is_nan());
     let rests = if coasting {
         " A ring said to stay in place (decoupled, or locked under the `bodies` mapping) starts without \
          the fluid's share of the momentum, so the contrast the caption draws with it rests on coasting, \

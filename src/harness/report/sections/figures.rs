@@ -266,11 +266,7 @@ pub fn locomotion_row(l: &Locomotion) -> Vec<Cell> {
         num(l.coupled_displacement).into(),
         num(l.coasting_displacement).into(),
         num(l.shape_driven_displacement).into(),
-        if l.share().is_nan() {
-            "—".into()
-        } else {
-            format!("{} %", num(100.0 * l.share())).into()
-        },
+        locomotion::percent(l.share()).into(),
     ]
 }
 

@@ -152,7 +152,7 @@ pub fn locomotion_section(d: &mut Doc, c: &ReportData) {
         "A free ring whose initial velocities give bodies + fluid a net momentum moves even when rigid. \
          The locked ring under the `total` mapping starts from the same positions with the same total momentum, \
          so it shows the coasting alone; the {} |X_com,coupled(t_end) − X_com,locked(t_end)| is what the \
-         shape changes add (units a, reference method {}; `share` = {} / coupled displacement). \
+         shape changes add (units a, reference method {}; `share` = {} / coupled displacement, — where the coupled ring stays within 0.5 of its start). \
          Each figure's section says what this means for its claim.",
         locomotion::LABEL,
         c.reference,
