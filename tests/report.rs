@@ -234,7 +234,8 @@ fn mask_md(s: &str) -> String {
     out.join("\n")
 }
 
-/// Mask `class="wall">…<` in HTML.
+/// Mask `class="wall">…<` in HTML, and a whole `<figure class="wall">` (an inline chart
+/// against wall-clock time).
 fn mask_html(s: &str) -> String {
     let mut out = String::new();
     let mut rest = s;
@@ -242,7 +243,12 @@ fn mask_html(s: &str) -> String {
         let j = i + "class=\"wall\">".len();
         out.push_str(&rest[..j]);
         out.push_str("<wall>");
-        let k = rest[j..].find('<').map(|k| j + k).unwrap_or(rest.len());
+        let end = if rest[..i].ends_with("<figure ") {
+            "</figure>"
+        } else {
+            "<"
+        };
+        let k = rest[j..].find(end).map(|k| j + k).unwrap_or(rest.len());
         rest = &rest[k..];
     }
     out.push_str(rest);

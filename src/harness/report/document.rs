@@ -5,7 +5,9 @@
 //!
 //! Wall-clock times are the only non-reproducible numbers of the report; they are marked so tools
 //! can mask them: table cells of a column headed [`WALL_HEADER`], [`Block::Wall`] lines (Markdown:
-//! the line holds [`WALL_TEXT`]; HTML: `<span class="wall">`, cells `<td class="wall">`).
+//! the line holds [`WALL_TEXT`]; HTML: `<span class="wall">`, cells `<td class="wall">`, and
+//! `<figure class="wall">` around an inline chart against wall-clock time, whose file name
+//! contains `wall`).
 
 use std::collections::BTreeMap;
 
@@ -306,8 +308,14 @@ impl Doc {
                             .get(src)
                             .map(|svg| inline_svg(svg))
                             .unwrap_or_else(|| format!("<p>(panel {} not drawn)</p>", html(src)));
+                        // A chart against wall-clock time is itself a wall-clock number.
+                        let class = if src.contains("wall") {
+                            " class=\"wall\""
+                        } else {
+                            ""
+                        };
                         s.push_str(&format!(
-                            "<figure>\n{body}\n<figcaption>{} · <a href=\"{}\">data (CSV)</a></figcaption>\n</figure>\n",
+                            "<figure{class}>\n{body}\n<figcaption>{} · <a href=\"{}\">data (CSV)</a></figcaption>\n</figure>\n",
                             html(src),
                             html(&csv)
                         ));
