@@ -551,7 +551,15 @@ macro_rules! draw_chart {
     }};
 }
 
-/// Draw `chart` as SVG text (logical size `chart.size`, coordinates to 0.01 px).
+/// The drawn height: `chart.size.1`, or taller when the legend needs it.
+fn height(chart: &Chart) -> u32 {
+    let entries = chart.series.iter().filter(|s| !s.label.is_empty()).count() as u32;
+    let extra = if chart.equal_aspect { 50 } else { 0 };
+    chart.size.1.max(110 + 22 * entries + extra)
+}
+
+/// Draw `chart` as SVG text (logical size `chart.size`, taller when the legend needs it;
+/// coordinates to 0.01 px).
 pub fn render(chart: &Chart) -> Result<String> {
     let all: Vec<&Series> = chart.series.iter().chain(&chart.shapes).collect();
     let (mut x0, mut x1) = bounds(&all, |p| p.0, chart.x_log);
@@ -586,7 +594,7 @@ pub fn render(chart: &Chart) -> Result<String> {
     if chart.equal_aspect && !chart.x_log && !chart.y_log {
         // Plot area: size minus legend, margins, label areas and caption.
         let w = chart.size.0 as f64 - lw as f64 - 2.0 * MARGIN as f64 - Y_AREA as f64;
-        let h = chart.size.1 as f64 - 2.0 * MARGIN as f64 - X_AREA as f64 - CAPTION as f64;
+        let h = height(chart) as f64 - 2.0 * MARGIN as f64 - X_AREA as f64 - CAPTION as f64;
         let (dx, dy) = (x1 - x0, y1 - y0);
         if dx / w < dy / h {
             let nx = dy * w / h;
@@ -600,7 +608,7 @@ pub fn render(chart: &Chart) -> Result<String> {
     }
     let mut svg = String::new();
     {
-        let size = (sp(chart.size.0), sp(chart.size.1));
+        let size = (sp(chart.size.0), sp(height(chart)));
         let full = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         full.fill(&WHITE).map_err(plot_err)?;
         let (root, legend) = full.split_horizontally(sp(chart.size.0 - lw));
