@@ -1,5 +1,6 @@
 //! `OUT/report.json`: every number of the report (settings, methods, runs with their summaries,
-//! assessments, work–precision points, the long-time study, notes). Wall times sit under keys containing `wall`.
+//! assessments, work–precision points, the coasting and shape-driven displacements under
+//! `locomotion`, the long-time study, notes). Wall times sit under keys containing `wall`.
 
 use super::long_time::LongTimeResults;
 use super::settings::ReportSettings;
@@ -40,6 +41,8 @@ struct JsonReport<'a> {
     runs: Vec<JsonRun<'a>>,
     assessments: &'a [Assessment],
     work_precision: &'a [PointResult],
+    /// Coupled, coasting and shape-driven displacements (reference method).
+    locomotion: &'a [super::locomotion::Locomotion],
     long_time: &'a LongTimeResults,
     notes: &'a [String],
     wall_seconds_total: f64,
@@ -73,6 +76,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         runs,
         assessments: &d.assessments,
         work_precision: &d.wp,
+        locomotion: &d.locomotion,
         long_time: &d.long_time,
         notes: &d.notes,
         wall_seconds_total: wall_total,

@@ -1,8 +1,10 @@
 //! `hydroring report`: runs the whole matrix ([`matrix`]), judges every scenario's checks
 //! ([`crate::harness::claims`]), redraws each scenario's declared panels
 //! ([`crate::harness::plots`]), tabulates conservation and cost, runs the work–precision study
-//! ([`workprec`]) and the long-time study ([`long_time`]), and writes `OUT/index.md`, `OUT/index.html` (self-contained, SVGs beside it),
-//! `OUT/report.json` (every number, [`json`]) and `OUT/plots.json` (what every SVG holds).
+//! ([`workprec`]) and the long-time study ([`long_time`]), and writes `OUT/index.md`,
+//! `OUT/index.html` (self-contained: every SVG inline), `OUT/report.json` (every number,
+//! [`json`]) and `OUT/plots.json` (what every SVG holds); each SVG has the CSV of its plotted
+//! series beside it.
 //!
 //! Settings ([`settings`]) come from a TOML file, by default `validation/report.toml`; without it
 //! built-in defaults apply and the report says so. Output is deterministic apart from wall-clock
@@ -10,6 +12,7 @@
 
 pub mod document;
 pub mod json;
+pub mod locomotion;
 pub mod long_time;
 pub mod matrix;
 pub mod sections;
@@ -19,7 +22,7 @@ pub mod workprec;
 use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::claims::{self, Assessment, Verdict};
-use crate::harness::execute::{distinct_runs, run_tasks_first, Task};
+use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
 use crate::harness::files::{io_error, toml_files};
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
@@ -68,6 +71,10 @@ pub struct ReportSummary {
     pub wall_seconds: f64,
     /// `(scenario, model, mapping, verdict)` under the reference method.
     pub verdicts: Vec<(String, Model, Option<LockedMomentum>, Verdict)>,
+    /// Per coupled model: scenarios with a rule, and of them `[reproduced, partly, not
+    /// reproduced, not testable]` by their best verdict over the locked mappings (what the
+    /// report's summary and the README count).
+    pub scenario_counts: Vec<(Model, usize, [usize; 4])>,
 }
 
 /// Every scenario file of `dir`, by file name.
@@ -108,6 +115,8 @@ pub struct ReportData<'a> {
     pub wp: Vec<PointResult>,
     /// `(scenario, model, files)` of the work–precision charts.
     pub wp_files: Vec<(String, Model, Vec<String>)>,
+    /// Coasting against swimming, per free-ring scenario and model ([`locomotion`]).
+    pub locomotion: Vec<locomotion::Locomotion>,
     /// Notes shown in the setup list.
     pub notes: Vec<String>,
     /// Distinct computations.
@@ -184,6 +193,13 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
     tasks.extend(long_time::tasks(&long_jobs));
     let distinct = distinct_runs(&tasks);
     let progress = BatchProgress::new(distinct as u64, opts.progress);
+    progress.plan(unique_tasks(&tasks).map(|t| {
+        let group = match t.label.strip_prefix("work–precision ") {
+            Some(rest) => format!("work–precision {}", rest.split(' ').next().unwrap_or("")),
+            None => t.label.split(" / ").next().unwrap_or("").to_string(),
+        };
+        (t.label.clone(), group, cost_estimate(&t.spec))
+    }));
     let (mut results, predictions) = rayon::join(
         || run_tasks_first(&tasks, long_from..tasks.len(), &progress),
         || long_time::predictions(&scenarios, lt, opts.quick),
@@ -211,6 +227,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         conservation_files: Vec::new(),
         wp,
         wp_files: Vec::new(),
+        locomotion: Vec::new(),
         notes,
         distinct,
         long_time,
@@ -224,6 +241,8 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     for sc in &d.scenarios {
         d.assessments
             .extend(claims::assess_scenario(&lookup, sc, &names, &d.models));
+        d.locomotion
+            .extend(locomotion::compute(&lookup, sc, &d.reference, &d.models));
         for &model in &d.models {
             let files = panels::figure_panels(sink, &lookup, sc, &d.reference, model)?;
             d.panels.push((sc.name.clone(), model, files));
@@ -249,7 +268,7 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
 }
 
 /// Whether `p`, an entry of an earlier report's directory that this report does not write
-/// again, is a chart directory of that report (only SVGs below it), which publishing may drop.
+/// again, is a chart directory of that report (only SVGs and their CSVs below it), which publishing may drop.
 fn stale_chart_dir(p: &Path) -> bool {
     fn only_svgs(p: &Path, depth: usize) -> bool {
         let Ok(rd) = std::fs::read_dir(p) else {
@@ -257,7 +276,10 @@ fn stale_chart_dir(p: &Path) -> bool {
         };
         rd.flatten().all(|e| match e.file_type() {
             Ok(t) if t.is_dir() => depth < 4 && only_svgs(&e.path(), depth + 1),
-            Ok(t) if t.is_file() => e.path().extension().is_some_and(|x| x == "svg"),
+            Ok(t) if t.is_file() => e
+                .path()
+                .extension()
+                .is_some_and(|x| x == "svg" || x == "csv"),
             _ => false,
         })
     }
@@ -279,7 +301,8 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
     staging.write("index.md", doc.to_markdown().as_bytes(), false)?;
     staging.write(
         "index.html",
-        doc.to_html("hydroring validation report").as_bytes(),
+        doc.to_html("hydroring validation report", &sink.svgs)
+            .as_bytes(),
         false,
     )?;
     json::write(&dir.join("report.json"), &data, wall_total)?;
@@ -300,6 +323,7 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
                 .count(),
         svgs: sink.written.len(),
         wall_seconds: wall0.elapsed().as_secs_f64(),
+        scenario_counts: sections::summary::scenario_counts(d),
         verdicts: d
             .assessments
             .iter()

@@ -3,8 +3,9 @@
 //! verdict of every method, the runs that failed or were shortened, and the panels.
 
 use super::mapping_label;
-use crate::harness::claims::{num, rule_text, Assessment, Verdict};
+use crate::harness::claims::{change_percent, num, rule_text, Assessment, Verdict};
 use crate::harness::report::document::{Block, Cell, Doc};
+use crate::harness::report::locomotion::{self, Locomotion};
 use crate::harness::report::matrix::{variant_label, Outcome};
 use crate::harness::report::ReportData;
 use crate::harness::scenario::Scenario;
@@ -38,7 +39,13 @@ pub fn figure_sections(d: &mut Doc, c: &ReportData) {
             format!("Scenario {f}")
         };
         d.heading(2, &format!("figure-{f}"), title);
-        for sc in c.scenarios.iter().filter(|s| &figure_of(&s.name).0 == f) {
+        let mut mine: Vec<&Scenario> = c
+            .scenarios
+            .iter()
+            .filter(|s| &figure_of(&s.name).0 == f)
+            .collect();
+        mine.sort_by_key(|s| s.zero_momentum); // the captioned data first, then the corrected
+        for sc in mine {
             figure_section(d, c, sc);
         }
     }
@@ -47,6 +54,7 @@ pub fn figure_sections(d: &mut Doc, c: &ReportData) {
 fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
     d.heading(3, &sc.name, format!("{} — {}", sc.name, sc.title));
     d.labelled("Claim.", sc.claim.clone());
+    initial_data_note(d, c, sc);
     if let Some(b) = &sc.base {
         d.para(format!(
             "Extends {} (`base`); runs with identical parameters are reused, not recomputed.",
@@ -78,10 +86,46 @@ fn figure_section(d: &mut Doc, c: &ReportData, sc: &Scenario) {
     d.push(Block::List(items));
     super::long_time::figure_note(d, c, sc);
     model_comparison(d, c, sc, &head);
+    coasting_block(d, c, sc);
     checks_table(d, c, &head);
     verdict_by_method(d, c, sc);
     runs_block(d, c, sc);
     panels_block(d, c, sc);
+}
+
+/// Which initial data the verdicts are for: momentum-corrected (`zero_momentum`) or the
+/// caption's, naming the scenario that reruns the other.
+fn initial_data_note(d: &mut Doc, c: &ReportData, sc: &Scenario) {
+    let same = |a: &std::path::Path, b: &std::path::Path| {
+        std::fs::canonicalize(a)
+            .ok()
+            .is_some_and(|x| std::fs::canonicalize(b).ok() == Some(x))
+    };
+    if sc.zero_momentum {
+        d.labelled(
+            "Initial data: momentum-corrected.",
+            "`[initial] zero_momentum = true`: the ring-centre velocity is solved for zero total linear \
+             momentum (bodies + fluid) under each added-mass model, so |p(0)| = 0 to round-off; the verdicts \
+             below are for the corrected data.",
+        );
+        return;
+    }
+    let corrected: Vec<&str> = c
+        .scenarios
+        .iter()
+        .filter(|o| o.zero_momentum && o.base.as_deref().is_some_and(|b| same(b, &sc.path)))
+        .map(|o| o.name.as_str())
+        .collect();
+    if !corrected.is_empty() {
+        d.labelled(
+            "Initial data: as captioned.",
+            format!(
+                "The verdicts below are for the caption's initial velocities as printed; {} reruns them \
+                 momentum-corrected (`zero_momentum = true`).",
+                corrected.join(", ")
+            ),
+        );
+    }
 }
 
 /// Rows `(quantity, mapping, value under the first model, under the other, change)` and the
@@ -117,7 +161,7 @@ fn comparison_rows(
                     continue;
                 };
                 let rel = if m.value != 0.0 {
-                    format!("{:+.1}%", 100.0 * (mb.value - m.value) / m.value.abs())
+                    change_percent((mb.value - m.value) / m.value.abs())
                 } else {
                     "—".into()
                 };
@@ -186,6 +230,47 @@ fn model_comparison(d: &mut Doc, c: &ReportData, sc: &Scenario, head: &[&Assessm
     d.table(&["quantity", "locked mapping", &h1, &other, "change"], rows);
 }
 
+/// The coasting and shape-driven displacements of `sc` and what they mean for its claim.
+fn coasting_block(d: &mut Doc, c: &ReportData, sc: &Scenario) {
+    let rows: Vec<&Locomotion> = c
+        .locomotion
+        .iter()
+        .filter(|l| l.scenario == sc.name)
+        .collect();
+    let Some(text) = locomotion::interpretation(sc, &rows) else {
+        return;
+    };
+    d.labelled("Coasting or swimming.", text);
+    d.table(
+        &LOCOMOTION_HEADER,
+        rows.iter().map(|l| locomotion_row(l)).collect(),
+    );
+}
+
+/// Columns of the coasting tables.
+pub const LOCOMOTION_HEADER: [&str; 7] = [
+    "scenario",
+    "model",
+    "|p(0)|",
+    "coupled |X(t_end) − X(0)|",
+    "locked (total), coasting",
+    locomotion::LABEL,
+    "share",
+];
+
+/// A row of [`LOCOMOTION_HEADER`].
+pub fn locomotion_row(l: &Locomotion) -> Vec<Cell> {
+    vec![
+        l.scenario.clone().into(),
+        l.added_mass.to_string().into(),
+        num(l.initial_momentum).into(),
+        num(l.coupled_displacement).into(),
+        num(l.coasting_displacement).into(),
+        num(l.shape_driven_displacement).into(),
+        locomotion::percent(l.share()).into(),
+    ]
+}
+
 fn checks_table(d: &mut Doc, c: &ReportData, head: &[&Assessment]) {
     let mut rows = Vec::new();
     for a in head {
@@ -196,7 +281,7 @@ fn checks_table(d: &mut Doc, c: &ReportData, head: &[&Assessment]) {
                 ch.claim.clone().into(),
                 ch.value.clone().into(),
                 ch.rule.clone().into(),
-                (if ch.pass { "pass" } else { "FAIL" }).into(),
+                Cell::verdict(if ch.pass { "pass" } else { "FAIL" }),
             ]);
         }
     }
@@ -253,7 +338,7 @@ fn verdict_by_method(d: &mut Doc, c: &ReportData, sc: &Scenario) {
                     disagree.push(who);
                 }
             }
-            row.push(a.map(|a| a.verdict.label()).unwrap_or("—").into());
+            row.push(Cell::verdict(a.map(|a| a.verdict.label()).unwrap_or("—")));
         }
         rows.push(row);
     }
