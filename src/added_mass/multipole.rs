@@ -56,7 +56,7 @@ use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
 use faer::linalg::matmul::matmul;
-use faer::{c64, Accum, Mat, Par};
+use faer::{c64, Accum, Mat, MatRef, Par};
 use nalgebra::DMatrix;
 use std::sync::Mutex;
 
@@ -107,14 +107,15 @@ pub struct Reuse {
     /// Reuse at all (default true). `false`: a fresh factorisation at every new configuration.
     pub enabled: bool,
     /// Largest configuration change `N · max_kj |d_kj − e^(iφ) d_kj,ref| / |d_kj,ref|` (after
-    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.25; the
+    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.5; the
     /// refinement's contraction per iteration is about this change / 17, measured on fig. 7).
     pub max_change: f64,
     /// Refinement iterations allowed before refactorising at the current configuration
-    /// (default 6).
+    /// (default 8).
     pub max_iterations: usize,
     /// An evaluation that needed more than this many iterations makes the next one refactorise
-    /// (default 3).
+    /// (default 4; an iteration costs about a sixth of a factorisation with its inverse, measured
+    /// on fig. 7).
     pub refactor_iterations: usize,
 }
 
@@ -122,9 +123,9 @@ impl Default for Reuse {
     fn default() -> Self {
         Reuse {
             enabled: true,
-            max_change: 0.25,
-            max_iterations: 6,
-            refactor_iterations: 3,
+            max_change: 0.5,
+            max_iterations: 8,
+            refactor_iterations: 4,
         }
     }
 }
@@ -222,13 +223,9 @@ pub fn slowest_pair(centres: &[[f64; 2]], radii: &[f64]) -> Option<(f64, usize, 
 /// neighbours a circle can have); 10 leaves a margin (`docs/added_mass.md`).
 pub const AUTO_PREFACTOR: f64 = 10.0;
 
-/// Automatic truncation order: the smallest `N ≥ 2` with `AUTO_PREFACTOR · q^N ≤ AUTO_TOLERANCE`
-/// for the slowest pair ([`slowest_pair`]); 1 for a single cylinder (exact). Does not check overlap.
-pub fn auto_order(centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
-    let Some((q, i, j)) = slowest_pair(centres, radii) else {
-        return Ok(1);
-    };
-    let need = if q <= 0.0 {
+/// Smallest `N ≥ 2` with `AUTO_PREFACTOR · q^N ≤ AUTO_TOLERANCE` (infinite for `q ≥ 1`, NaN for NaN).
+fn order_for_ratio(q: f64) -> f64 {
+    if q <= 0.0 {
         2.0
     } else if q < 1.0 {
         ((AUTO_TOLERANCE / AUTO_PREFACTOR).ln() / q.ln())
@@ -236,109 +233,348 @@ pub fn auto_order(centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
             .max(2.0)
     } else {
         f64::INFINITY
-    };
-    if need.is_nan() || need > MAX_ORDER as f64 {
-        let d = (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
-        return Err(Error::Model {
-            t: None,
-            model: "multipole".into(),
-            reason: format!(
-                "auto order {need} exceeds {MAX_ORDER}: cylinders {} and {} nearly \
-                 touch (distance {d:.6}, a_{} + a_{} = {:.6}, ratio q = {q:.6})",
-                i + 1,
-                j + 1,
-                i + 1,
-                j + 1,
-                radii[i] + radii[j]
-            ),
-        });
     }
-    Ok(need as usize)
 }
 
-/// Per-instance state: the symmetrised system of the last configuration, the reference
-/// factorisation (explicit inverse) and the solutions.
-struct Workspace {
-    /// `[order, n, centres bits…, radii bits…]` of the solutions below; empty = none.
-    key: Vec<u64>,
-    order: usize,
+/// Automatic truncation order of the whole configuration: the largest of [`auto_orders`], i.e.
+/// the order of the slowest pair ([`slowest_pair`]); 1 for a single cylinder (exact). Does not
+/// check overlap.
+pub fn auto_order(centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
+    let mut orders = Vec::new();
+    auto_orders(centres, radii, &mut orders)?;
+    Ok(orders.iter().copied().max().unwrap_or(1))
+}
+
+/// Automatic truncation orders per cylinder into `orders`: `N_k` is the smallest `N ≥ 2` with
+/// `AUTO_PREFACTOR · q_k^N ≤ AUTO_TOLERANCE`, `q_k = max_{j≠k}` [`pair_ratio`] `(a_k, a_j, d_kj)`
+/// (the slowest pair that contains cylinder k); `[1]` for a single cylinder (exact). A cylinder
+/// far from every other needs fewer modes than the closest pair (fig. 7: 12 against 24,
+/// `docs/added_mass.md` §3). An order beyond [`MAX_ORDER`] is an error naming the pair. Does not
+/// check overlap.
+pub fn auto_orders(centres: &[[f64; 2]], radii: &[f64], orders: &mut Vec<usize>) -> Result<()> {
+    let n = centres.len();
+    orders.clear();
+    if n < 2 {
+        orders.resize(n, 1);
+        return Ok(());
+    }
+    for k in 0..n {
+        let (mut q, mut jq) = (f64::NEG_INFINITY, k);
+        for j in (0..n).filter(|&j| j != k) {
+            let d = (centres[j][0] - centres[k][0]).hypot(centres[j][1] - centres[k][1]);
+            let r = pair_ratio(radii[k], radii[j], d);
+            if r > q || r.is_nan() {
+                (q, jq) = (r, j);
+            }
+        }
+        let need = order_for_ratio(q);
+        if need.is_nan() || need > MAX_ORDER as f64 {
+            return Err(too_close(centres, radii, k.min(jq), k.max(jq), q, need));
+        }
+        orders.push(need as usize);
+    }
+    Ok(())
+}
+
+/// The error of an automatic order beyond [`MAX_ORDER`] for the pair `(i, j)` (0-based).
+fn too_close(centres: &[[f64; 2]], radii: &[f64], i: usize, j: usize, q: f64, need: f64) -> Error {
+    let d = (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
+    Error::Model {
+        t: None,
+        model: "multipole".into(),
+        reason: format!(
+            "auto order {need} exceeds {MAX_ORDER}: cylinders {} and {} nearly \
+             touch (distance {d:.6}, a_{} + a_{} = {:.6}, ratio q = {q:.6})",
+            i + 1,
+            j + 1,
+            i + 1,
+            j + 1,
+            radii[i] + radii[j]
+        ),
+    }
+}
+/// The configuration-dependent structure of the symmetrised system `B = I − K̃` (module doc,
+/// "Structure"): modes per cylinder, the fixed real matrix `H`, and the powers of every ordered
+/// pair. `K̃` is applied from these in `O(Σ_{k≠j} N_k N_j)` per right-hand side without forming
+/// `B`; `B` itself is assembled only for a factorisation.
+#[derive(Default)]
+struct Coupling {
     n: usize,
-    /// `C(s, t)` for `s < 2N`, `t ≤ N`, row-major with stride `N + 1`.
+    /// Modes `N_k` per cylinder and offsets `o_k = Σ_{l<k} N_l` (length n + 1, complex index).
+    orders: Vec<usize>,
+    offsets: Vec<usize>,
+    /// `max_k N_k`: the tables below are for this order.
+    nmax: usize,
+    /// `C(s, t)` for `s < 2 nmax`, `t ≤ nmax`, row-major with stride `nmax + 1`.
     binom: Vec<f64>,
-    /// `C(m+p−1, p) √(p/m)` for `m, p = 1..=N`, row-major in `m` with stride `N + 1`.
-    coef: Vec<f64>,
-    binom_order: usize,
-    /// The symmetrised matrix `B = Ŝ^½ A Ŝ^−½` at the current configuration (`2nN × 2nN`);
-    /// its diagonal blocks are the identity and are written only when it is (re)allocated.
-    b: Mat<f64>,
-    /// `B⁻¹` at the reference configuration (symmetric, both triangles).
-    inv: Mat<f64>,
-    /// Cholesky factor scratch.
+    /// `H_pm = C(m+p−1, p) √(p/m)` (symmetric) for `p, m = 1..=nmax`, stored 0-based, stride `nmax`.
+    h: Vec<f64>,
+    table_order: usize,
+    /// For the ordered pair `(k, j)` at `2 (k n + j) (nmax + 1)`: `(−a_k u)^p`, then `(a_j u)^m`,
+    /// `p, m = 0..=nmax`, `u = 1/d_kj`; `conj(K_kj)_pm = C(m+p−1, p) (−a_k u)^p (a_j u)^m`.
+    powers: Vec<c64>,
+    /// `u = 1/d_kj` at `k n + j`.
+    inv_d: Vec<c64>,
+}
+
+impl Coupling {
+    /// Total complex unknowns `Σ N_k`.
+    fn modes(&self) -> usize {
+        self.offsets[self.n]
+    }
+
+    /// Tables for `nmax` (Pascal's rule), unless they are already for it.
+    fn tables(&mut self) {
+        let nn = self.nmax;
+        if self.table_order == nn {
+            return;
+        }
+        let w = nn + 1;
+        self.binom.clear();
+        self.binom.resize(2 * nn * w, 0.0);
+        for s in 0..2 * nn {
+            self.binom[s * w] = 1.0;
+            for t in 1..=s.min(nn) {
+                let up = if t < s {
+                    self.binom[(s - 1) * w + t]
+                } else {
+                    0.0
+                };
+                self.binom[s * w + t] = self.binom[(s - 1) * w + t - 1] + up;
+            }
+        }
+        self.h.clear();
+        self.h.resize(nn * nn, 0.0);
+        for p in 1..=nn {
+            for m in 1..=nn {
+                self.h[(p - 1) * nn + m - 1] =
+                    self.binom[(m + p - 1) * w + p] * (p as f64 / m as f64).sqrt();
+            }
+        }
+        self.table_order = nn;
+    }
+
+    /// Orders, offsets, tables and pair powers at this configuration.
+    fn set(&mut self, orders: &[usize], centres: &[[f64; 2]], radii: &[f64]) {
+        let n = centres.len();
+        self.n = n;
+        self.orders.clear();
+        self.orders.extend_from_slice(orders);
+        self.offsets.clear();
+        self.offsets.push(0);
+        for (k, nk) in orders.iter().enumerate() {
+            self.offsets.push(self.offsets[k] + nk);
+        }
+        self.nmax = orders.iter().copied().max().unwrap_or(1);
+        self.tables();
+        let w = self.nmax + 1;
+        self.powers.resize(2 * n * n * w, c64::new(0.0, 0.0));
+        self.inv_d.resize(n * n, c64::new(0.0, 0.0));
+        for k in 0..n {
+            for j in (0..n).filter(|&j| j != k) {
+                let u = inv_distance(centres, k, j);
+                self.inv_d[k * n + j] = u;
+                let (bk, bj) = (-u * radii[k], u * radii[j]);
+                let base = 2 * (k * n + j) * w;
+                let (pk, pj) = self.powers[base..base + 2 * w].split_at_mut(w);
+                let (mut zk, mut zj) = (c64::new(1.0, 0.0), c64::new(1.0, 0.0));
+                for (a, b) in pk.iter_mut().zip(pj.iter_mut()) {
+                    (*a, *b) = (zk, zj);
+                    zk *= bk;
+                    zj *= bj;
+                }
+            }
+        }
+    }
+
+    /// `((−a_k u)^p, (a_j u)^m)`, `p, m = 0..=nmax`, of the ordered pair `(k, j)`.
+    fn pair(&self, k: usize, j: usize) -> (&[c64], &[c64]) {
+        let w = self.nmax + 1;
+        let base = 2 * (k * self.n + j) * w;
+        self.powers[base..base + 2 * w].split_at(w)
+    }
+
+    /// `out += K̃ x` for every column (`B = I − K̃`, interleaved rows): for each ordered pair,
+    /// `(K̃ x)_k += conj(P ∘ H (Q ∘ x_j))` with `P = (−a_k u)^p`, `Q = (a_j u)^m` (module doc): one
+    /// real `N_k × N_j` by `N_j × 4n` product per pair. `t`, `s`: scratch.
+    fn add_coupled(&self, x: &Mat<f64>, out: &mut Mat<f64>, t: &mut Mat<f64>, s: &mut Mat<f64>) {
+        let (nc, hs) = (x.ncols(), self.nmax);
+        let w = 2 * nc;
+        ensure(t, hs, w);
+        ensure(s, hs, w);
+        for k in 0..self.n {
+            for j in (0..self.n).filter(|&j| j != k) {
+                let (pk, pj) = self.pair(k, j);
+                let (ok, nk, oj, nj) = (
+                    self.offsets[k],
+                    self.orders[k],
+                    self.offsets[j],
+                    self.orders[j],
+                );
+                for c in 0..nc {
+                    let col = &x.col_as_slice(c)[2 * oj..2 * (oj + nj)];
+                    for (m, z) in col.chunks_exact(2).enumerate() {
+                        let v = pj[m + 1] * c64::new(z[0], z[1]);
+                        t[(m, 2 * c)] = v.re;
+                        t[(m, 2 * c + 1)] = v.im;
+                    }
+                }
+                let h = MatRef::from_column_major_slice_with_stride(&self.h, nk, nj, hs);
+                let (sv, tv) = (s.as_mut().subrows_mut(0, nk), t.as_ref().subrows(0, nj));
+                matmul(sv, Accum::Replace, h, tv, 1.0, Par::Seq);
+                for c in 0..nc {
+                    let col = &mut out.col_as_slice_mut(c)[2 * ok..2 * (ok + nk)];
+                    let (sr, si) = (s.col_as_slice(2 * c), s.col_as_slice(2 * c + 1));
+                    for (p, z) in col.chunks_exact_mut(2).enumerate() {
+                        let v = pk[p + 1] * c64::new(sr[p], si[p]);
+                        z[0] += v.re;
+                        z[1] -= v.im;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The dense `B` (both triangles) into `b`, resized to `2 Σ N_k`.
+    fn assemble(&self, b: &mut Mat<f64>) {
+        let dim = 2 * self.modes();
+        ensure(b, dim, dim);
+        b.fill(0.0);
+        for i in 0..dim {
+            b[(i, i)] = 1.0;
+        }
+        let hs = self.nmax;
+        for k in 0..self.n {
+            for j in (0..self.n).filter(|&j| j != k) {
+                let (pk, pj) = self.pair(k, j);
+                let (ok, nk, oj, nj) = (
+                    self.offsets[k],
+                    self.orders[k],
+                    self.offsets[j],
+                    self.orders[j],
+                );
+                for m in 0..nj {
+                    let col = 2 * (oj + m);
+                    for p in 0..nk {
+                        // conj(K̃)_pm = e; the 2 × 2 block is [[−e.re, e.im], [e.im, e.re]].
+                        let e = pk[p + 1] * pj[m + 1] * self.h[p * hs + m];
+                        let row = 2 * (ok + p);
+                        b[(row, col)] = -e.re;
+                        b[(row + 1, col)] = e.im;
+                        b[(row, col + 1)] = e.im;
+                        b[(row + 1, col + 1)] = e.re;
+                    }
+                }
+            }
+        }
+    }
+
+    /// `G_pj = S ∂conj(K_pj)/∂x_p` into the `(p, j)` block of `g` (module doc, "Derivatives").
+    fn derivative_block(&self, p: usize, j: usize, g: &mut Mat<c64>) {
+        let (pk, pj) = self.pair(p, j);
+        let u = self.inv_d[p * self.n + j];
+        let w = self.nmax + 1;
+        let (op, np, oj, nj) = (
+            self.offsets[p],
+            self.orders[p],
+            self.offsets[j],
+            self.orders[j],
+        );
+        for m in 1..=nj {
+            let um = pj[m] * u;
+            for r in 1..=np {
+                let s = -((r * (m + r)) as f64) * self.binom[(m + r - 1) * w + r];
+                g[(op + r - 1, oj + m - 1)] = pk[r] * um * s;
+            }
+        }
+    }
+}
+
+/// Per-instance state: the structure of the last configuration, the reference factorisation
+/// (Cholesky factor of `B`) and the solutions.
+struct Workspace {
+    /// `[order spec, n, centres bits…, radii bits…]` of the solutions below; empty = none.
+    key: Vec<u64>,
+    /// Orders at the configuration being solved (scratch of the order rule).
+    orders: Vec<usize>,
+    coupling: Coupling,
+    /// Cholesky factor scratch, and `B⁻¹` at the reference configuration (both triangles).
     chol: Mat<f64>,
-    /// Centres, radii and order of the reference factorisation; empty = none.
+    inv: Mat<f64>,
+    /// Preconditioner scratch (`2 Σ N_k × 2n`).
+    tmp: Mat<f64>,
+    /// Factorisation scratch.
+    mem: MemBuffer,
+    /// Centres, radii and orders of the reference factorisation; empty = none.
     reference: Vec<[f64; 2]>,
     ref_radii: Vec<f64>,
-    ref_order: usize,
+    ref_orders: Vec<usize>,
     /// `‖B‖∞` at the reference configuration (scale of the residual test).
     ref_norm: f64,
     /// Iterations the last refinement needed.
     last_iterations: usize,
-    /// `e^(i p φ)`, `p = 1..=N`: the rotation `φ` from the reference configuration to the
+    /// `e^(i p φ)`, `p = 1..=nmax`: the rotation `φ` from the reference configuration to the
     /// current one (`B(R_φ X) = D_φ B(X) D_φᵀ`, module doc).
     rot: Vec<c64>,
-    /// Preconditioner scratch (`2nN × 2n`).
-    tmp: Mat<f64>,
-    /// Recent configurations and their scaled solutions, oldest first.
+    /// Recent configurations and their scaled solutions, oldest first (same orders as `coupling`;
+    /// cleared when they change).
     recent: std::collections::VecDeque<(Vec<[f64; 2]>, Mat<f64>)>,
-    mem: MemBuffer,
     /// Scaled solutions `Ŝ^½ x` of the last configuration (initial guess of the next one).
     xs: Mat<f64>,
-    /// Right-hand sides (`2nN × 2n`) and residual scratch.
+    /// Right-hand sides (`2 Σ N_k × 2n`) and residual scratch.
     rhs: Mat<f64>,
     res: Mat<f64>,
-    /// Solutions for the `2n` unit velocities (`2nN × 2n`, interleaved re/im rows, unscaled).
+    /// Solutions for the `2n` unit velocities (`2 Σ N_k × 2n`, interleaved re/im rows, unscaled).
     sol: Mat<f64>,
-    /// Powers `(a_j u)^m`, `(−a_k u)^n`, `m, n = 0..=N`.
-    pj: Vec<c64>,
-    pk: Vec<c64>,
-    /// Derivative scratch: `G` (`nN × nN`), `C` (`nN × 2n`), `Y = G C`, `W_p` (`2n × 2n`).
+    /// Scratch of [`Coupling::add_coupled`].
+    t: Mat<f64>,
+    s: Mat<f64>,
+    /// Derivative scratch: `G` (`ΣN × ΣN`), `C` (`ΣN × 2n`), `Y = G C`, `W_p` (`2n × 2n`).
     g: Mat<c64>,
     c: Mat<c64>,
     y: Mat<c64>,
     w: Mat<c64>,
-    /// Kinetic-gradient scratch: `c(V)`, length `nN`.
+    /// Kinetic-gradient scratch: `c(V)`, length `ΣN`.
     cv: Vec<c64>,
     stats: ReuseStats,
 }
 
+impl std::fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Workspace")
+            .field("orders", &self.coupling.orders)
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Number of recent configurations whose solutions serve as initial guesses (the stages of
+/// a step and the iterates of a Newton solve revisit nearby configurations out of order).
+const RECENT: usize = 4;
 impl Default for Workspace {
     fn default() -> Self {
         let z = || Mat::zeros(0, 0);
         Workspace {
             key: Vec::new(),
-            order: 0,
-            n: 0,
-            binom: Vec::new(),
-            coef: Vec::new(),
-            binom_order: 0,
-            b: z(),
-            inv: z(),
+            orders: Vec::new(),
+            coupling: Coupling::default(),
             chol: z(),
+            inv: z(),
+            tmp: z(),
+            mem: MemBuffer::new(StackReq::empty()),
             reference: Vec::new(),
             ref_radii: Vec::new(),
-            ref_order: 0,
+            ref_orders: Vec::new(),
             ref_norm: 0.0,
             last_iterations: 0,
             rot: Vec::new(),
-            tmp: z(),
             recent: Default::default(),
-            mem: MemBuffer::new(StackReq::empty()),
             xs: z(),
             rhs: z(),
             res: z(),
             sol: z(),
-            pj: Vec::new(),
-            pk: Vec::new(),
+            t: z(),
+            s: z(),
             g: Mat::zeros(0, 0),
             c: Mat::zeros(0, 0),
             y: Mat::zeros(0, 0),
@@ -348,20 +584,6 @@ impl Default for Workspace {
         }
     }
 }
-
-impl std::fmt::Debug for Workspace {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Workspace")
-            .field("order", &self.order)
-            .field("n", &self.n)
-            .field("stats", &self.stats)
-            .finish_non_exhaustive()
-    }
-}
-
-/// Number of recent configurations whose solutions serve as initial guesses (the stages of
-/// a step and the iterates of a Newton solve revisit nearby configurations out of order).
-const RECENT: usize = 4;
 
 /// Best rotation `u = e^(iφ)` taking the pair vectors of `reference` onto those of `centres`,
 /// `φ = arg Σ_kj d_kj conj(d_kj,ref) / |d_kj,ref|⁴` (near pairs dominate), and the remaining
@@ -417,10 +639,109 @@ fn ensure<T: faer::traits::ComplexField>(m: &mut Mat<T>, rows: usize, cols: usiz
     }
 }
 
+/// `e^(i p φ)`, `p = 1..=count`, for the rotation `u = e^(iφ)` into `rot`.
+fn rotation_powers(u: c64, count: usize, rot: &mut Vec<c64>) {
+    rot.clear();
+    let mut z = u;
+    for _ in 0..count {
+        rot.push(z);
+        z *= u;
+    }
+}
+
+/// Rotate every mode-`p` pair of `x` (layout of `cp`) by `rot[p−1]` (`inverse`: by its
+/// conjugate).
+fn rotate_modes(cp: &Coupling, rot: &[c64], x: &mut Mat<f64>, inverse: bool) {
+    for col in 0..x.ncols() {
+        let c = x.col_as_slice_mut(col);
+        for k in 0..cp.n {
+            let block = &mut c[2 * cp.offsets[k]..2 * cp.offsets[k + 1]];
+            for (z, v) in rot.iter().zip(block.chunks_exact_mut(2)) {
+                let z = if inverse { z.conj() } else { *z };
+                let r = z * c64::new(v[0], v[1]);
+                (v[0], v[1]) = (r.re, r.im);
+            }
+        }
+    }
+}
+
+/// Affine weights `w` (`Σ w_i = 1`) of the recent configurations whose rotated pair vectors
+/// `u_i d_kj,i` (`fits[i] = (u_i, change_i)`, [`rotation_between`]) best match the pair vectors
+/// `d_kj` of `centres`, in the relative least-squares sense (`|Δd_kj| / |d_kj|`). Falls back to the
+/// nearest configuration alone when the fit extrapolates far (`|w_i| > 4`) or is not finite.
+fn affine_weights(
+    centres: &[[f64; 2]],
+    recent: &std::collections::VecDeque<(Vec<[f64; 2]>, Mat<f64>)>,
+    fits: &[(c64, f64)],
+) -> Vec<f64> {
+    let nearest = (0..fits.len())
+        .min_by(|&a, &b| fits[a].1.total_cmp(&fits[b].1))
+        .expect("non-empty");
+    let mut w = vec![0.0; fits.len()];
+    w[nearest] = 1.0;
+    let others: Vec<usize> = (0..fits.len()).filter(|&i| i != nearest).collect();
+    if others.is_empty() {
+        return w;
+    }
+    let pair = |c: &[[f64; 2]], k: usize, j: usize| c64::new(c[k][0] - c[j][0], c[k][1] - c[j][1]);
+    // Columns a_i = g_i − g_nearest, target b = d − g_nearest, g_i = u_i d_i (relative units).
+    let n = centres.len();
+    let rows: Vec<(usize, usize)> = (0..n)
+        .flat_map(|k| (k + 1..n).map(move |j| (k, j)))
+        .collect();
+    let m = others.len();
+    let mut ata = DMatrix::<f64>::zeros(m, m);
+    let mut atb = nalgebra::DVector::<f64>::zeros(m);
+    for &(k, j) in &rows {
+        let d = pair(centres, k, j);
+        let scale = 1.0 / (d.re * d.re + d.im * d.im).sqrt();
+        let g = |i: usize| fits[i].0 * pair(&recent[i].0, k, j) * scale;
+        let (gb, b) = (g(nearest), d * scale - g(nearest));
+        let cols: Vec<c64> = others.iter().map(|&i| g(i) - gb).collect();
+        for (r, cr) in cols.iter().enumerate() {
+            atb[r] += cr.re * b.re + cr.im * b.im;
+            for (c, cc) in cols.iter().enumerate() {
+                ata[(r, c)] += cr.re * cc.re + cr.im * cc.im;
+            }
+        }
+    }
+    let reg = 1e-10 * (0..m).map(|i| ata[(i, i)]).fold(0.0, f64::max) + f64::MIN_POSITIVE;
+    for i in 0..m {
+        ata[(i, i)] += reg;
+    }
+    let Some(sol) = ata.cholesky().map(|c| c.solve(&atb)) else {
+        return w;
+    };
+    if sol.iter().any(|v| !v.is_finite() || v.abs() > 4.0) {
+        return w;
+    }
+    for (r, &i) in others.iter().enumerate() {
+        w[i] = sol[r];
+    }
+    w[nearest] = 1.0 - sol.sum();
+    w
+}
+
+/// The key of a configuration: `order` (0 for automatic), `n`, the bits of centres and radii.
+fn key_of(order: Order, centres: &[[f64; 2]], radii: &[f64], key: &mut Vec<u64>) {
+    key.clear();
+    key.push(match order {
+        Order::Auto => 0,
+        Order::Fixed(n) => n as u64,
+    });
+    key.push(centres.len() as u64);
+    key.extend(centres.iter().flat_map(|c| c.iter()).map(|v| v.to_bits()));
+    key.extend(radii.iter().map(|r| r.to_bits()));
+}
+
 impl Workspace {
-    fn is_for(&self, order: usize, centres: &[[f64; 2]], radii: &[f64]) -> bool {
+    fn is_for(&self, order: Order, centres: &[[f64; 2]], radii: &[f64]) -> bool {
         let n = centres.len();
-        if self.key.len() != 2 + 3 * n || self.key[0] != order as u64 || self.key[1] != n as u64 {
+        let spec = match order {
+            Order::Auto => 0,
+            Order::Fixed(n) => n as u64,
+        };
+        if self.key.len() != 2 + 3 * n || self.key[0] != spec || self.key[1] != n as u64 {
             return false;
         }
         let cs = centres.iter().flat_map(|c| c.iter());
@@ -429,82 +750,17 @@ impl Workspace {
             .all(|(v, k)| v.to_bits() == *k)
     }
 
-    fn set_key(&mut self, order: usize, centres: &[[f64; 2]], radii: &[f64]) {
-        self.key.clear();
-        self.key.push(order as u64);
-        self.key.push(centres.len() as u64);
-        for c in centres {
-            self.key.push(c[0].to_bits());
-            self.key.push(c[1].to_bits());
-        }
-        self.key.extend(radii.iter().map(|r| r.to_bits()));
-    }
-
-    /// Binomial table for order `nn` (Pascal's rule).
-    fn binomials(&mut self, nn: usize) {
-        if self.binom_order == nn {
-            return;
-        }
-        let w = nn + 1;
-        self.binom.clear();
-        self.binom.resize(2 * nn * w, 0.0);
-        for s in 0..2 * nn {
-            self.binom[s * w] = 1.0;
-            for t in 1..=s.min(nn) {
-                let up = if t < s {
-                    self.binom[(s - 1) * w + t]
-                } else {
-                    0.0
-                };
-                self.binom[s * w + t] = self.binom[(s - 1) * w + t - 1] + up;
-            }
-        }
-        self.coef.clear();
-        self.coef.resize(w * w, 0.0);
-        for m in 1..=nn {
-            for p in 1..=nn {
-                self.coef[m * w + p] =
-                    self.binom[(m + p - 1) * w + p] * (p as f64 / m as f64).sqrt();
-            }
-        }
-        self.binom_order = nn;
-        self.pj.resize(nn + 1, c64::new(0.0, 0.0));
-        self.pk.resize(nn + 1, c64::new(0.0, 0.0));
-    }
-
-    /// Powers for the ordered pair `(k, j)`: `pj[m] = (a_j u)^m`, `pk[n] = (−a_k u)^n`,
-    /// `u = 1/d_kj`; then `conj(K_kj)_nm = C(m+n−1, n) pk[n] pj[m]`. Returns `u`.
-    fn pair_powers(&mut self, centres: &[[f64; 2]], radii: &[f64], k: usize, j: usize) -> c64 {
-        let u = inv_distance(centres, k, j);
-        let (bj, bk) = (u * radii[j], -u * radii[k]);
-        let (mut pj, mut pk) = (c64::new(1.0, 0.0), c64::new(1.0, 0.0));
-        for m in 0..=self.order {
-            self.pj[m] = pj;
-            self.pk[m] = pk;
-            pj *= bj;
-            pk *= bk;
-        }
-        u
-    }
-
     /// Solutions of the `2n` unit-velocity systems at this configuration (module doc, "Reuse
-    /// between evaluations"), unless it is the cached one.
+    /// between evaluations"), unless it is the cached one. `self.orders` holds the orders.
     fn solve(
         &mut self,
-        order: usize,
+        order: Order,
         reuse: &Reuse,
         centres: &[[f64; 2]],
         radii: &[f64],
     ) -> Result<()> {
-        if self.is_for(order, centres, radii) {
-            return Ok(());
-        }
         self.key.clear();
-        let n = centres.len();
-        self.order = order;
-        self.n = n;
-        self.binomials(order);
-        self.assemble(centres, radii);
+        self.layout(centres, radii);
         self.stats.solves += 1;
         let try_reference = reuse.enabled && self.near_reference(reuse, centres, radii);
         if try_reference {
@@ -513,68 +769,96 @@ impl Workspace {
         let converged = try_reference && self.refine(reuse.max_iterations);
         if !converged {
             self.factorise(centres, radii)?;
-            self.set_rotation(c64::new(1.0, 0.0));
-            // The fresh solution from the explicit inverse, polished to the residual floor.
-            matmul(
-                self.xs.as_mut(),
-                Accum::Replace,
-                self.inv.as_ref(),
-                self.rhs.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            self.refine(reuse.max_iterations);
+            // The fresh solution from the explicit inverse (κ(B) ≈ 2: at round-off).
+            let (x, p, r) = (self.xs.as_mut(), self.inv.as_ref(), self.rhs.as_ref());
+            matmul(x, Accum::Replace, p, r, 1.0, Par::Seq);
+            self.last_iterations = 0;
         }
+        let n = centres.len();
         if !max_abs(&self.xs).is_finite() {
             return Err(Error::NonFinite {
                 t: f64::NAN,
-                what: format!("multipole solution (order {order}, {n} cylinders)"),
+                what: format!(
+                    "multipole solution (order {}, {n} cylinders)",
+                    self.coupling.nmax
+                ),
             });
         }
         self.unscale();
         if reuse.enabled {
             self.remember(centres);
         }
-        self.set_key(order, centres, radii);
+        key_of(order, centres, radii, &mut self.key);
         Ok(())
     }
 
-    /// Whether the reference factorisation may serve this configuration: same size and order,
+    /// The structure at this configuration and the right-hand sides `−a_l U_l` in mode 1; buffers
+    /// are reallocated, and the reference and recent solutions dropped, when the orders change.
+    fn layout(&mut self, centres: &[[f64; 2]], radii: &[f64]) {
+        let n = centres.len();
+        let same = self.coupling.orders == self.orders && self.coupling.n == n;
+        self.coupling.set(&self.orders, centres, radii);
+        let dim = 2 * self.coupling.modes();
+        if !same || self.xs.nrows() != dim || self.xs.ncols() != 2 * n {
+            for m in [
+                &mut self.rhs,
+                &mut self.res,
+                &mut self.xs,
+                &mut self.sol,
+                &mut self.tmp,
+            ] {
+                *m = Mat::zeros(dim, 2 * n);
+            }
+            self.reference.clear();
+            self.recent.clear();
+        }
+        for (l, a) in radii.iter().enumerate() {
+            let r = 2 * self.coupling.offsets[l];
+            self.rhs[(r, 2 * l)] = -a;
+            self.rhs[(r + 1, 2 * l + 1)] = -a;
+        }
+    }
+
+    /// Whether the reference factorisation may serve this configuration: same size and orders,
     /// the last refinement was quick, and `N · max |Δd_kj| / |d_kj| ≤ reuse.max_change`.
     fn near_reference(&mut self, reuse: &Reuse, centres: &[[f64; 2]], radii: &[f64]) -> bool {
         if self.reference.len() != centres.len()
-            || self.ref_order != self.order
+            || self.ref_orders != self.coupling.orders
             || self.ref_radii != radii
             || self.last_iterations > reuse.refactor_iterations
         {
             return false;
         }
         let (u, change) = rotation_between(centres, &self.reference);
-        self.set_rotation(u);
-        self.order as f64 * change <= reuse.max_change
+        rotation_powers(u, self.coupling.nmax, &mut self.rot);
+        self.coupling.nmax as f64 * change <= reuse.max_change
     }
 
-    /// Initial guess: the solution of the nearest of the recent configurations (same size),
-    /// rotated onto this one; the last solution if none is comparable.
+    /// Initial guess `Σ_i w_i D_i x_i` from the recent solutions `x_i`, each rotated onto this
+    /// configuration (`D_i`), with the affine weights of [`affine_weights`]: first order in the
+    /// configuration change where the nearest solution alone is zeroth order (fewer refinement
+    /// iterations). The last solution if there is none.
     fn initial_guess(&mut self, centres: &[[f64; 2]]) {
-        let best = self
+        let fits: Vec<(c64, f64)> = self
             .recent
             .iter()
-            .enumerate()
-            .filter(|(_, (c, x))| c.len() == centres.len() && x.nrows() == self.xs.nrows())
-            .map(|(i, (c, _))| (i, rotation_between(centres, c)))
-            .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
-        let Some((i, (u, _))) = best else {
+            .map(|(c, _)| rotation_between(centres, c))
+            .collect();
+        if fits.is_empty() {
             return;
-        };
-        self.xs.copy_from(&self.recent[i].1);
-        let mut rot = Vec::with_capacity(self.order);
-        let mut z = u;
-        for _ in 0..self.order {
-            rot.push(z);
-            z *= u;
         }
-        Self::rotate(&rot, self.n, &mut self.xs, false);
+        let weights = affine_weights(centres, &self.recent, &fits);
+        let mut rot = Vec::with_capacity(self.coupling.nmax);
+        self.xs.fill(0.0);
+        for (i, w) in weights.iter().enumerate().filter(|(_, w)| **w != 0.0) {
+            self.tmp.copy_from(&self.recent[i].1);
+            rotation_powers(fits[i].0, self.coupling.nmax, &mut rot);
+            rotate_modes(&self.coupling, &rot, &mut self.tmp, false);
+            for col in 0..self.xs.ncols() {
+                let (x, t) = (self.xs.col_as_slice_mut(col), self.tmp.col_as_slice(col));
+                x.iter_mut().zip(t).for_each(|(x, t)| *x += w * t);
+            }
+        }
     }
 
     /// Remember this configuration and its solution (the oldest of [`RECENT`] is dropped).
@@ -594,85 +878,30 @@ impl Workspace {
         self.recent.push_back(entry);
     }
 
-    /// `rot[p−1] = u^p` for the rotation `u = e^(iφ)` (all ones for `u = 1`).
-    fn set_rotation(&mut self, u: c64) {
-        self.rot.clear();
-        let mut z = u;
-        for _ in 0..self.order {
-            self.rot.push(z);
-            z *= u;
-        }
+    /// Rotate every mode-`p` pair of one of the solution matrices by `rot[p−1]` (`inverse`: by
+    /// its conjugate).
+    fn rotate(&mut self, rot: &[c64], which: Which, inverse: bool) {
+        let x = match which {
+            Which::Res => &mut self.res,
+            Which::Tmp => &mut self.tmp,
+        };
+        rotate_modes(&self.coupling, rot, x, inverse);
     }
 
-    /// Rotate every mode-`p` pair of `x` by `rot[p−1]` (`inverse`: by its conjugate).
-    fn rotate(rot: &[c64], n: usize, x: &mut Mat<f64>, inverse: bool) {
-        let nn = rot.len();
-        for col in 0..x.ncols() {
-            let c = x.col_as_slice_mut(col);
-            for k in 0..n {
-                for (p, z) in rot.iter().enumerate() {
-                    let z = if inverse { z.conj() } else { *z };
-                    let r = 2 * (k * nn + p);
-                    let v = z * c64::new(c[r], c[r + 1]);
-                    c[r] = v.re;
-                    c[r + 1] = v.im;
-                }
-            }
-        }
-    }
-
-    /// `B` at these centres (off-diagonal blocks; the identity blocks are set on allocation) and
-    /// the right-hand sides `−a_l U_l` in mode 1.
-    fn assemble(&mut self, centres: &[[f64; 2]], radii: &[f64]) {
-        let (n, nn) = (self.n, self.order);
-        let dim = 2 * n * nn;
-        if self.b.nrows() != dim {
-            self.b = Mat::identity(dim, dim);
-            self.rhs = Mat::zeros(dim, 2 * n);
-            self.res = Mat::zeros(dim, 2 * n);
-            self.xs = Mat::zeros(dim, 2 * n);
-            self.sol = Mat::zeros(dim, 2 * n);
-            self.tmp = Mat::zeros(dim, 2 * n);
-            self.reference.clear();
-        }
-        for (l, a) in radii.iter().enumerate() {
-            self.rhs[(2 * l * nn, 2 * l)] = -a;
-            self.rhs[(2 * l * nn + 1, 2 * l + 1)] = -a;
-        }
-        let w = nn + 1;
-        for k in 0..n {
-            for j in 0..n {
-                if j == k {
-                    continue;
-                }
-                self.pair_powers(centres, radii, k, j);
-                let row0 = 2 * k * nn;
-                for m in 1..=nn {
-                    let col = 2 * (j * nn + m - 1);
-                    let (pjm, coef) = (self.pj[m], &self.coef[m * w..(m + 1) * w]);
-                    let pk = &self.pk;
-                    // conj(K)_pm √(p/m) = (kr − i ki); B block = [[−kr, −ki], [−ki, kr]].
-                    let c0 = &mut self.b.col_as_slice_mut(col)[row0..row0 + 2 * nn];
-                    for p in 1..=nn {
-                        let e = pk[p] * pjm * coef[p];
-                        c0[2 * p - 2] = -e.re;
-                        c0[2 * p - 1] = e.im;
-                    }
-                    let c1 = &mut self.b.col_as_slice_mut(col + 1)[row0..row0 + 2 * nn];
-                    for p in 1..=nn {
-                        let e = pk[p] * pjm * coef[p];
-                        c1[2 * p - 2] = e.im;
-                        c1[2 * p - 1] = e.re;
-                    }
-                }
-            }
-        }
-    }
-
-    /// Cholesky factorisation of `B` at the current configuration and its explicit inverse,
-    /// which becomes the reference.
+    /// Cholesky factorisation of `B` at the current configuration and its explicit inverse
+    /// (applied by one dense product per refinement iteration), which becomes the reference.
     fn factorise(&mut self, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
-        let dim = self.b.nrows();
+        self.coupling.assemble(&mut self.chol);
+        let dim = self.chol.nrows();
+        self.ref_norm = (0..dim)
+            .map(|c| {
+                self.chol
+                    .col_as_slice(c)
+                    .iter()
+                    .map(|v| v.abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
         let req = StackReq::any_of(&[
             llt::factor::cholesky_in_place_scratch::<f64>(dim, Par::Seq, Default::default()),
             llt::inverse::inverse_scratch::<f64>(dim, Par::Seq),
@@ -680,17 +909,11 @@ impl Workspace {
         if self.mem.len() < req.unaligned_bytes_required() {
             self.mem = MemBuffer::new(req);
         }
-        if self.chol.nrows() != dim {
-            self.chol = Mat::zeros(dim, dim);
-            self.inv = Mat::zeros(dim, dim);
-        }
-        self.chol.copy_from(&self.b);
-        let stack = MemStack::new(&mut self.mem);
         let fac = llt::factor::cholesky_in_place(
             self.chol.as_mut(),
             Default::default(),
             Par::Seq,
-            stack,
+            MemStack::new(&mut self.mem),
             Default::default(),
         );
         if let Err(e) = fac {
@@ -701,31 +924,36 @@ impl Workspace {
                 reason: format!(
                     "the symmetrised multipole system (order {}, {} cylinders) is not positive \
                      definite ({e}): cylinders too close for the truncated series",
-                    self.order, self.n
+                    self.coupling.nmax, self.coupling.n
                 ),
             });
         }
-        llt::inverse::inverse(
-            self.inv.as_mut(),
-            self.chol.as_ref(),
-            Par::Seq,
-            MemStack::new(&mut self.mem),
-        );
+        ensure(&mut self.inv, dim, dim);
+        let stack = MemStack::new(&mut self.mem);
+        llt::inverse::inverse(self.inv.as_mut(), self.chol.as_ref(), Par::Seq, stack);
         for c in 0..dim {
             for r in 0..c {
                 self.inv[(r, c)] = self.inv[(c, r)];
             }
         }
-        self.ref_norm = (0..dim)
-            .map(|c| self.b.col_as_slice(c).iter().map(|v| v.abs()).sum::<f64>())
-            .fold(0.0, f64::max);
         self.reference.clear();
         self.reference.extend_from_slice(centres);
         self.ref_radii.clear();
         self.ref_radii.extend_from_slice(radii);
-        self.ref_order = self.order;
+        self.ref_orders.clone_from(&self.coupling.orders);
         self.stats.factorisations += 1;
         Ok(())
+    }
+
+    /// `res = rhs − B xs = rhs − xs + K̃ xs` (structured product, no dense `B`).
+    fn residual(&mut self) {
+        self.res.copy_from(&self.rhs);
+        for c in 0..self.res.ncols() {
+            let (r, x) = (self.res.col_as_slice_mut(c), self.xs.col_as_slice(c));
+            r.iter_mut().zip(x).for_each(|(r, x)| *r -= x);
+        }
+        let (t, s) = (&mut self.t, &mut self.s);
+        self.coupling.add_coupled(&self.xs, &mut self.res, t, s);
     }
 
     /// Iterative refinement `x ← x + B_ref⁻¹ (rhs − B x)` from `xs` until the residual reaches
@@ -734,15 +962,7 @@ impl Workspace {
     fn refine(&mut self, max_iterations: usize) -> bool {
         let mut prev = f64::INFINITY;
         for it in 0..=max_iterations {
-            self.res.copy_from(&self.rhs);
-            matmul(
-                self.res.as_mut(),
-                Accum::Add,
-                self.b.as_ref(),
-                self.xs.as_ref(),
-                -1.0,
-                Par::Seq,
-            );
+            self.residual();
             let r = max_abs(&self.res);
             let floor = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&self.xs);
             let stalled = r > 0.5 * prev;
@@ -763,17 +983,18 @@ impl Workspace {
 
     /// `xs += D_φ B_ref⁻¹ D_φᵀ res` (`res` is overwritten).
     fn precondition(&mut self) {
-        let n = self.n;
-        if self.rot.iter().all(|z| z.re == 1.0 && z.im == 0.0) {
-            let (x, p, r) = (self.xs.as_mut(), self.inv.as_ref(), self.res.as_ref());
-            matmul(x, Accum::Add, p, r, 1.0, Par::Seq);
-            return;
+        let rot = std::mem::take(&mut self.rot);
+        let rotated = !rot.iter().all(|z| z.re == 1.0 && z.im == 0.0);
+        if rotated {
+            self.rotate(&rot, Which::Res, true);
         }
-        Self::rotate(&self.rot, n, &mut self.res, true);
         let (t, p, r) = (self.tmp.as_mut(), self.inv.as_ref(), self.res.as_ref());
         matmul(t, Accum::Replace, p, r, 1.0, Par::Seq);
-        Self::rotate(&self.rot, n, &mut self.tmp, false);
-        for col in 0..2 * n {
+        if rotated {
+            self.rotate(&rot, Which::Tmp, false);
+        }
+        self.rot = rot;
+        for col in 0..self.xs.ncols() {
             let (x, t) = (self.xs.col_as_slice_mut(col), self.tmp.col_as_slice(col));
             x.iter_mut().zip(t).for_each(|(x, t)| *x += t);
         }
@@ -781,15 +1002,18 @@ impl Workspace {
 
     /// `sol = Ŝ^−½ xs` (mode `p` rows divided by `√p`).
     fn unscale(&mut self) {
-        let (n, nn) = (self.n, self.order);
-        for col in 0..2 * n {
+        let cp = &self.coupling;
+        for col in 0..self.xs.ncols() {
             let (x, s) = (self.xs.col_as_slice(col), self.sol.col_as_slice_mut(col));
-            for k in 0..n {
-                for p in 1..=nn {
-                    let f = 1.0 / (p as f64).sqrt();
-                    let r = 2 * (k * nn + p - 1);
-                    s[r] = x[r] * f;
-                    s[r + 1] = x[r + 1] * f;
+            for k in 0..cp.n {
+                let range = 2 * cp.offsets[k]..2 * cp.offsets[k + 1];
+                let pairs = x[range.clone()]
+                    .chunks_exact(2)
+                    .zip(s[range].chunks_exact_mut(2));
+                for (p, (x, s)) in pairs.enumerate() {
+                    let f = 1.0 / ((p + 1) as f64).sqrt();
+                    s[0] = x[0] * f;
+                    s[1] = x[1] * f;
                 }
             }
         }
@@ -797,35 +1021,36 @@ impl Workspace {
 
     /// `M_add` from the cached solutions.
     fn matrix(&self, radii: &[f64], m: &mut DMatrix<f64>) {
-        let (n, nn) = (self.n, self.order);
+        let n = self.coupling.n;
         if m.nrows() != 2 * n || m.ncols() != 2 * n {
             *m = DMatrix::zeros(2 * n, 2 * n);
         }
         for col in 0..2 * n {
             for (k, ak) in radii.iter().enumerate().take(n) {
+                let row1 = 2 * self.coupling.offsets[k];
                 for a in 0..2 {
                     let r = 2 * k + a;
                     let own = if r == col { ak * ak } else { 0.0 };
-                    m[(r, col)] = -2.0 * ak * self.sol[(2 * k * nn + a, col)] - own;
+                    m[(r, col)] = -2.0 * ak * self.sol[(row1 + a, col)] - own;
                 }
             }
         }
     }
 
-    /// Complex solution matrix `C` (`nN × 2n`) from the real interleaved one.
+    /// Complex solution matrix `C` (`ΣN × 2n`) from the real interleaved one.
     fn complex_solutions(&mut self) {
-        let (n, nn) = (self.n, self.order);
-        ensure(&mut self.c, n * nn, 2 * n);
+        let (n, modes) = (self.coupling.n, self.coupling.modes());
+        ensure(&mut self.c, modes, 2 * n);
         for col in 0..2 * n {
-            for r in 0..n * nn {
+            for r in 0..modes {
                 self.c[(r, col)] = c64::new(self.sol[(2 * r, col)], self.sol[(2 * r + 1, col)]);
             }
         }
     }
 
     /// `∂M/∂X_c` into `dm` from the cached solutions (see the module doc).
-    fn derivatives(&mut self, centres: &[[f64; 2]], radii: &[f64], dm: &mut Vec<DMatrix<f64>>) {
-        let (n, nn) = (self.n, self.order);
+    fn derivatives(&mut self, dm: &mut Vec<DMatrix<f64>>) {
+        let (n, modes) = (self.coupling.n, self.coupling.modes());
         if n < 2 {
             zeroed(dm, 2 * n, 2 * n);
             return;
@@ -838,29 +1063,14 @@ impl Workspace {
             }
         }
         self.complex_solutions();
-        ensure(&mut self.g, n * nn, n * nn);
-        let w = nn + 1;
+        ensure(&mut self.g, modes, modes);
+        self.g.fill(c64::new(0.0, 0.0));
         for p in 0..n {
-            for j in 0..n {
-                if j == p {
-                    for m in 0..nn {
-                        for r in 0..nn {
-                            self.g[(p * nn + r, j * nn + m)] = c64::new(0.0, 0.0);
-                        }
-                    }
-                    continue;
-                }
-                let u = self.pair_powers(centres, radii, p, j);
-                for m in 1..=nn {
-                    let um = self.pj[m] * u;
-                    for r in 1..=nn {
-                        let s = -((r * (m + r)) as f64) * self.binom[(m + r - 1) * w + r];
-                        self.g[(p * nn + r - 1, j * nn + m - 1)] = self.pk[r] * um * s;
-                    }
-                }
+            for j in (0..n).filter(|&j| j != p) {
+                self.coupling.derivative_block(p, j, &mut self.g);
             }
         }
-        ensure(&mut self.y, n * nn, 2 * n);
+        ensure(&mut self.y, modes, 2 * n);
         matmul(
             self.y.as_mut(),
             Accum::Replace,
@@ -871,11 +1081,12 @@ impl Workspace {
         );
         ensure(&mut self.w, 2 * n, 2 * n);
         for p in 0..n {
+            let (op, np) = (self.coupling.offsets[p], self.coupling.orders[p]);
             matmul(
                 self.w.as_mut(),
                 Accum::Replace,
-                self.c.as_ref().subrows(p * nn, nn).transpose(),
-                self.y.as_ref().subrows(p * nn, nn),
+                self.c.as_ref().subrows(op, np).transpose(),
+                self.y.as_ref().subrows(op, np),
                 c64::new(1.0, 0.0),
                 Par::Seq,
             );
@@ -894,15 +1105,16 @@ impl Workspace {
     }
 
     /// `g = ½ Vᵀ (∂M/∂X) V` from the cached solutions (see the module doc).
-    fn kinetic_gradient(&mut self, centres: &[[f64; 2]], radii: &[f64], v: &[f64], g: &mut [f64]) {
-        let (n, nn) = (self.n, self.order);
+    fn kinetic_gradient(&mut self, v: &[f64], g: &mut [f64]) {
+        let cp = &self.coupling;
+        let n = cp.n;
         g.fill(0.0);
         if n < 2 {
             return;
         }
         // c(V) = C V, from the interleaved real solutions.
         self.cv.clear();
-        self.cv.resize(n * nn, c64::new(0.0, 0.0));
+        self.cv.resize(cp.modes(), c64::new(0.0, 0.0));
         for (col, vc) in v.iter().enumerate().take(2 * n) {
             if *vc == 0.0 {
                 continue;
@@ -912,19 +1124,21 @@ impl Workspace {
                 *c += c64::new(s[2 * r], s[2 * r + 1]) * *vc;
             }
         }
-        let w = nn + 1;
+        let w = cp.nmax + 1;
         for p in 0..n {
             for j in p + 1..n {
-                let u = self.pair_powers(centres, radii, p, j);
+                let (pk, pj) = cp.pair(p, j);
+                let u = cp.inv_d[p * n + j];
+                let (cp_, cj) = (&self.cv[cp.offsets[p]..], &self.cv[cp.offsets[j]..]);
                 // t = 2 c_pᵀ G_pj c_j, (G_pj)_rm = −r (m+r) C(m+r−1, r) pk[r] pj[m] u.
                 let mut t = c64::new(0.0, 0.0);
-                for r in 1..=nn {
+                for r in 1..=cp.orders[p] {
                     let mut inner = c64::new(0.0, 0.0);
-                    for m in 1..=nn {
-                        let s = ((m + r) as f64) * self.binom[(m + r - 1) * w + r];
-                        inner += self.pj[m] * self.cv[j * nn + m - 1] * s;
+                    for m in 1..=cp.orders[j] {
+                        let s = ((m + r) as f64) * cp.binom[(m + r - 1) * w + r];
+                        inner += pj[m] * cj[m - 1] * s;
                     }
-                    t += self.cv[p * nn + r - 1] * self.pk[r] * inner * (r as f64);
+                    t += cp_[r - 1] * pk[r] * inner * (r as f64);
                 }
                 t *= u * -2.0;
                 g[2 * p] += t.re;
@@ -936,19 +1150,59 @@ impl Workspace {
     }
 }
 
+/// Which solution matrix [`Workspace::rotate`] acts on.
+#[derive(Clone, Copy)]
+enum Which {
+    Res,
+    Tmp,
+}
+impl Multipole {
+    /// Orders per cylinder at this configuration into `out` (fixed: all equal; automatic:
+    /// [`auto_orders`]). Does not check overlap.
+    fn orders_into(&self, centres: &[[f64; 2]], radii: &[f64], out: &mut Vec<usize>) -> Result<()> {
+        match self.order {
+            Order::Fixed(n) if (1..=MAX_ORDER).contains(&n) => {
+                out.clear();
+                out.resize(centres.len(), n);
+                Ok(())
+            }
+            Order::Fixed(n) => Err(Error::input(
+                "added-mass",
+                "order",
+                format!("multipole order {n} outside 1..={MAX_ORDER}"),
+            )),
+            Order::Auto => auto_orders(centres, radii, out),
+        }
+    }
+
+    /// The workspace holding the solutions at this configuration (solved unless cached).
+    fn evaluate(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+    ) -> Result<std::sync::MutexGuard<'_, Workspace>> {
+        check_overlap(centres, radii)?;
+        let mut ws = self.lock();
+        if ws.is_for(self.order, centres, radii) {
+            return Ok(ws);
+        }
+        let mut orders = std::mem::take(&mut ws.orders);
+        let found = self.orders_into(centres, radii, &mut orders);
+        ws.orders = orders;
+        found?;
+        ws.solve(self.order, &self.reuse, centres, radii)?;
+        Ok(ws)
+    }
+}
+
 impl AddedMass for Multipole {
     fn name(&self) -> &'static str {
         "multipole"
     }
 
     fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
-        let order = self.order_for(centres, radii)?;
-        {
-            let mut ws = self.lock();
-            ws.solve(order, &self.reuse, centres, radii)?;
-            ws.matrix(radii, m);
-            Ok(())
-        }
+        self.evaluate(centres, radii)?.matrix(radii, m);
+        Ok(())
     }
 
     fn matrix_and_derivatives(
@@ -958,14 +1212,10 @@ impl AddedMass for Multipole {
         m: &mut DMatrix<f64>,
         dm: &mut Vec<DMatrix<f64>>,
     ) -> Result<()> {
-        let order = self.order_for(centres, radii)?;
-        {
-            let mut ws = self.lock();
-            ws.solve(order, &self.reuse, centres, radii)?;
-            ws.matrix(radii, m);
-            ws.derivatives(centres, radii, dm);
-            Ok(())
-        }
+        let mut ws = self.evaluate(centres, radii)?;
+        ws.matrix(radii, m);
+        ws.derivatives(dm);
+        Ok(())
     }
 
     fn kinetic_gradient(
@@ -975,13 +1225,8 @@ impl AddedMass for Multipole {
         v: &[f64],
         g: &mut [f64],
     ) -> Result<()> {
-        let order = self.order_for(centres, radii)?;
-        {
-            let mut ws = self.lock();
-            ws.solve(order, &self.reuse, centres, radii)?;
-            ws.kinetic_gradient(centres, radii, v, g);
-            Ok(())
-        }
+        self.evaluate(centres, radii)?.kinetic_gradient(v, g);
+        Ok(())
     }
 
     fn order_used(&self, centres: &[[f64; 2]], radii: &[f64]) -> Option<usize> {
