@@ -7,7 +7,9 @@
 //!
 //! Run `cargo test --release --test multipole -- --nocapture` to see the measured numbers.
 
-use hydroring::added_mass::multipole::{auto_order, pair_ratio, AUTO_TOLERANCE, MAX_ORDER};
+use hydroring::added_mass::multipole::{
+    auto_order, auto_orders, pair_ratio, AUTO_TOLERANCE, MAX_ORDER,
+};
 use hydroring::added_mass::{by_name, AddedMass, FarField, Model, Multipole, Order};
 use hydroring::integrators::Kind;
 use hydroring::Error;
@@ -374,6 +376,14 @@ fn truncation_error_falls_geometrically() {
     }
 }
 
+/// Centres of the paper's figs. 5–9 at t = 0: ring radius 1/ε = 2, α = 0, 19π/24, 29π/24.
+fn fig_layout() -> Vec<[f64; 2]> {
+    let pi = std::f64::consts::PI;
+    [0.0, 19.0 * pi / 24.0, 29.0 * pi / 24.0]
+        .map(|a: f64| [2.0 * a.cos(), 2.0 * a.sin()])
+        .to_vec()
+}
+
 #[test]
 fn auto_order_meets_its_tolerance() {
     // Auto order must give max |M_auto − M| ≤ 1e-12 · max a², M from the closed form (pairs) or
@@ -420,9 +430,20 @@ fn auto_order_meets_its_tolerance() {
             vec![1.0; 4],
         ),
         ("random n=6, gap ≥ 4%", rc, rr),
+        // Per-cylinder orders differ: figs. 5–9 at t = 0 (12, 24, 24) and a close pair with a
+        // far third cylinder.
+        ("figs. 5-9 at t = 0", fig_layout(), vec![1.0; 3]),
+        (
+            "pair d/a=2.2 and a third at 6",
+            vec![[0.0, 0.0], [2.2, 0.0], [1.1, 6.0]],
+            vec![1.0; 3],
+        ),
     ];
     for (name, c, a) in clusters {
         let n = auto_order(&c, &a).unwrap();
+        let mut orders = Vec::new();
+        auto_orders(&c, &a, &mut orders).unwrap();
+        println!("{name}: orders per cylinder {orders:?}");
         let reference = matrix(&fixed((n + 30).min(MAX_ORDER)), &c, &a);
         let e = (&matrix(&Multipole::default(), &c, &a) - &reference).amax() / max_a2(&a);
         println!("{name}: N = {n}, error {e:.1e}");

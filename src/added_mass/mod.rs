@@ -21,7 +21,8 @@ use std::sync::Arc;
 /// Truncation order of a series model (ignored by models without one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Order {
-    /// Picked per configuration from the closest pair (target: 1e-12 relative truncation error).
+    /// Picked per configuration and cylinder from the cylinder's slowest pair (target: 1e-12
+    /// relative truncation error).
     #[default]
     Auto,
     /// A fixed number of terms.

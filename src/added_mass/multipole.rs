@@ -12,8 +12,8 @@
 //! `K_{(k,n),(j,m)} = (−1)^n C(m+n−1, n) a_j^m a_k^n / conj(d_kj)^(m+n)`, `d_kj = z_k − z_j`.
 //!
 //! With `c = x + iy` this is the real system `A [x; y] = rhs`, `A = I − K̂`,
-//! `K̂ = [[Kr, Ki], [Ki, −Kr]]` (unknowns interleaved `(x_kn, y_kn)` in the code). One dense LU
-//! (faer, partial pivoting) serves the `2n` unit-velocity right-hand sides. The impulse
+//! `K̂ = [[Kr, Ki], [Ki, −Kr]]` (unknowns interleaved `(x_kn, y_kn)` in the code), solved for the
+//! `2n` unit-velocity right-hand sides. The impulse
 //! `P_k = −a_k (2 c_k1 + a_k U_k)` gives `M_(kα),(lβ) = −2 a_k [c_k1^(lβ)]_α − a_k² δ_kl δ_αβ`.
 //!
 //! # Derivatives
@@ -35,28 +35,39 @@
 //! The kinetic gradient `g = ½ Vᵀ (∂M/∂X) V` contracts with `c(V) = C V` first:
 //! `t_pj = 2 c_pᵀ G_pj c_j`, `g_(x_p) = Σ_j Re t_pj`, `g_(y_p) = −Σ_j Im t_pj` (`t_jp = −t_pj`).
 //!
+//! # Structure
+//!
+//! Cylinder `k` carries `N_k` modes ([`auto_orders`]: from its own slowest pair; all equal for a
+//! fixed order); the derivation above holds for any such truncation. With
+//! `H_pm = C(m+p−1, p) √(p/m)` (a fixed real symmetric matrix), `P = (−a_k u)^p`,
+//! `Q = (a_j u)^m`, `u = 1/d_kj`, the symmetrised coupling block is
+//! `(K̃ x)_k = Σ_{j≠k} conj(P ∘ H (Q ∘ x_j))`: one real `N_k × N_j` by `N_j × 4n` product per
+//! ordered pair, no dense matrix.
+//!
 //! # Solve, reuse and cost
 //!
-//! The code solves the symmetrised system `B = Ŝ^½ A Ŝ^−½` (real symmetric positive definite,
-//! eigenvalues `1 ± λ(K̂)`) by Cholesky, and keeps the explicit inverse of the last factorised
-//! configuration. A nearby configuration (up to a rotation `φ`, under which
+//! The code solves the symmetrised system `B = Ŝ^½ A Ŝ^−½ = I − K̃` (real symmetric positive
+//! definite, eigenvalues `1 ± λ(K̂)`) by Cholesky, and keeps the explicit inverse of the last
+//! factorised configuration. A nearby configuration (up to a rotation `φ`, under which
 //! `B(R_φ X) = D_φ B(X) D_φᵀ` exactly) is solved by iterative refinement
-//! `x ← x + D_φ B_ref⁻¹ D_φᵀ (rhs − B x)` from the nearest recent solution, to the residual floor
-//! of a fresh solve; otherwise, or if that does not converge quickly, `B` is factorised afresh
-//! ([`Reuse`], `docs/added_mass.md` §2a). The state belongs to the instance (no thread-local or
-//! global cache), so a run's numbers depend only on its own evaluations.
+//! `x ← x + D_φ B_ref⁻¹ D_φᵀ (rhs − B x)` from an affine combination of the recent solutions, to
+//! the residual floor of a fresh solve, the residual by the structured product above; otherwise,
+//! or if that does not converge quickly, `B` is assembled and factorised afresh ([`Reuse`],
+//! `docs/added_mass.md` §2a). The state belongs to the instance (no thread-local or global
+//! cache), so a run's numbers depend only on its own evaluations.
 //!
-//! Building `B` costs `O(n²N²)`, a factorisation with inverse `≈ (2nN)³` flops, a refinement
-//! iteration two `(2nN)² × 2n` products, the derivatives one complex `nN × nN` by `nN × 2n`
-//! product, the kinetic gradient `O(n²N²)`. `matrix` followed by `kinetic_gradient` at the same
-//! centres (as the right-hand side does) solves once.
+//! With `D = 2 Σ N_k`: a residual costs `4n Σ_{k≠j} N_k N_j` flops, a refinement iteration one
+//! more `D² × 2n` product, a factorisation with inverse `≈ D³/2` multiply-adds plus the `O(D²)`
+//! assembly, the derivatives one complex `ΣN × ΣN` by `ΣN × 2n` product, the kinetic gradient
+//! `O(Σ N_k N_j)`. `matrix` followed by `kinetic_gradient` at the same centres (as the right-hand
+//! side does) solves once.
 
 use super::{check_overlap, zeroed, AddedMass, Order};
 use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
 use faer::linalg::matmul::matmul;
-use faer::{c64, Accum, Mat, MatRef, Par};
+use faer::{c64, Accum, Mat, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
 use std::sync::Mutex;
 
@@ -172,7 +183,7 @@ impl Multipole {
         })
     }
 
-    /// Truncation order at this configuration (checks overlap first).
+    /// Largest truncation order over the cylinders at this configuration (checks overlap first).
     pub fn order_for(&self, centres: &[[f64; 2]], radii: &[f64]) -> Result<usize> {
         check_overlap(centres, radii)?;
         match self.order {
@@ -309,6 +320,8 @@ struct Coupling {
     binom: Vec<f64>,
     /// `H_pm = C(m+p−1, p) √(p/m)` (symmetric) for `p, m = 1..=nmax`, stored 0-based, stride `nmax`.
     h: Vec<f64>,
+    /// `D_rm = (m+r) C(m+r−1, r)` for `r, m = 1..=nmax`, stored like `h` (derivatives).
+    d: Vec<f64>,
     table_order: usize,
     /// For the ordered pair `(k, j)` at `2 (k n + j) (nmax + 1)`: `(−a_k u)^p`, then `(a_j u)^m`,
     /// `p, m = 0..=nmax`, `u = 1/d_kj`; `conj(K_kj)_pm = C(m+p−1, p) (−a_k u)^p (a_j u)^m`.
@@ -345,10 +358,13 @@ impl Coupling {
         }
         self.h.clear();
         self.h.resize(nn * nn, 0.0);
+        self.d.clear();
+        self.d.resize(nn * nn, 0.0);
         for p in 1..=nn {
             for m in 1..=nn {
-                self.h[(p - 1) * nn + m - 1] =
-                    self.binom[(m + p - 1) * w + p] * (p as f64 / m as f64).sqrt();
+                let b = self.binom[(m + p - 1) * w + p];
+                self.h[(p - 1) * nn + m - 1] = b * (p as f64 / m as f64).sqrt();
+                self.d[(p - 1) * nn + m - 1] = b * (m + p) as f64;
             }
         }
         self.table_order = nn;
@@ -397,11 +413,12 @@ impl Coupling {
     /// `out += K̃ x` for every column (`B = I − K̃`, interleaved rows): for each ordered pair,
     /// `(K̃ x)_k += conj(P ∘ H (Q ∘ x_j))` with `P = (−a_k u)^p`, `Q = (a_j u)^m` (module doc): one
     /// real `N_k × N_j` by `N_j × 4n` product per pair. `t`, `s`: scratch.
-    fn add_coupled(&self, x: &Mat<f64>, out: &mut Mat<f64>, t: &mut Mat<f64>, s: &mut Mat<f64>) {
+    fn add_coupled(&self, x: &Mat<f64>, out: &mut Mat<f64>, t: &mut Vec<f64>, s: &mut Vec<f64>) {
         let (nc, hs) = (x.ncols(), self.nmax);
         let w = 2 * nc;
-        ensure(t, hs, w);
-        ensure(s, hs, w);
+        // `t`, `s`: column-major `nmax × 2nc`, columns (re, im) per right-hand side.
+        t.resize(hs * w, 0.0);
+        s.resize(hs * w, 0.0);
         for k in 0..self.n {
             for j in (0..self.n).filter(|&j| j != k) {
                 let (pk, pj) = self.pair(k, j);
@@ -413,18 +430,19 @@ impl Coupling {
                 );
                 for c in 0..nc {
                     let col = &x.col_as_slice(c)[2 * oj..2 * (oj + nj)];
+                    let (tr, ti) = t[2 * c * hs..(2 * c + 2) * hs].split_at_mut(hs);
                     for (m, z) in col.chunks_exact(2).enumerate() {
                         let v = pj[m + 1] * c64::new(z[0], z[1]);
-                        t[(m, 2 * c)] = v.re;
-                        t[(m, 2 * c + 1)] = v.im;
+                        (tr[m], ti[m]) = (v.re, v.im);
                     }
                 }
                 let h = MatRef::from_column_major_slice_with_stride(&self.h, nk, nj, hs);
-                let (sv, tv) = (s.as_mut().subrows_mut(0, nk), t.as_ref().subrows(0, nj));
+                let tv = MatRef::from_column_major_slice_with_stride(t, nj, w, hs);
+                let sv = MatMut::from_column_major_slice_with_stride_mut(s, nk, w, hs);
                 matmul(sv, Accum::Replace, h, tv, 1.0, Par::Seq);
                 for c in 0..nc {
                     let col = &mut out.col_as_slice_mut(c)[2 * ok..2 * (ok + nk)];
-                    let (sr, si) = (s.col_as_slice(2 * c), s.col_as_slice(2 * c + 1));
+                    let (sr, si) = s[2 * c * hs..(2 * c + 2) * hs].split_at(hs);
                     for (p, z) in col.chunks_exact_mut(2).enumerate() {
                         let v = pk[p + 1] * c64::new(sr[p], si[p]);
                         z[0] += v.re;
@@ -473,7 +491,7 @@ impl Coupling {
     fn derivative_block(&self, p: usize, j: usize, g: &mut Mat<c64>) {
         let (pk, pj) = self.pair(p, j);
         let u = self.inv_d[p * self.n + j];
-        let w = self.nmax + 1;
+        let hs = self.nmax;
         let (op, np, oj, nj) = (
             self.offsets[p],
             self.orders[p],
@@ -483,7 +501,7 @@ impl Coupling {
         for m in 1..=nj {
             let um = pj[m] * u;
             for r in 1..=np {
-                let s = -((r * (m + r)) as f64) * self.binom[(m + r - 1) * w + r];
+                let s = -(r as f64) * self.d[(r - 1) * hs + m - 1];
                 g[(op + r - 1, oj + m - 1)] = pk[r] * um * s;
             }
         }
@@ -527,15 +545,16 @@ struct Workspace {
     /// Solutions for the `2n` unit velocities (`2 Σ N_k × 2n`, interleaved re/im rows, unscaled).
     sol: Mat<f64>,
     /// Scratch of [`Coupling::add_coupled`].
-    t: Mat<f64>,
-    s: Mat<f64>,
+    t: Vec<f64>,
+    s: Vec<f64>,
     /// Derivative scratch: `G` (`ΣN × ΣN`), `C` (`ΣN × 2n`), `Y = G C`, `W_p` (`2n × 2n`).
     g: Mat<c64>,
     c: Mat<c64>,
     y: Mat<c64>,
     w: Mat<c64>,
-    /// Kinetic-gradient scratch: `c(V)`, length `ΣN`.
+    /// Kinetic-gradient scratch: `c(V)`, length `ΣN`, and `pj[m] c_jm` of one pair.
     cv: Vec<c64>,
+    q: Vec<c64>,
     stats: ReuseStats,
 }
 
@@ -573,13 +592,14 @@ impl Default for Workspace {
             rhs: z(),
             res: z(),
             sol: z(),
-            t: z(),
-            s: z(),
+            t: Vec::new(),
+            s: Vec::new(),
             g: Mat::zeros(0, 0),
             c: Mat::zeros(0, 0),
             y: Mat::zeros(0, 0),
             w: Mat::zeros(0, 0),
             cv: Vec::new(),
+            q: Vec::new(),
             stats: ReuseStats::default(),
         }
     }
@@ -1124,21 +1144,25 @@ impl Workspace {
                 *c += c64::new(s[2 * r], s[2 * r + 1]) * *vc;
             }
         }
-        let w = cp.nmax + 1;
+        let hs = cp.nmax;
         for p in 0..n {
             for j in p + 1..n {
                 let (pk, pj) = cp.pair(p, j);
                 let u = cp.inv_d[p * n + j];
-                let (cp_, cj) = (&self.cv[cp.offsets[p]..], &self.cv[cp.offsets[j]..]);
-                // t = 2 c_pᵀ G_pj c_j, (G_pj)_rm = −r (m+r) C(m+r−1, r) pk[r] pj[m] u.
+                let (op, oj, nj) = (cp.offsets[p], cp.offsets[j], cp.orders[j]);
+                // t = 2 c_pᵀ G_pj c_j, (G_pj)_rm = −r D_rm pk[r] pj[m] u.
+                self.q.clear();
+                let cj = &self.cv[oj..oj + nj];
+                self.q.extend(cj.iter().zip(&pj[1..]).map(|(c, z)| c * z));
                 let mut t = c64::new(0.0, 0.0);
-                for r in 1..=cp.orders[p] {
-                    let mut inner = c64::new(0.0, 0.0);
-                    for m in 1..=cp.orders[j] {
-                        let s = ((m + r) as f64) * cp.binom[(m + r - 1) * w + r];
-                        inner += pj[m] * cj[m - 1] * s;
-                    }
-                    t += cp_[r - 1] * pk[r] * inner * (r as f64);
+                let cpv = &self.cv[op..op + cp.orders[p]];
+                for (r, (c, z)) in cpv.iter().zip(&pk[1..]).enumerate() {
+                    let row = &cp.d[r * hs..r * hs + nj];
+                    let inner = row
+                        .iter()
+                        .zip(&self.q)
+                        .fold(c64::new(0.0, 0.0), |a, (d, q)| a + q * d);
+                    t += c * z * inner * ((r + 1) as f64);
                 }
                 t *= u * -2.0;
                 g[2 * p] += t.re;
