@@ -1,7 +1,7 @@
 //! Cost of the multipole added-mass model (`src/added_mass/multipole.rs`) on rings of equal unit
 //! cylinders with neighbours at d = 2.5: `matrix_and_derivatives` (assemble, one LU, 2n solves,
 //! derivative contraction), `matrix` alone and `kinetic_gradient` alone, each on a fresh
-//! configuration (the per-thread cache is defeated by perturbing the centres between calls), and
+//! configuration (the per-instance cache is defeated by perturbing the centres between calls), and
 //! `kinetic_gradient` right after `matrix` at the same centres (the cached path the right-hand
 //! side takes). `multipole/whole_run`: whole fig. 7 runs to t = 100 (RK45 at rtol 1e-10, Gauss4
 //! at dt 0.01) with the default model, which reuses factorisations between nearby

@@ -403,6 +403,12 @@ impl Coupling {
         }
     }
 
+    /// `(o_k, N_k, o_j, N_j)`: where the modes of cylinders `k` and `j` start, and how many.
+    fn extents(&self, k: usize, j: usize) -> (usize, usize, usize, usize) {
+        let (o, n) = (&self.offsets, &self.orders);
+        (o[k], n[k], o[j], n[j])
+    }
+
     /// `((−a_k u)^p, (a_j u)^m)`, `p, m = 0..=nmax`, of the ordered pair `(k, j)`.
     fn pair(&self, k: usize, j: usize) -> (&[c64], &[c64]) {
         let w = self.nmax + 1;
@@ -422,12 +428,7 @@ impl Coupling {
         for k in 0..self.n {
             for j in (0..self.n).filter(|&j| j != k) {
                 let (pk, pj) = self.pair(k, j);
-                let (ok, nk, oj, nj) = (
-                    self.offsets[k],
-                    self.orders[k],
-                    self.offsets[j],
-                    self.orders[j],
-                );
+                let (ok, nk, oj, nj) = self.extents(k, j);
                 for c in 0..nc {
                     let col = &x.col_as_slice(c)[2 * oj..2 * (oj + nj)];
                     let (tr, ti) = t[2 * c * hs..(2 * c + 2) * hs].split_at_mut(hs);
@@ -465,12 +466,7 @@ impl Coupling {
         for k in 0..self.n {
             for j in (0..self.n).filter(|&j| j != k) {
                 let (pk, pj) = self.pair(k, j);
-                let (ok, nk, oj, nj) = (
-                    self.offsets[k],
-                    self.orders[k],
-                    self.offsets[j],
-                    self.orders[j],
-                );
+                let (ok, nk, oj, nj) = self.extents(k, j);
                 for m in 0..nj {
                     let col = 2 * (oj + m);
                     for p in 0..nk {
@@ -492,12 +488,7 @@ impl Coupling {
         let (pk, pj) = self.pair(p, j);
         let u = self.inv_d[p * self.n + j];
         let hs = self.nmax;
-        let (op, np, oj, nj) = (
-            self.offsets[p],
-            self.orders[p],
-            self.offsets[j],
-            self.orders[j],
-        );
+        let (op, np, oj, nj) = self.extents(p, j);
         for m in 1..=nj {
             let um = pj[m] * u;
             for r in 1..=np {
