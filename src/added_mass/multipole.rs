@@ -205,21 +205,28 @@ pub const MAX_MATRIX_BYTES: f64 = 1e9;
 
 /// `order` if the matrices of `n` cylinders at that order fit [`MAX_MATRIX_BYTES`].
 fn check_size(n: usize, order: usize) -> Result<usize> {
-    let dim = 2.0 * n as f64 * order as f64;
+    check_orders(&vec![order; n]).map(|()| order)
+}
+
+/// Whether the matrices for these per-cylinder orders (dimension `2 Σ N_k`) fit
+/// [`MAX_MATRIX_BYTES`].
+fn check_orders(orders: &[usize]) -> Result<()> {
+    let dim = 2.0 * orders.iter().sum::<usize>() as f64;
     let bytes = 3.0 * 8.0 * dim * dim;
     if bytes > MAX_MATRIX_BYTES {
+        let (n, order) = (orders.len(), orders.iter().max().copied().unwrap_or(0));
         return Err(Error::Model {
             t: None,
             model: "multipole".into(),
             reason: format!(
-                "{n} cylinders at order {order} need {:.1} GB of matrices, more than the limit \
-                 of {:.1} GB (fewer cylinders or a lower order)",
+                "{n} cylinders at order up to {order} need {:.1} GB of matrices, more than the \
+                 limit of {:.1} GB (fewer cylinders or a lower order)",
                 bytes / 1e9,
                 MAX_MATRIX_BYTES / 1e9
             ),
         });
     }
-    Ok(order)
+    Ok(())
 }
 
 /// Geometric convergence ratio of the truncated series for the pair of circles with radii `a1`,
@@ -1230,7 +1237,9 @@ impl Multipole {
             return Ok(ws);
         }
         let mut orders = std::mem::take(&mut ws.orders);
-        let found = self.orders_into(centres, radii, &mut orders);
+        let found = self
+            .orders_into(centres, radii, &mut orders)
+            .and_then(|()| check_orders(&orders));
         ws.orders = orders;
         found?;
         ws.solve(self.order, &self.reuse, centres, radii)?;
