@@ -165,7 +165,7 @@ fn load_and_run(path: &Path) {
     let mut spec = RunSpec::new(sc, Default::default(), hydroring::model::Variant::Coupled);
     spec.t_end = spec.t_end.min(2.0);
     spec.samples = spec.samples.min(50);
-    spec.max_steps = spec.max_steps.min(2000);
+    spec.max_steps = Some(spec.budget().min(2000));
     let r = catch_unwind(AssertUnwindSafe(|| hydroring::harness::execute(&spec)));
     if let Err(e) = r.expect("execute must not panic") {
         check_error(&e, &file);
@@ -386,7 +386,7 @@ fn fuzz_generator_makes_valid_scenarios() {
         std::fs::write(&f, scenario_text(&edits)).unwrap();
         let sc = Scenario::load(&f).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
         let mut spec = RunSpec::new(sc, Default::default(), hydroring::model::Variant::Coupled);
-        spec.max_steps = 2000;
+        spec.max_steps = Some(2000);
         hydroring::harness::execute(&spec).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
     }
 }

@@ -658,3 +658,47 @@ fn output_directory_with_other_files_is_refused() {
     assert!(!out.join("summary.json").exists());
     assert_no_temporaries(&d);
 }
+
+/// The default budget follows the added-mass model: 10⁷ steps for the closed forms, 2·10⁵ for
+/// the multipole series (a step costs 0.06–1 ms there), so a fixed-step multipole run of
+/// 250 000 steps is refused before it starts unless the budget is raised, and the same run under
+/// the far field is accepted.
+#[test]
+fn hang_multipole_default_budget_follows_the_model() {
+    let d = tmp("mp-budget");
+    let fixed = ["--integrator", "implicit-midpoint", "--dt", "0.01"];
+    let long = [&fixed[..], &["--t-end", "2500", "--samples", "3"]].concat();
+    let o = run_text(
+        &d,
+        "s.toml",
+        BASE,
+        &[&long[..], &["--added-mass", "multipole"]].concat(),
+    );
+    assert_bad(&o, "run.max_steps", &d);
+    assert!(stderr(&o).contains("200000"), "{}", stderr(&o));
+    // A short multipole run under the default budget runs.
+    let o = run_text(
+        &d,
+        "s.toml",
+        BASE,
+        &[&fixed[..], &["--t-end", "1", "--added-mass", "multipole"]].concat(),
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let spec = |model| {
+        let sc =
+            hydroring::harness::Scenario::load(repo("validation/figures/fig04a.toml")).unwrap();
+        let mut s = hydroring::harness::RunSpec::new(
+            sc,
+            Default::default(),
+            hydroring::model::Variant::Coupled,
+        );
+        s.added_mass = model;
+        s
+    };
+    use hydroring::added_mass::Model;
+    assert_eq!(spec(Model::FarField).budget(), 10_000_000);
+    assert_eq!(spec(Model::Multipole).budget(), 200_000);
+    let mut s = spec(Model::Multipole);
+    s.max_steps = Some(300_000);
+    assert_eq!(s.budget(), 300_000);
+}

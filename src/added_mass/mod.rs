@@ -126,6 +126,20 @@ impl Model {
         }
     }
 
+    /// Default work budget of a run under this model, in accepted steps (`run.max_steps`):
+    /// sized so a run that exhausts it takes about a minute on the paper's three-cylinder rings.
+    /// The closed forms cost a few µs a step (10⁷ steps: 20 s with RK45, about 90 s with the
+    /// implicit fixed-step methods); the multipole series 0.06–0.4 ms a step with RK45 and
+    /// 1–2 ms with the implicit methods on the closest pairs (2·10⁵ steps: 12–80 s with RK45, up
+    /// to about 7 minutes with Lobatto IIIA–IIIB on fig. 5), above the 88 000 steps of the
+    /// report's longest multipole run (fig. 4 with RK45 to t = 2500).
+    pub fn default_max_steps(self) -> usize {
+        match self {
+            Model::FarField | Model::Decoupled => crate::integrators::driver::DEFAULT_MAX_STEPS,
+            Model::Multipole => 200_000,
+        }
+    }
+
     /// The model with truncation `order` (ignored by models without a series).
     pub fn build(self, order: Order) -> Arc<dyn AddedMass> {
         match self {

@@ -33,8 +33,9 @@ pub struct RunSpec {
     pub t_end: f64,
     /// Number of output samples, 0 and `t_end` included.
     pub samples: usize,
-    /// Work budget in accepted steps ([`RunConfig::max_steps`]).
-    pub max_steps: usize,
+    /// Work budget in accepted steps ([`RunConfig::max_steps`]); `None`: the model's default
+    /// ([`RunSpec::budget`]).
+    pub max_steps: Option<usize>,
 }
 
 impl RunSpec {
@@ -51,6 +52,13 @@ impl RunSpec {
             variant,
             locked_momentum: LockedMomentum::Total,
         }
+    }
+
+    /// The work budget in accepted steps: the explicit one, else the default of the model the
+    /// variant uses ([`Model::default_max_steps`]).
+    pub fn budget(&self) -> usize {
+        self.max_steps
+            .unwrap_or_else(|| self.model_used().default_max_steps())
     }
 
     /// The model the variant actually uses (`decoupled` for the decoupled variant).
@@ -179,14 +187,15 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
     }
     if let Some(dt) = spec.method.dt {
         let steps = (spec.t_end / dt).ceil();
-        if steps.is_nan() || steps > spec.max_steps as f64 {
+        if steps.is_nan() || steps > spec.budget() as f64 {
             return Err(Error::input(
                 file,
                 "run.max_steps",
                 format!(
                     "a fixed step dt = {dt} to t_end = {} takes {steps:e} steps, more than the \
                      work budget of {} (raise run.max_steps or --max-steps)",
-                    spec.t_end, spec.max_steps
+                    spec.t_end,
+                    spec.budget()
                 ),
             ));
         }
@@ -207,7 +216,7 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
         .map_err(|e| e.at_time(0.0))?;
     let integrator = spec.method.integrator()?;
     let mut cfg = RunConfig::new(spec.t_end, spec.samples);
-    cfg.max_steps = spec.max_steps;
+    cfg.max_steps = spec.budget();
     cfg.observers.borrow_mut().extend(observers);
     let out = integrator.integrate(&sys, &y0, &cfg)?;
     let order = sys

@@ -34,7 +34,6 @@ use crate::added_mass::{AddedMass, Model, Order};
 use crate::error::{Error, Result};
 use crate::harness::claims::checks::{parse_check, Check, Place};
 use crate::harness::plots::panels::Panel;
-use crate::integrators::DEFAULT_MAX_STEPS;
 use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
 use file::{RawInitial, RawScenario, RawSystem};
 use serde::Deserialize;
@@ -82,9 +81,9 @@ pub struct Scenario {
     pub t_end: f64,
     /// Output samples, 0 and `t_end` included.
     pub samples: usize,
-    /// `[run] max_steps`: the work budget of a run in accepted steps (default
-    /// [`DEFAULT_MAX_STEPS`]).
-    pub max_steps: usize,
+    /// `[run] max_steps`: the work budget of a run in accepted steps (default: the added-mass
+    /// model's, [`Model::default_max_steps`]).
+    pub max_steps: Option<usize>,
     /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]),
     /// beyond `t_end`.
     pub long_t_end: Option<f64>,
@@ -209,7 +208,7 @@ fn initial_of(v: &FileValues, ini: &RawInitial, ring: &Ring) -> Result<InitialCo
 }
 
 /// `[run]`: `t_end`, `samples`, `max_steps` and the optional `long_t_end`.
-fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, usize, Option<f64>)> {
+fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, Option<usize>, Option<f64>)> {
     let run = raw.run.clone().unwrap_or_default();
     let t_end = v.required("run.t_end", &run.t_end)?;
     if t_end <= 0.0 {
@@ -236,8 +235,8 @@ fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, usize, Optio
         ));
     }
     let max_steps = match &run.max_steps {
-        Some(s) => v.count("run.max_steps", s)?.max(1),
-        None => DEFAULT_MAX_STEPS,
+        Some(s) => Some(v.count("run.max_steps", s)?.max(1)),
+        None => None,
     };
     Ok((t_end, samples, max_steps, long_t_end))
 }
