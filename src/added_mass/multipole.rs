@@ -205,16 +205,21 @@ pub const MAX_MATRIX_BYTES: f64 = 1e9;
 
 /// `order` if the matrices of `n` cylinders at that order fit [`MAX_MATRIX_BYTES`].
 fn check_size(n: usize, order: usize) -> Result<usize> {
-    check_orders(&vec![order; n]).map(|()| order)
+    check_modes(n, order, n * order).map(|()| order)
 }
 
-/// Whether the matrices for these per-cylinder orders (dimension `2 Σ N_k`) fit
-/// [`MAX_MATRIX_BYTES`].
+/// Whether the matrices for these per-cylinder orders fit [`MAX_MATRIX_BYTES`].
 fn check_orders(orders: &[usize]) -> Result<()> {
-    let dim = 2.0 * orders.iter().sum::<usize>() as f64;
+    let max = orders.iter().max().copied().unwrap_or(0);
+    check_modes(orders.len(), max, orders.iter().sum())
+}
+
+/// Whether `modes = Σ N_k` modes of `n` cylinders (orders up to `order`) fit: the matrices
+/// have dimension `2 modes`.
+fn check_modes(n: usize, order: usize, modes: usize) -> Result<()> {
+    let dim = 2.0 * modes as f64;
     let bytes = 3.0 * 8.0 * dim * dim;
     if bytes > MAX_MATRIX_BYTES {
-        let (n, order) = (orders.len(), orders.iter().max().copied().unwrap_or(0));
         return Err(Error::Model {
             t: None,
             model: "multipole".into(),

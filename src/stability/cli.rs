@@ -11,6 +11,7 @@ use super::{floquet, shooting};
 use crate::added_mass::{self, Model, Order};
 use crate::error::{Error, Result};
 use crate::harness::method::find_method;
+use crate::harness::publish::Staging;
 use crate::harness::Scenario;
 use crate::model::{LockedMomentum, System, Variant};
 use serde_json::{json, Value};
@@ -177,9 +178,9 @@ fn section_json(
     sc: &Scenario,
     sys: &System,
     y0: &[f64],
-    out: &Path,
+    out: Option<&(Staging, PathBuf)>,
 ) -> Result<Value> {
-    let Some(cond) = &a.section else {
+    let (Some(cond), Some((staging, dir))) = (&a.section, out) else {
         return Ok(Value::Null);
     };
     let direction = a.section_direction;
@@ -195,12 +196,8 @@ fn section_json(
         ..Tolerances::default()
     };
     let det = poincare::section_run(sys, y0, t, section, &tol)?;
-    std::fs::create_dir_all(out).map_err(|e| Error::Io {
-        path: out.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    let file = out.join("section.csv");
-    crate::harness::files::write_atomic(&file, det.csv().as_bytes())?;
+    staging.write("section.csv", det.csv().as_bytes(), true)?;
+    let file = dir.join("section.csv");
     Ok(json!({ "file": file.display().to_string(), "crossings": det.crossings.len(), "t_end": t }))
 }
 
@@ -209,11 +206,11 @@ fn long_json(
     sc: &Scenario,
     model: Model,
     rate: Option<f64>,
-    out: &Path,
+    out: Option<&(Staging, PathBuf)>,
 ) -> Result<Value> {
-    if !a.long {
+    let (true, Some((staging, dir))) = (a.long, out) else {
         return Ok(Value::Null);
-    }
+    };
     let opts = LongTimeOptions {
         t_end: a.long_t_end.or(sc.long_t_end).unwrap_or(30000.0),
         window: a.window,
@@ -229,15 +226,24 @@ fn long_json(
         let m = find_method(&a.methods, name)?;
         runs.push(long_time::study(sc, m, model, &opts)?);
     }
-    long_time::write(out, sc, &runs, rate)?;
+    long_time::write(staging, sc, &runs, rate)?;
     Ok(json!({
-        "dir": out.display().to_string(),
+        "dir": dir.display().to_string(),
         "t_end": opts.t_end,
         "window": opts.window,
         "floquet_rate": rate,
         "fits": runs.iter().map(|r| json!({ "method": r.method, "fit": r.fit, "saturation": r.saturation, "wall_seconds": r.wall_seconds })).collect::<Vec<_>>(),
     }))
 }
+
+/// The files `stability` writes into its output directory (an earlier run's may be replaced).
+const OUTPUT_FILES: [&str; 5] = [
+    "section.csv",
+    "long_time.csv",
+    "long_time.svg",
+    "long_time_log.svg",
+    "long_time.json",
+];
 
 /// Run the command; the JSON (or a summary) is printed. A failed shooting is reported and
 /// returned as the error after everything else has been computed.
@@ -264,8 +270,20 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
         v["lyapunov_t"] = json!(l.t_end);
         v["seconds_lyapunov"] = json!(clock.elapsed().as_secs_f64());
     }
-    v["section"] = section_json(a, &sc, &sys, &y0, &out)?;
-    v["long_time"] = long_json(a, &sc, model, rate, &out)?;
+    // The files of a section and a long-time study are published together, or neither.
+    let files = if a.section.is_some() || a.long {
+        Some((Staging::new(&out)?, out))
+    } else {
+        None
+    };
+    v["section"] = section_json(a, &sc, &sys, &y0, files.as_ref())?;
+    v["long_time"] = long_json(a, &sc, model, rate, files.as_ref())?;
+    if let Some((staging, _)) = files {
+        staging.publish(&|p| {
+            p.file_name()
+                .is_some_and(|n| OUTPUT_FILES.iter().any(|f| n == *f))
+        })?;
+    }
     v["scenario"] = json!(sc.name);
     v["variant"] = json!(a.variant);
     v["added_mass"] = json!(sys.added_mass().name());

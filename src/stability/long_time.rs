@@ -16,16 +16,15 @@
 //! the means on linear and log axes (`hydroring stability --long` and `hydroring report`).
 
 use crate::added_mass::Model;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::harness::analysis;
-use crate::harness::files::write_atomic;
 use crate::harness::plots::{palette, render, Chart, Series};
+use crate::harness::publish::Staging;
 use crate::harness::run::{execute, RunResult, RunSpec};
 use crate::harness::Scenario;
 use crate::integrators::MethodConfig;
 use crate::model::Variant;
 use serde::Serialize;
-use std::path::Path;
 
 /// Settings of [`study`].
 #[derive(Debug, Clone, PartialEq)]
@@ -254,26 +253,26 @@ pub fn charts(
 }
 
 /// `long_time.csv`, `long_time.svg` (linear), `long_time_log.svg` (|⟨Γ1⟩ − ⟨Γ1⟩_0|, log axis)
-/// and `long_time.json` under `dir`. The paper's window is marked; `floquet_rate`, if any, is
-/// drawn through the middle of each fit.
+/// and `long_time.json` into `out` (published with the command's other files). The paper's
+/// window is marked; `floquet_rate`, if any, is drawn through the middle of each fit.
 pub fn write(
-    dir: &Path,
+    out: &Staging,
     sc: &Scenario,
     runs: &[LongTimeSeries],
     floquet_rate: Option<f64>,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| crate::harness::files::io_error(dir, e))?;
     let refs: Vec<&LongTimeSeries> = runs.iter().collect();
     let (lin, log) = charts(&sc.name, sc.t_end, &refs, &|_| floquet_rate);
     let te = sc.t_end;
     let json = serde_json::json!({ "scenario": sc.name, "paper_t_end": te, "floquet_rate": floquet_rate, "runs": runs });
-    write_atomic(&dir.join("long_time.csv"), series_csv(runs).as_bytes())?;
-    write_atomic(&dir.join("long_time.svg"), render(&lin)?.as_bytes())?;
-    write_atomic(&dir.join("long_time_log.svg"), render(&log)?.as_bytes())?;
-    write_atomic(
-        &dir.join("long_time.json"),
-        (serde_json::to_string_pretty(&json).expect("serialises") + "\n").as_bytes(),
-    )
+    let json = serde_json::to_string_pretty(&json).map_err(|e| Error::Io {
+        path: "long_time.json".into(),
+        reason: e.to_string(),
+    })? + "\n";
+    out.write("long_time.csv", series_csv(runs).as_bytes(), true)?;
+    out.write("long_time.svg", render(&lin)?.as_bytes(), false)?;
+    out.write("long_time_log.svg", render(&log)?.as_bytes(), false)?;
+    out.write("long_time.json", json.as_bytes(), false)
 }
 
 /// `series,t,mean_gamma1` rows of every run.
