@@ -10,7 +10,9 @@
 use hydroring::added_mass::multipole::{
     auto_order, auto_orders, pair_ratio, AUTO_TOLERANCE, MAX_ORDER,
 };
-use hydroring::added_mass::{by_name, AddedMass, FarField, Model, Multipole, Order};
+use hydroring::added_mass::{
+    by_name, AddedMass, FarField, Model, Multipole, Order, VelocityOutput, VelocityProblem,
+};
 use hydroring::integrators::Kind;
 use hydroring::Error;
 use nalgebra::DMatrix;
@@ -938,25 +940,33 @@ fn multipole_runs_conserve_as_tightly_as_far_field() {
 /// configuration, on every `EVERY`-th call of the run; records the worst relative differences.
 #[derive(Debug)]
 struct Checked {
+    /// Whether the velocity solve and the positivity certificate of the model are used
+    /// (`false`: the system forms `M_add` at every evaluation, the general path).
+    bordered: bool,
     reused: Multipole,
     fresh: Multipole,
     calls: std::sync::atomic::AtomicUsize,
+    /// Worst relative differences: matrix, kinetic gradient, velocity solve (v and gradient);
+    /// and configurations certified positive / checked.
     worst: std::sync::Mutex<(f64, f64)>,
+    velocity: std::sync::Mutex<(f64, f64, usize)>,
 }
 
 const EVERY: usize = 7;
 
 impl Checked {
-    fn new() -> Checked {
+    fn new(bordered: bool) -> Checked {
         let no_reuse = hydroring::added_mass::multipole::Reuse {
             enabled: false,
             ..Default::default()
         };
         Checked {
+            bordered,
             reused: Multipole::default(),
             fresh: Multipole::with_reuse(Order::Auto, no_reuse),
             calls: 0.into(),
             worst: std::sync::Mutex::new((0.0, 0.0)),
+            velocity: std::sync::Mutex::new((0.0, 0.0, 0)),
         }
     }
 
@@ -1017,11 +1027,96 @@ impl AddedMass for Checked {
         }
         Ok(())
     }
+
+    fn solves_velocity(&self) -> bool {
+        self.bordered
+    }
+
+    fn solve_velocity(
+        &self,
+        c: &[[f64; 2]],
+        a: &[f64],
+        prob: &VelocityProblem<'_>,
+        out: VelocityOutput<'_>,
+    ) -> Option<hydroring::Result<()>> {
+        let VelocityOutput {
+            v,
+            madd_v,
+            mut gradient,
+        } = out;
+        let out = VelocityOutput {
+            v: &mut *v,
+            madd_v: &mut *madd_v,
+            gradient: gradient.as_deref_mut(),
+        };
+        if let Err(e) = self.reused.solve_velocity(c, a, prob, out)? {
+            return Some(Err(e));
+        }
+        if self.due() {
+            let (vf, mvf, gf) = self.fresh_velocity(c, a, prob);
+            let amax = |x: &[f64]| x.iter().fold(0.0_f64, |s, y| s.max(y.abs()));
+            let ev = max_diff(v, &vf, amax(&vf)).max(max_diff(madd_v, &mvf, amax(&mvf)));
+            let scale = amax(&gf) + 1e-3 * amax(&vf).powi(2);
+            let eg = gradient.map_or(0.0, |g| max_diff(g, &gf, scale));
+            let mut w = self.velocity.lock().unwrap();
+            w.0 = w.0.max(ev);
+            w.1 = w.1.max(eg);
+            w.2 += 1;
+        }
+        Some(Ok(()))
+    }
+
+    fn certifies_positive(&self, c: &[[f64; 2]], a: &[f64]) -> bool {
+        let sure = self.bordered && self.reused.certifies_positive(c, a);
+        if sure && self.due() {
+            assert!(
+                min_eigenvalue(&matrix(&self.fresh, c, a)) > 0.0,
+                "certified, but not PD"
+            );
+        }
+        sure
+    }
+}
+
+/// `max |a − b| / scale`.
+fn max_diff(a: &[f64], b: &[f64], scale: f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0_f64, |s, (x, y)| s.max((x - y).abs()))
+        / scale
+}
+
+impl Checked {
+    /// The velocity solve of the fresh model by the general path: `M_add` formed, the mass
+    /// matrix `base + Jᵀ M_add J` factorised, `V = J v`, the gradient from `kinetic_gradient`.
+    fn fresh_velocity(
+        &self,
+        c: &[[f64; 2]],
+        a: &[f64],
+        prob: &VelocityProblem<'_>,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let m = matrix(&self.fresh, c, a);
+        let mass = prob.base + prob.jacobian.transpose() * &m * prob.jacobian;
+        let v = mass
+            .cholesky()
+            .unwrap()
+            .solve(&nalgebra::DVector::from_column_slice(prob.p));
+        let big_v = prob.jacobian * &v;
+        let mv = &m * &big_v;
+        let mut g = vec![0.0; big_v.len()];
+        self.fresh
+            .kinetic_gradient(c, a, big_v.as_slice(), &mut g)
+            .unwrap();
+        (v.as_slice().to_vec(), mv.as_slice().to_vec(), g)
+    }
 }
 
 /// Along whole fig. 5 and fig. 7 runs (RK45 rtol 1e-10 and Gauss4 dt 0.01, t = 100) the model
-/// that reuses factorisations agrees with fresh factorisations to 1e-13 relative (matrix and
-/// kinetic gradient), and identical runs give bit-identical results.
+/// that reuses factorisations agrees with fresh factorisations to 1e-13 relative: through its
+/// velocity solve (`v`, `M_add V` and the kinetic gradient against the mass matrix formed and
+/// factorised afresh), and on fig. 7 (RK45 and the variational integrator) through the general
+/// path (matrix and kinetic gradient); configurations it certifies positive definite are; and
+/// identical runs give bit-identical results.
 #[test]
 fn reused_factorisation_matches_fresh_along_runs() {
     use hydroring::harness::{load_method, Scenario};
@@ -1029,8 +1124,16 @@ fn reused_factorisation_matches_fresh_along_runs() {
     use hydroring::model::Variant;
     use std::sync::Arc;
     let root = env!("CARGO_MANIFEST_DIR");
-    for fig in ["fig05", "fig07"] {
-        for method in ["rk45", "gauss4"] {
+    let cases = [
+        ("fig05", "rk45", true),
+        ("fig05", "gauss4", true),
+        ("fig07", "rk45", true),
+        ("fig07", "gauss4", true),
+        ("fig07", "rk45", false),
+        ("fig07", "variational", false),
+    ];
+    for (fig, method, bordered) in cases {
+        {
             let sc = Scenario::load(format!("{root}/validation/figures/{fig}.toml")).unwrap();
             let m = load_method(std::path::Path::new(&format!(
                 "{root}/methods/{method}.toml"
@@ -1043,20 +1146,31 @@ fn reused_factorisation_matches_fresh_along_runs() {
                 let cfg = RunConfig::new(sc.t_end, 101);
                 m.integrator().unwrap().integrate(&sys, &y0, &cfg).unwrap()
             };
-            let checked = Arc::new(Checked::new());
+            let checked = Arc::new(Checked::new(bordered));
             let out = run(checked.clone());
             let (em, eg) = *checked.worst.lock().unwrap();
+            let (ev, egv, checks) = *checked.velocity.lock().unwrap();
             let s = checked.reused.stats();
             println!(
-                "{fig} {method}: reused vs fresh, matrix {em:.1e}, gradient {eg:.1e}; {} solves, \
-                 {} factorisations, {:.2} iterations per solve",
+                "{fig} {method} (bordered {bordered}): reused vs fresh, matrix {em:.1e}, gradient {eg:.1e}; velocity \
+                 solve {ev:.1e}, its gradient {egv:.1e} ({checks} checked); {} matrix solves \
+                 ({:.2} iterations each), {} velocity solves ({:.2} iterations each), {} \
+                 factorisations",
                 s.solves,
+                s.iterations as f64 / s.solves.max(1) as f64,
+                s.velocity_solves,
+                s.velocity_iterations as f64 / s.velocity_solves as f64,
                 s.factorisations,
-                s.iterations as f64 / s.solves as f64
             );
             assert!(em < 1e-13 && eg < 1e-13, "{fig} {method}: {em:e} {eg:e}");
-            assert!(s.factorisations < s.solves, "{fig} {method}: no reuse");
-            if method == "rk45" {
+            assert!(ev < 1e-13 && egv < 1e-13, "{fig} {method}: {ev:e} {egv:e}");
+            let exercised = if bordered { checks } else { s.solves };
+            assert!(exercised > 100, "{fig} {method}: path not exercised");
+            assert!(
+                s.factorisations < (s.solves + s.velocity_solves) / 4,
+                "{fig} {method}: no reuse"
+            );
+            if method == "rk45" && bordered {
                 let again = run(Arc::new(Multipole::default()));
                 assert_eq!(
                     again.final_state, out.final_state,

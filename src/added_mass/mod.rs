@@ -66,6 +66,34 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
         Ok(())
     }
 
+    /// A cheap sufficient condition for `M_add(X) ≻ 0`: `true` when the model certifies it at
+    /// this configuration without forming `M_add`, `false` when it cannot tell (the caller then
+    /// factorises [`AddedMass::matrix`]). Default `false`. Does not check overlap.
+    fn certifies_positive(&self, _centres: &[[f64; 2]], _radii: &[f64]) -> bool {
+        false
+    }
+
+    /// Whether [`AddedMass::solve_velocity`] is implemented (callers then prepare its problem).
+    fn solves_velocity(&self) -> bool {
+        false
+    }
+
+    /// The velocity solve of the equations of motion without forming `M_add`: the `v` with
+    /// `(base + Jᵀ M_add(X) J) v = p` ([`VelocityProblem`]) and, at `V = J v`, `M_add V` and
+    /// (when asked) the kinetic gradient `½ Vᵀ (∂M_add/∂X) V` ([`VelocityOutput`]). `None` (the
+    /// default): the model has no cheaper way than [`AddedMass::matrix`], which the caller then
+    /// uses. The multipole series overrides it (one bordered system instead of `2n` columns,
+    /// `docs/added_mass.md` §2b).
+    fn solve_velocity(
+        &self,
+        _centres: &[[f64; 2]],
+        _radii: &[f64],
+        _problem: &VelocityProblem<'_>,
+        _out: VelocityOutput<'_>,
+    ) -> Option<Result<()>> {
+        None
+    }
+
     /// Truncation order used at this configuration, for series models.
     fn order_used(&self, _centres: &[[f64; 2]], _radii: &[f64]) -> Option<usize> {
         None
@@ -77,6 +105,29 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
     fn pairwise(&self) -> Option<Pairwise> {
         None
     }
+}
+
+/// The linear system of [`AddedMass::solve_velocity`]: `(base + Jᵀ M_add(X) J) v = p`.
+#[derive(Debug, Clone, Copy)]
+pub struct VelocityProblem<'a> {
+    /// `J = ∂X/∂q` (`2n × d`): Cartesian centre velocities `V = J v`.
+    pub jacobian: &'a DMatrix<f64>,
+    /// The part of the mass matrix without added mass (`d × d`, symmetric positive definite).
+    pub base: &'a DMatrix<f64>,
+    /// Momenta (length d).
+    pub p: &'a [f64],
+}
+
+/// Where [`AddedMass::solve_velocity`] writes: `v` (length d), `M_add V` (length 2n) and, if
+/// given, the kinetic gradient `½ Vᵀ (∂M_add/∂X_c) V` (length 2n).
+#[derive(Debug)]
+pub struct VelocityOutput<'a> {
+    /// Generalised velocities `v`.
+    pub v: &'a mut [f64],
+    /// `M_add V`, `V = J v`.
+    pub madd_v: &'a mut [f64],
+    /// The kinetic gradient at `V`, if wanted.
+    pub gradient: Option<&'a mut [f64]>,
 }
 
 /// Pairwise models with a closed form, see [`AddedMass::pairwise`].

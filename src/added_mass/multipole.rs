@@ -62,13 +62,13 @@
 //! `O(Σ N_k N_j)`. `matrix` followed by `kinetic_gradient` at the same centres (as the right-hand
 //! side does) solves once.
 
-use super::{check_overlap, zeroed, AddedMass, Order};
+use super::{check_overlap, zeroed, AddedMass, Order, VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
 use faer::linalg::matmul::matmul;
 use faer::{c64, Accum, Mat, MatMut, MatRef, Par};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use std::sync::Mutex;
 
 /// Largest truncation order accepted (fixed or automatic).
@@ -128,6 +128,10 @@ pub struct Reuse {
     /// (default 4; an iteration costs about a sixth of a factorisation with its inverse, measured
     /// on fig. 7).
     pub refactor_iterations: usize,
+    /// A velocity solve ([`AddedMass::solve_velocity`]) that needed more than this many
+    /// iterations makes the next one refactorise (default 8; the bordered iteration goes to
+    /// round-off from a zeroth-order start).
+    pub refactor_velocity_iterations: usize,
 }
 
 impl Default for Reuse {
@@ -137,6 +141,7 @@ impl Default for Reuse {
             max_change: 0.5,
             max_iterations: 8,
             refactor_iterations: 4,
+            refactor_velocity_iterations: 8,
         }
     }
 }
@@ -149,8 +154,14 @@ pub struct ReuseStats {
     pub solves: usize,
     /// Fresh factorisations among them.
     pub factorisations: usize,
-    /// Refinement iterations in total.
+    /// Refinement iterations of the `2n` unit-velocity systems in total.
     pub iterations: usize,
+    /// Refinement iterations of the one velocity system of a kinetic gradient in total.
+    pub vector_iterations: usize,
+    /// Velocity solves ([`AddedMass::solve_velocity`]) and their bordered iterations in total.
+    pub velocity_solves: usize,
+    /// Bordered iterations of the velocity solves in total.
+    pub velocity_iterations: usize,
 }
 
 impl Multipole {
@@ -539,8 +550,79 @@ impl Coupling {
     }
 }
 
+/// One block of columns of the symmetrised system `B x = rhs` (`2 Σ N_k` rows each): the
+/// right-hand sides, the iterate, its residual and preconditioner scratch.
+struct Columns {
+    rhs: Mat<f64>,
+    x: Mat<f64>,
+    r: Mat<f64>,
+    tmp: Mat<f64>,
+}
+
+impl Columns {
+    fn new() -> Self {
+        let z = || Mat::zeros(0, 0);
+        Columns {
+            rhs: z(),
+            x: z(),
+            r: z(),
+            tmp: z(),
+        }
+    }
+
+    /// Zeroed `rows × cols` matrices (when the shape changes, or always with `reset`).
+    fn shape(&mut self, rows: usize, cols: usize, reset: bool) {
+        if reset || self.x.nrows() != rows || self.x.ncols() != cols {
+            for m in [&mut self.rhs, &mut self.x, &mut self.r, &mut self.tmp] {
+                *m = Mat::zeros(rows, cols);
+            }
+        }
+    }
+
+    /// `r = rhs − B x = rhs − x + K̃ x` (structured product, no dense `B`). `t`, `s`: scratch.
+    fn residual(&mut self, cp: &Coupling, t: &mut Vec<f64>, s: &mut Vec<f64>) {
+        self.r.copy_from(&self.rhs);
+        for c in 0..self.r.ncols() {
+            let (r, x) = (self.r.col_as_slice_mut(c), self.x.col_as_slice(c));
+            r.iter_mut().zip(x).for_each(|(r, x)| *r -= x);
+        }
+        cp.add_coupled(&self.x, &mut self.r, t, s);
+    }
+
+    /// `x += D_φ B_ref⁻¹ D_φᵀ r` (`r` is overwritten), `rot[p−1] = e^(i p φ)`.
+    fn precondition(&mut self, cp: &Coupling, inv: &Mat<f64>, rot: &[c64]) {
+        let rotated = !rot.iter().all(|z| z.re == 1.0 && z.im == 0.0);
+        if rotated {
+            rotate_modes(cp, rot, &mut self.r, true);
+        }
+        matmul(
+            self.tmp.as_mut(),
+            Accum::Replace,
+            inv.as_ref(),
+            self.r.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        if rotated {
+            rotate_modes(cp, rot, &mut self.tmp, false);
+        }
+        for col in 0..self.x.ncols() {
+            let (x, t) = (self.x.col_as_slice_mut(col), self.tmp.col_as_slice(col));
+            x.iter_mut().zip(t).for_each(|(x, t)| *x += t);
+        }
+    }
+}
+
+/// Which block of columns [`Workspace::refine`] iterates: the `2n` unit-velocity systems, or
+/// the one system of the current velocity (kinetic gradient).
+#[derive(Clone, Copy, PartialEq)]
+enum Block {
+    All,
+    One,
+}
+
 /// Per-instance state: the structure of the last configuration, the reference factorisation
-/// (Cholesky factor of `B`) and the solutions.
+/// (explicit inverse of `B`) and the solutions.
 struct Workspace {
     /// `[order spec, n, centres bits…, radii bits…]` of the solutions below; empty = none.
     key: Vec<u64>,
@@ -550,30 +632,48 @@ struct Workspace {
     /// Cholesky factor scratch, and `B⁻¹` at the reference configuration (both triangles).
     chol: Mat<f64>,
     inv: Mat<f64>,
-    /// Preconditioner scratch (`2 Σ N_k × 2n`).
-    tmp: Mat<f64>,
+    /// `B_ref⁻¹` in single precision: the preconditioner of the velocity solve (the iteration
+    /// corrects in double precision, so it still converges to the double-precision floor).
+    inv32: Mat<f32>,
     /// Factorisation scratch.
     mem: MemBuffer,
     /// Centres, radii and orders of the reference factorisation; empty = none.
     reference: Vec<[f64; 2]>,
     ref_radii: Vec<f64>,
     ref_orders: Vec<usize>,
-    /// `‖B‖∞` at the reference configuration (scale of the residual test).
+    /// `‖B‖∞` and `‖B⁻¹‖∞` at the reference configuration (scales of the residual tests).
     ref_norm: f64,
-    /// Iterations the last refinement needed.
+    inv_norm: f64,
+    /// Iterations the last solve of the `2n` systems, and the last velocity solve, needed.
     last_iterations: usize,
+    last_velocity_iterations: usize,
+    /// Scaled solutions `B_ref⁻¹ R` of the `2n` unit-velocity systems at the reference, and
+    /// `M_add` there (`2n × 2n`, column-major).
+    w_ref: Mat<f64>,
+    m_ref: Vec<f64>,
+    /// Pair powers of the reference configuration (as `Coupling::powers`), for
+    /// [`Workspace::certify`].
+    ref_powers: Vec<c64>,
+    /// Recent velocity solves, oldest first (cleared when the orders change).
+    warm: std::collections::VecDeque<Warm>,
+    /// Velocity-solve scratch ([`Workspace::bordered`]).
+    bordered: Bordered,
     /// `e^(i p φ)`, `p = 1..=nmax`: the rotation `φ` from the reference configuration to the
     /// current one (`B(R_φ X) = D_φ B(X) D_φᵀ`, module doc).
     rot: Vec<c64>,
     /// Recent configurations and their scaled solutions, oldest first (same orders as `coupling`;
     /// cleared when they change).
     recent: std::collections::VecDeque<(Vec<[f64; 2]>, Mat<f64>)>,
-    /// Scaled solutions `Ŝ^½ x` of the last configuration (initial guess of the next one).
-    xs: Mat<f64>,
-    /// Right-hand sides (`2 Σ N_k × 2n`) and residual scratch.
-    rhs: Mat<f64>,
-    res: Mat<f64>,
-    /// Solutions for the `2n` unit velocities (`2 Σ N_k × 2n`, interleaved re/im rows, unscaled).
+    /// The `2n` unit-velocity systems (`x`: scaled solutions `Ŝ^½ c`, the initial guess of the
+    /// next configuration) and the one system of the velocity `V` of a kinetic gradient.
+    all: Columns,
+    one: Columns,
+    /// Whether `all.x` is at the round-off floor (fresh solve or finished refinement); else it
+    /// is converged only as far as the stationary matrix needs (module doc, "Solve").
+    at_floor: bool,
+    /// `M_add` at this configuration (`2n × 2n`, column-major).
+    madd: Vec<f64>,
+    /// Unscaled solutions `c` of the `2n` systems (interleaved re/im rows), for derivatives.
     sol: Mat<f64>,
     /// Scratch of [`Coupling::add_coupled`].
     t: Vec<f64>,
@@ -610,18 +710,26 @@ impl Default for Workspace {
             coupling: Coupling::default(),
             chol: z(),
             inv: z(),
-            tmp: z(),
+            inv32: Mat::zeros(0, 0),
             mem: MemBuffer::new(StackReq::empty()),
             reference: Vec::new(),
             ref_radii: Vec::new(),
             ref_orders: Vec::new(),
             ref_norm: 0.0,
+            inv_norm: 0.0,
             last_iterations: 0,
+            last_velocity_iterations: 0,
+            w_ref: z(),
+            m_ref: Vec::new(),
+            bordered: Bordered::default(),
+            warm: Default::default(),
+            ref_powers: Vec::new(),
             rot: Vec::new(),
             recent: Default::default(),
-            xs: z(),
-            rhs: z(),
-            res: z(),
+            all: Columns::new(),
+            one: Columns::new(),
+            at_floor: false,
+            madd: Vec::new(),
             sol: z(),
             t: Vec::new(),
             s: Vec::new(),
@@ -669,11 +777,29 @@ fn rotation_between(centres: &[[f64; 2]], reference: &[[f64; 2]]) -> (c64, f64) 
     (u, change)
 }
 
-/// `‖x‖∞` of a matrix.
+/// `‖x‖∞` of a matrix; NaN if an entry is NaN (or entries of both infinite signs). Four independent lanes, so it
+/// vectorises (the refinement takes two per iteration).
 fn max_abs(x: &Mat<f64>) -> f64 {
-    (0..x.ncols())
-        .flat_map(|c| x.col_as_slice(c).iter())
-        .fold(0.0, |a: f64, v| a.max(v.abs()))
+    let (mut max, mut sum) = ([0.0_f64; 4], [0.0_f64; 4]);
+    for c in 0..x.ncols() {
+        let col = x.col_as_slice(c);
+        let chunks = col.chunks_exact(4);
+        for v in chunks.remainder() {
+            max[0] = max[0].max(v.abs());
+            sum[0] += v;
+        }
+        for ch in chunks {
+            for i in 0..4 {
+                let a = ch[i].abs();
+                max[i] = if a > max[i] { a } else { max[i] };
+                sum[i] += ch[i];
+            }
+        }
+    }
+    if sum.iter().sum::<f64>().is_nan() {
+        return f64::NAN;
+    }
+    max.iter().fold(0.0, |a: f64, b| a.max(*b))
 }
 
 /// `1/(z_k − z_j)`.
@@ -716,6 +842,10 @@ fn rotate_modes(cp: &Coupling, rot: &[c64], x: &mut Mat<f64>, inverse: bool) {
     }
 }
 
+/// Directions of the affine fit kept: eigenvalues of `AᵀA` above this fraction of the largest
+/// (singular values above 1e-4 of the largest).
+const WELL_DETERMINED: f64 = 1e-6;
+
 /// Affine weights `w` (`Σ w_i = 1`) of the recent configurations whose rotated pair vectors
 /// `u_i d_kj,i` (`fits[i] = (u_i, change_i)`, [`rotation_between`]) best match the pair vectors
 /// `d_kj` of `centres`, in the relative least-squares sense (`|Δd_kj| / |d_kj|`). Falls back to the
@@ -756,13 +886,21 @@ fn affine_weights(
             }
         }
     }
-    let reg = 1e-10 * (0..m).map(|i| ata[(i, i)]).fold(0.0, f64::max) + f64::MIN_POSITIVE;
-    for i in 0..m {
-        ata[(i, i)] += reg;
+    // Least squares restricted to the well-determined directions: nearly coincident
+    // configurations (the stages of a step that share a time, the last Newton iterates) make
+    // `AᵀA` nearly singular, and the full solution would extrapolate along their tiny difference.
+    let eig = nalgebra::SymmetricEigen::new(ata);
+    let top = eig.eigenvalues.iter().fold(0.0_f64, |a, l| a.max(*l));
+    let mut sol = nalgebra::DVector::<f64>::zeros(m);
+    for (i, &l) in eig.eigenvalues.iter().enumerate() {
+        if l > WELL_DETERMINED * top {
+            let v = eig.eigenvectors.column(i);
+            sol += v * (v.dot(&atb) / l);
+        }
     }
-    let Some(sol) = ata.cholesky().map(|c| c.solve(&atb)) else {
-        return w;
-    };
+    if std::env::var_os("MPDBG").is_some() {
+        eprintln!("SOL {:?} {:?}", sol.as_slice(), eig.eigenvalues.as_slice());
+    }
     if sol.iter().any(|v| !v.is_finite() || v.abs() > 4.0) {
         return w;
     }
@@ -801,8 +939,10 @@ impl Workspace {
             .all(|(v, k)| v.to_bits() == *k)
     }
 
-    /// Solutions of the `2n` unit-velocity systems at this configuration (module doc, "Reuse
-    /// between evaluations"), unless it is the cached one. `self.orders` holds the orders.
+    /// `M_add` at this configuration (module doc, "Solve, reuse and cost"), unless it is the
+    /// cached one: the `2n` systems are refined from the reference factorisation until the
+    /// stationary matrix is at round-off, or solved by a fresh factorisation. `self.orders`
+    /// holds the orders.
     fn solve(
         &mut self,
         order: Order,
@@ -813,29 +953,34 @@ impl Workspace {
         self.key.clear();
         self.layout(centres, radii);
         self.stats.solves += 1;
-        let try_reference = reuse.enabled && self.near_reference(reuse, centres, radii);
+        let try_reference = reuse.enabled
+            && self.last_iterations <= reuse.refactor_iterations
+            && self.near_reference(reuse, centres, radii).is_some();
         if try_reference {
             self.initial_guess(centres);
         }
-        let converged = try_reference && self.refine(reuse.max_iterations);
-        if !converged {
-            self.factorise(centres, radii)?;
-            // The fresh solution from the explicit inverse (κ(B) ≈ 2: at round-off).
-            let (x, p, r) = (self.xs.as_mut(), self.inv.as_ref(), self.rhs.as_ref());
-            matmul(x, Accum::Replace, p, r, 1.0, Par::Seq);
-            self.last_iterations = 0;
+        let goal = self.matrix_goal(radii);
+        let refined = try_reference
+            .then(|| self.refine(Block::All, goal, reuse.max_iterations))
+            .flatten();
+        match refined {
+            Some(it) => {
+                self.last_iterations = it;
+                self.at_floor = false;
+            }
+            None => self.fresh(centres, radii)?,
         }
-        let n = centres.len();
-        if !max_abs(&self.xs).is_finite() {
+        if !max_abs(&self.all.x).is_finite() {
             return Err(Error::NonFinite {
                 t: f64::NAN,
                 what: format!(
-                    "multipole solution (order {}, {n} cylinders)",
-                    self.coupling.nmax
+                    "multipole solution (order {}, {} cylinders)",
+                    self.coupling.nmax,
+                    centres.len()
                 ),
             });
         }
-        self.unscale();
+        self.stationary_matrix(radii);
         if reuse.enabled {
             self.remember(centres);
         }
@@ -843,46 +988,129 @@ impl Workspace {
         Ok(())
     }
 
+    /// Residual `‖r‖∞` at which the stationary matrix of [`Self::stationary_matrix`] is at
+    /// round-off: its error `2 rᵀ B⁻¹ r` per entry is at most `4 D ‖r‖∞² ‖B_ref⁻¹‖∞` (`‖B⁻¹‖₂ ≤
+    /// 2 ‖B_ref⁻¹‖∞` while the refinement contracts by ½ or better), so
+    /// `‖r‖∞ ≤ a_max (ε / (4 D ‖B_ref⁻¹‖∞))^½` keeps it below `ε a_max²`.
+    fn matrix_goal(&self, radii: &[f64]) -> f64 {
+        let amax = radii.iter().fold(0.0_f64, |m, a| m.max(*a));
+        let dim = self.all.x.nrows() as f64;
+        amax * (f64::EPSILON / (4.0 * dim * self.inv_norm)).sqrt()
+    }
+
+    /// Refine one block of columns, `x ← x + D_φ B_ref⁻¹ D_φᵀ (rhs − B x)`, until the residual
+    /// reaches `goal` or the floor of a fresh solve, `‖r‖∞ ≤ 8 ε ‖B_ref‖∞ ‖x‖∞`, or stalls there
+    /// (`‖r‖` no longer halves while `≤ 64×` the floor). Returns the iterations, `None` if it
+    /// did not converge within `max_iterations`. On return `r` is the residual of `x`.
+    fn refine(&mut self, block: Block, goal: f64, max_iterations: usize) -> Option<usize> {
+        let Workspace {
+            coupling,
+            inv,
+            rot,
+            t,
+            s,
+            all,
+            one,
+            stats,
+            ..
+        } = self;
+        let cols = if block == Block::All { all } else { one };
+        let mut prev = f64::INFINITY;
+        for it in 0..=max_iterations {
+            cols.residual(coupling, t, s);
+            let r = max_abs(&cols.r);
+            let floor = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&cols.x);
+            let stalled = r > 0.5 * prev;
+            if std::env::var_os("MPDBG").is_some() {
+                eprintln!(
+                    "DBG {} {} {:e} {:e} {:e}",
+                    block == Block::All,
+                    it,
+                    r,
+                    floor,
+                    goal
+                );
+            }
+            if r <= floor.max(goal) || (stalled && r <= 64.0 * floor) {
+                return Some(it);
+            }
+            if stalled || it == max_iterations || !r.is_finite() {
+                break;
+            }
+            prev = r;
+            cols.precondition(coupling, inv, rot);
+            match block {
+                Block::All => stats.iterations += 1,
+                Block::One => stats.vector_iterations += 1,
+            }
+        }
+        self.last_iterations = usize::MAX;
+        None
+    }
+
+    /// Factorise at this configuration (the new reference) and solve the `2n` systems directly
+    /// (`κ(B) ≈ 2`: at round-off, no polish).
+    fn fresh(&mut self, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
+        self.factorise(centres, radii)?;
+        let (x, p, r) = (
+            self.all.x.as_mut(),
+            self.inv.as_ref(),
+            self.all.rhs.as_ref(),
+        );
+        matmul(x, Accum::Replace, p, r, 1.0, Par::Seq);
+        self.last_iterations = 0;
+        self.at_floor = true;
+        Ok(())
+    }
+
+    /// `M_add` of the `2n` systems' iterate into `madd` ([`stationary_into`]; the residual
+    /// term is omitted after a fresh solve).
+    fn stationary_matrix(&mut self, radii: &[f64]) {
+        let r = (!self.at_floor).then_some(&self.all.r);
+        stationary_into(&self.coupling, radii, &self.all.x, r, &mut self.madd);
+    }
+
     /// The structure at this configuration and the right-hand sides `−a_l U_l` in mode 1; buffers
-    /// are reallocated, and the reference and recent solutions dropped, when the orders change.
+    /// are zeroed, and the recent solutions dropped, when the orders change (the reference
+    /// keeps its own orders, checked by [`Self::near_reference`]).
     fn layout(&mut self, centres: &[[f64; 2]], radii: &[f64]) {
         let n = centres.len();
         let same = self.coupling.orders == self.orders && self.coupling.n == n;
         self.coupling.set(&self.orders, centres, radii);
         let dim = 2 * self.coupling.modes();
-        if !same || self.xs.nrows() != dim || self.xs.ncols() != 2 * n {
-            for m in [
-                &mut self.rhs,
-                &mut self.res,
-                &mut self.xs,
-                &mut self.sol,
-                &mut self.tmp,
-            ] {
-                *m = Mat::zeros(dim, 2 * n);
-            }
-            self.reference.clear();
+        if !same || self.all.x.nrows() != dim || self.all.x.ncols() != 2 * n {
+            self.all.shape(dim, 2 * n, true);
+            self.one.shape(dim, 1, true);
+            self.sol = Mat::zeros(dim, 2 * n);
             self.recent.clear();
+            self.warm.clear();
         }
         for (l, a) in radii.iter().enumerate() {
             let r = 2 * self.coupling.offsets[l];
-            self.rhs[(r, 2 * l)] = -a;
-            self.rhs[(r + 1, 2 * l + 1)] = -a;
+            self.all.rhs[(r, 2 * l)] = -a;
+            self.all.rhs[(r + 1, 2 * l + 1)] = -a;
         }
     }
 
-    /// Whether the reference factorisation may serve this configuration: same size and orders,
-    /// the last refinement was quick, and `N · max |Δd_kj| / |d_kj| ≤ reuse.max_change`.
-    fn near_reference(&mut self, reuse: &Reuse, centres: &[[f64; 2]], radii: &[f64]) -> bool {
+    /// Whether the reference factorisation may serve this configuration: same size, radii and
+    /// orders (`self.orders`), and `N · max |Δd_kj| / |d_kj| ≤ reuse.max_change` after the
+    /// best rotation `u = e^(iφ)`; sets `rot` (its powers) and returns `u`.
+    fn near_reference(
+        &mut self,
+        reuse: &Reuse,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+    ) -> Option<c64> {
         if self.reference.len() != centres.len()
-            || self.ref_orders != self.coupling.orders
+            || self.ref_orders != self.orders
             || self.ref_radii != radii
-            || self.last_iterations > reuse.refactor_iterations
         {
-            return false;
+            return None;
         }
+        let nmax = self.orders.iter().copied().max().unwrap_or(1);
         let (u, change) = rotation_between(centres, &self.reference);
-        rotation_powers(u, self.coupling.nmax, &mut self.rot);
-        self.coupling.nmax as f64 * change <= reuse.max_change
+        rotation_powers(u, nmax, &mut self.rot);
+        (nmax as f64 * change <= reuse.max_change).then_some(u)
     }
 
     /// Initial guess `Σ_i w_i D_i x_i` from the recent solutions `x_i`, each rotated onto this
@@ -899,14 +1127,22 @@ impl Workspace {
             return;
         }
         let weights = affine_weights(centres, &self.recent, &fits);
+        if std::env::var_os("MPDBG").is_some() {
+            eprintln!(
+                "GUESS {:?} {:?}",
+                weights,
+                fits.iter().map(|f| f.1).collect::<Vec<_>>()
+            );
+        }
         let mut rot = Vec::with_capacity(self.coupling.nmax);
-        self.xs.fill(0.0);
+        let (xs, tmp) = (&mut self.all.x, &mut self.all.tmp);
+        xs.fill(0.0);
         for (i, w) in weights.iter().enumerate().filter(|(_, w)| **w != 0.0) {
-            self.tmp.copy_from(&self.recent[i].1);
+            tmp.copy_from(&self.recent[i].1);
             rotation_powers(fits[i].0, self.coupling.nmax, &mut rot);
-            rotate_modes(&self.coupling, &rot, &mut self.tmp, false);
-            for col in 0..self.xs.ncols() {
-                let (x, t) = (self.xs.col_as_slice_mut(col), self.tmp.col_as_slice(col));
+            rotate_modes(&self.coupling, &rot, tmp, false);
+            for col in 0..xs.ncols() {
+                let (x, t) = (xs.col_as_slice_mut(col), tmp.col_as_slice(col));
                 x.iter_mut().zip(t).for_each(|(x, t)| *x += w * t);
             }
         }
@@ -921,22 +1157,13 @@ impl Workspace {
         };
         entry.0.clear();
         entry.0.extend_from_slice(centres);
-        if entry.1.nrows() != self.xs.nrows() || entry.1.ncols() != self.xs.ncols() {
-            entry.1 = self.xs.clone();
+        let xs = &self.all.x;
+        if entry.1.nrows() != xs.nrows() || entry.1.ncols() != xs.ncols() {
+            entry.1 = xs.clone();
         } else {
-            entry.1.copy_from(&self.xs);
+            entry.1.copy_from(xs);
         }
         self.recent.push_back(entry);
-    }
-
-    /// Rotate every mode-`p` pair of one of the solution matrices by `rot[p−1]` (`inverse`: by
-    /// its conjugate).
-    fn rotate(&mut self, rot: &[c64], which: Which, inverse: bool) {
-        let x = match which {
-            Which::Res => &mut self.res,
-            Which::Tmp => &mut self.tmp,
-        };
-        rotate_modes(&self.coupling, rot, x, inverse);
     }
 
     /// Cholesky factorisation of `B` at the current configuration and its explicit inverse
@@ -944,15 +1171,7 @@ impl Workspace {
     fn factorise(&mut self, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
         self.coupling.assemble(&mut self.chol);
         let dim = self.chol.nrows();
-        self.ref_norm = (0..dim)
-            .map(|c| {
-                self.chol
-                    .col_as_slice(c)
-                    .iter()
-                    .map(|v| v.abs())
-                    .sum::<f64>()
-            })
-            .fold(0.0, f64::max);
+        self.ref_norm = max_column_sum(&self.chol);
         let req = StackReq::any_of(&[
             llt::factor::cholesky_in_place_scratch::<f64>(dim, Par::Seq, Default::default()),
             llt::inverse::inverse_scratch::<f64>(dim, Par::Seq),
@@ -987,105 +1206,55 @@ impl Workspace {
                 self.inv[(r, c)] = self.inv[(c, r)];
             }
         }
+        self.inv_norm = max_column_sum(&self.inv);
+        ensure(&mut self.inv32, dim, dim);
+        for c in 0..dim {
+            let (d, s) = (self.inv32.col_as_slice_mut(c), self.inv.col_as_slice(c));
+            d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32);
+        }
+        ensure(&mut self.w_ref, dim, self.all.rhs.ncols());
+        let (w, p, r) = (
+            self.w_ref.as_mut(),
+            self.inv.as_ref(),
+            self.all.rhs.as_ref(),
+        );
+        matmul(w, Accum::Replace, p, r, 1.0, Par::Seq);
+        stationary_into(&self.coupling, radii, &self.w_ref, None, &mut self.m_ref);
+        self.rot.clear();
+        self.rot.resize(self.coupling.nmax, c64::new(1.0, 0.0));
         self.reference.clear();
         self.reference.extend_from_slice(centres);
         self.ref_radii.clear();
         self.ref_radii.extend_from_slice(radii);
         self.ref_orders.clone_from(&self.coupling.orders);
+        self.ref_powers.clone_from(&self.coupling.powers);
         self.stats.factorisations += 1;
         Ok(())
     }
 
-    /// `res = rhs − B xs = rhs − xs + K̃ xs` (structured product, no dense `B`).
-    fn residual(&mut self) {
-        self.res.copy_from(&self.rhs);
-        for c in 0..self.res.ncols() {
-            let (r, x) = (self.res.col_as_slice_mut(c), self.xs.col_as_slice(c));
-            r.iter_mut().zip(x).for_each(|(r, x)| *r -= x);
+    /// `M_add` from the cached solve.
+    fn matrix(&self, m: &mut DMatrix<f64>) {
+        let n2 = 2 * self.coupling.n;
+        if m.nrows() != n2 || m.ncols() != n2 {
+            *m = DMatrix::zeros(n2, n2);
         }
-        let (t, s) = (&mut self.t, &mut self.s);
-        self.coupling.add_coupled(&self.xs, &mut self.res, t, s);
+        m.as_mut_slice().copy_from_slice(&self.madd);
     }
 
-    /// Iterative refinement `x ← x + B_ref⁻¹ (rhs − B x)` from `xs` until the residual reaches
-    /// the floor of a fresh solve, `‖r‖∞ ≤ 8 ε ‖B_ref‖∞ ‖x‖∞`, or stalls there (`‖r‖` no longer
-    /// halves while `≤ 64×` the floor). Returns whether it converged within `max_iterations`.
-    fn refine(&mut self, max_iterations: usize) -> bool {
-        let mut prev = f64::INFINITY;
-        for it in 0..=max_iterations {
-            self.residual();
-            let r = max_abs(&self.res);
-            let floor = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&self.xs);
-            let stalled = r > 0.5 * prev;
-            if r <= floor || (stalled && r <= 64.0 * floor) {
-                self.last_iterations = it;
-                return true;
+    /// Finish the `2n` systems to the round-off floor (refinement, else a fresh solve) and
+    /// unscale them into `sol`, for the derivatives.
+    fn finish(&mut self, max_iterations: usize, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
+        if !self.at_floor {
+            if self.refine(Block::All, 0.0, max_iterations).is_none() {
+                self.fresh(centres, radii)?;
             }
-            if stalled || it == max_iterations || !r.is_finite() {
-                break;
-            }
-            prev = r;
-            self.precondition();
-            self.stats.iterations += 1;
+            self.at_floor = true;
         }
-        self.last_iterations = usize::MAX;
-        false
-    }
-
-    /// `xs += D_φ B_ref⁻¹ D_φᵀ res` (`res` is overwritten).
-    fn precondition(&mut self) {
-        let rot = std::mem::take(&mut self.rot);
-        let rotated = !rot.iter().all(|z| z.re == 1.0 && z.im == 0.0);
-        if rotated {
-            self.rotate(&rot, Which::Res, true);
+        for col in 0..self.sol.ncols() {
+            let (x, s) = (self.all.x.col_as_slice(col), self.sol.col_as_slice_mut(col));
+            unscale(&self.coupling, x, s);
         }
-        let (t, p, r) = (self.tmp.as_mut(), self.inv.as_ref(), self.res.as_ref());
-        matmul(t, Accum::Replace, p, r, 1.0, Par::Seq);
-        if rotated {
-            self.rotate(&rot, Which::Tmp, false);
-        }
-        self.rot = rot;
-        for col in 0..self.xs.ncols() {
-            let (x, t) = (self.xs.col_as_slice_mut(col), self.tmp.col_as_slice(col));
-            x.iter_mut().zip(t).for_each(|(x, t)| *x += t);
-        }
-    }
-
-    /// `sol = Ŝ^−½ xs` (mode `p` rows divided by `√p`).
-    fn unscale(&mut self) {
-        let cp = &self.coupling;
-        for col in 0..self.xs.ncols() {
-            let (x, s) = (self.xs.col_as_slice(col), self.sol.col_as_slice_mut(col));
-            for k in 0..cp.n {
-                let range = 2 * cp.offsets[k]..2 * cp.offsets[k + 1];
-                let pairs = x[range.clone()]
-                    .chunks_exact(2)
-                    .zip(s[range].chunks_exact_mut(2));
-                for (p, (x, s)) in pairs.enumerate() {
-                    let f = 1.0 / ((p + 1) as f64).sqrt();
-                    s[0] = x[0] * f;
-                    s[1] = x[1] * f;
-                }
-            }
-        }
-    }
-
-    /// `M_add` from the cached solutions.
-    fn matrix(&self, radii: &[f64], m: &mut DMatrix<f64>) {
-        let n = self.coupling.n;
-        if m.nrows() != 2 * n || m.ncols() != 2 * n {
-            *m = DMatrix::zeros(2 * n, 2 * n);
-        }
-        for col in 0..2 * n {
-            for (k, ak) in radii.iter().enumerate().take(n) {
-                let row1 = 2 * self.coupling.offsets[k];
-                for a in 0..2 {
-                    let r = 2 * k + a;
-                    let own = if r == col { ak * ak } else { 0.0 };
-                    m[(r, col)] = -2.0 * ak * self.sol[(row1 + a, col)] - own;
-                }
-            }
-        }
+        Ok(())
     }
 
     /// Complex solution matrix `C` (`ΣN × 2n`) from the real interleaved one.
@@ -1099,7 +1268,7 @@ impl Workspace {
         }
     }
 
-    /// `∂M/∂X_c` into `dm` from the cached solutions (see the module doc).
+    /// `∂M/∂X_c` into `dm` from the finished solutions ([`Self::finish`], module doc).
     fn derivatives(&mut self, dm: &mut Vec<DMatrix<f64>>) {
         let (n, modes) = (self.coupling.n, self.coupling.modes());
         if n < 2 {
@@ -1155,25 +1324,47 @@ impl Workspace {
         }
     }
 
-    /// `g = ½ Vᵀ (∂M/∂X) V` from the cached solutions (see the module doc).
-    fn kinetic_gradient(&mut self, v: &[f64], g: &mut [f64]) {
+    /// The solution `c(V) = C V` of the one system `B y = R V` into `cv`, at the round-off
+    /// floor: refined from `x V` (the `2n` systems' iterate) when those are not at the floor;
+    /// a fresh solve if that does not converge.
+    fn velocity_solution(
+        &mut self,
+        v: &[f64],
+        max_iterations: usize,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+    ) -> Result<()> {
+        let combine = |m: &Mat<f64>, out: &mut Mat<f64>| {
+            let o = out.col_as_slice_mut(0);
+            o.fill(0.0);
+            for (col, vc) in v.iter().enumerate().filter(|(_, vc)| **vc != 0.0) {
+                let c = m.col_as_slice(col);
+                o.iter_mut().zip(c).for_each(|(o, c)| *o += vc * c);
+            }
+        };
+        combine(&self.all.x, &mut self.one.x);
+        if !self.at_floor {
+            combine(&self.all.rhs, &mut self.one.rhs);
+            if self.refine(Block::One, 0.0, max_iterations).is_none() {
+                self.fresh(centres, radii)?;
+                combine(&self.all.x, &mut self.one.x);
+            }
+        }
+        let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
+        unscale(&self.coupling, y, c);
+        self.cv.clear();
+        let pairs = c.chunks_exact(2).map(|z| c64::new(z[0], z[1]));
+        self.cv.extend(pairs);
+        Ok(())
+    }
+
+    /// `g = ½ Vᵀ (∂M/∂X) V` from `c(V)` ([`Self::velocity_solution`], module doc).
+    fn kinetic_gradient(&mut self, g: &mut [f64]) {
         let cp = &self.coupling;
         let n = cp.n;
         g.fill(0.0);
         if n < 2 {
             return;
-        }
-        // c(V) = C V, from the interleaved real solutions.
-        self.cv.clear();
-        self.cv.resize(cp.modes(), c64::new(0.0, 0.0));
-        for (col, vc) in v.iter().enumerate().take(2 * n) {
-            if *vc == 0.0 {
-                continue;
-            }
-            let s = self.sol.col_as_slice(col);
-            for (r, c) in self.cv.iter_mut().enumerate() {
-                *c += c64::new(s[2 * r], s[2 * r + 1]) * *vc;
-            }
         }
         let hs = cp.nmax;
         for p in 0..n {
@@ -1205,12 +1396,527 @@ impl Workspace {
     }
 }
 
-/// Which solution matrix [`Workspace::rotate`] acts on.
-#[derive(Clone, Copy)]
-enum Which {
-    Res,
-    Tmp,
+/// `s = Ŝ^−½ x` for one interleaved column (mode `p` of every cylinder divided by `√p`).
+fn unscale(cp: &Coupling, x: &[f64], s: &mut [f64]) {
+    for k in 0..cp.n {
+        let range = 2 * cp.offsets[k]..2 * cp.offsets[k + 1];
+        let pairs = x[range.clone()]
+            .chunks_exact(2)
+            .zip(s[range].chunks_exact_mut(2));
+        for (p, (x, s)) in pairs.enumerate() {
+            let f = 1.0 / ((p + 1) as f64).sqrt();
+            s[0] = x[0] * f;
+            s[1] = x[1] * f;
+        }
+    }
 }
+
+/// `M_add = 2 Rᵀ B⁻¹ R − diag(a²)` into `m` (`2n × 2n`, column-major) from the iterate `x` of
+/// the `2n` systems (`R`: their right-hand sides, `−a_l` in mode 1, so `2 (Rᵀ x)_(kα),(lβ) =
+/// −2 a_k [c_k1^(lβ)]_α`), with the stationary correction `xᵀ r` when the residual `r = R − B x`
+/// is given: `Rᵀ B⁻¹ R = Rᵀ x + xᵀ r + rᵀ B⁻¹ r`, so the error is second order in `r`.
+/// Symmetrised.
+fn stationary_into(
+    cp: &Coupling,
+    radii: &[f64],
+    x: &Mat<f64>,
+    r: Option<&Mat<f64>>,
+    m: &mut Vec<f64>,
+) {
+    let n2 = 2 * cp.n;
+    m.clear();
+    m.resize(n2 * n2, 0.0);
+    for j in 0..n2 {
+        let xj = x.col_as_slice(j);
+        for i in 0..n2 {
+            let a = radii[i / 2];
+            let mut v = -a * xj[2 * cp.offsets[i / 2] + i % 2];
+            if let Some(r) = r {
+                let xi = x.col_as_slice(i);
+                v += xi
+                    .iter()
+                    .zip(r.col_as_slice(j))
+                    .map(|(x, r)| x * r)
+                    .sum::<f64>();
+            }
+            let own = if i == j { a * a } else { 0.0 };
+            m[j * n2 + i] = 2.0 * v - own;
+        }
+    }
+    for j in 0..n2 {
+        for i in 0..j {
+            let mean = 0.5 * (m[j * n2 + i] + m[i * n2 + j]);
+            m[j * n2 + i] = mean;
+            m[i * n2 + j] = mean;
+        }
+    }
+}
+
+/// `‖m‖₁` (largest column sum of absolute values; `= ‖m‖∞` for the symmetric matrices here).
+fn max_column_sum(m: &Mat<f64>) -> f64 {
+    (0..m.ncols())
+        .map(|c| m.col_as_slice(c).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// Scratch of the velocity solve ([`Workspace::bordered`]), in the frame rotated onto the
+/// reference (`X' = R_−φ X`, `J' = Rot_−φ J`): the generalised velocity `v`, `V = J' v`,
+/// `u = 2 Rᵀ y − a² V` (`= M_add(X') V` at convergence) and the small residual and correction
+/// vectors; the single-precision operands of `B_ref⁻¹`.
+struct Bordered {
+    centres: Vec<[f64; 2]>,
+    jacobian: DMatrix<f64>,
+    v: DVector<f64>,
+    dv: DVector<f64>,
+    r2: DVector<f64>,
+    base_v: DVector<f64>,
+    jt: DVector<f64>,
+    big_v: DVector<f64>,
+    u: DVector<f64>,
+    small: DVector<f64>,
+    r32: Mat<f32>,
+    z32: Mat<f32>,
+}
+
+impl Default for Bordered {
+    fn default() -> Self {
+        let z = || DVector::zeros(0);
+        Bordered {
+            centres: Vec::new(),
+            jacobian: DMatrix::zeros(0, 0),
+            v: z(),
+            dv: z(),
+            r2: z(),
+            base_v: z(),
+            jt: z(),
+            big_v: z(),
+            u: z(),
+            small: z(),
+            r32: Mat::zeros(0, 0),
+            z32: Mat::zeros(0, 0),
+        }
+    }
+}
+
+impl Bordered {
+    /// Vectors for `d` generalised and `n2` Cartesian coordinates, `D` modes.
+    fn shape(&mut self, d: usize, n2: usize, dim: usize) {
+        for b in [
+            &mut self.v,
+            &mut self.dv,
+            &mut self.r2,
+            &mut self.base_v,
+            &mut self.jt,
+        ] {
+            if b.len() != d {
+                *b = DVector::zeros(d);
+            }
+        }
+        for b in [&mut self.big_v, &mut self.u, &mut self.small] {
+            if b.len() != n2 {
+                *b = DVector::zeros(n2);
+            }
+        }
+        ensure32(&mut self.r32, dim);
+        ensure32(&mut self.z32, dim);
+    }
+}
+
+/// A `dim × 1` single-precision column (contents unspecified).
+fn ensure32(m: &mut Mat<f32>, dim: usize) {
+    if m.nrows() != dim || m.ncols() != 1 {
+        *m = Mat::zeros(dim, 1);
+    }
+}
+
+/// A recent velocity solve: configuration, momenta, `v` and `y` in the true frame.
+struct Warm {
+    centres: Vec<[f64; 2]>,
+    p: Vec<f64>,
+    v: DVector<f64>,
+    y: Mat<f64>,
+    rot: Vec<c64>,
+}
+
+impl Default for Warm {
+    fn default() -> Self {
+        Warm {
+            centres: Vec::new(),
+            p: Vec::new(),
+            v: DVector::zeros(0),
+            y: Mat::zeros(0, 0),
+            rot: Vec::new(),
+        }
+    }
+}
+
+/// Estimated relative error below which a recent velocity solve is a better start than zero
+/// (the zeroth-order start reaches about 1e-4 after its first correction, measured on fig. 7).
+const WARM: f64 = 1e-6;
+
+/// `max_kj |d_kj − d'_kj| / |d'_kj|` between two configurations (no rotation).
+fn pair_change(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let mut change: f64 = 0.0;
+    for k in 0..a.len() {
+        for j in k + 1..a.len() {
+            let (dx, dy) = (a[k][0] - a[j][0], a[k][1] - a[j][1]);
+            let (ex, ey) = (b[k][0] - b[j][0], b[k][1] - b[j][1]);
+            change = change.max((dx - ex).hypot(dy - ey) / ex.hypot(ey));
+        }
+    }
+    change
+}
+
+/// `out_(lβ) = (Rᵀ y)_(lβ) = −a_l y_(l,1,β)`: the mode-1 entries of one column, scaled.
+fn mode1_dot(cp: &Coupling, radii: &[f64], y: &[f64], out: &mut [f64]) {
+    for (l, a) in radii.iter().enumerate() {
+        let r = 2 * cp.offsets[l];
+        out[2 * l] = -a * y[r];
+        out[2 * l + 1] = -a * y[r + 1];
+    }
+}
+
+/// `col = R V`: `−a_l V_l` in mode 1 of cylinder l, zero elsewhere.
+fn set_mode1(cp: &Coupling, radii: &[f64], v: &[f64], col: &mut [f64]) {
+    col.fill(0.0);
+    for (l, a) in radii.iter().enumerate() {
+        let r = 2 * cp.offsets[l];
+        col[r] = -a * v[2 * l];
+        col[r + 1] = -a * v[2 * l + 1];
+    }
+}
+
+/// Rotate every 2-vector of `v` by `u = e^(iφ)` (`inverse`: by `−φ`).
+fn rotate_pairs(u: c64, v: &mut [f64], inverse: bool) {
+    let u = if inverse { u.conj() } else { u };
+    for z in v.chunks_exact_mut(2) {
+        let w = u * c64::new(z[0], z[1]);
+        (z[0], z[1]) = (w.re, w.im);
+    }
+}
+
+impl Workspace {
+    /// Whether `M_add(X) ≻ 0` follows from the reference factorisation (module doc,
+    /// "Positive definiteness"): with `X' = R_−φ X` and `B(X) = D_φ B(X') D_φᵀ`,
+    /// `λmax(B(X)) ≤ λmax(B_ref) + ‖B(X') − B_ref‖_F ≤ 2 − 1/‖B_ref⁻¹‖∞ + ‖K̃(X') − K̃_ref‖_F`;
+    /// below 2, `B(X)` is positive definite and `M_add = 2 Rᵀ B⁻¹ R − a² ⪰ (2/λmax − 1) a² ≻ 0`.
+    /// `false` when the reference is not near (orders, radii, `Reuse::max_change`) or the bound
+    /// is not below 2 with a 10 % margin.
+    fn certify(&mut self, reuse: &Reuse, centres: &[[f64; 2]], radii: &[f64]) -> bool {
+        let Some(u) = self.near_reference(reuse, centres, radii) else {
+            return false;
+        };
+        self.key.clear();
+        let rotated: Vec<[f64; 2]> = centres
+            .iter()
+            .map(|c| {
+                let z = u.conj() * c64::new(c[0], c[1]);
+                [z.re, z.im]
+            })
+            .collect();
+        self.layout(&rotated, radii);
+        let cp = &self.coupling;
+        let (hs, w) = (cp.nmax, cp.nmax + 1);
+        let mut lanes = [0.0_f64; 4];
+        for k in 0..cp.n {
+            for j in (0..cp.n).filter(|&j| j != k) {
+                let base = 2 * (k * cp.n + j) * w;
+                let (pk, pj) = cp.powers[base..base + 2 * w].split_at(w);
+                let (rk, rj) = self.ref_powers[base..base + 2 * w].split_at(w);
+                let nk = cp.orders[k];
+                for m in 1..=cp.orders[j] {
+                    // Row m of the symmetric H is contiguous in p.
+                    let h = &cp.h[(m - 1) * hs..(m - 1) * hs + nk];
+                    let (b, d) = (pj[m], rj[m]);
+                    for (i, ((a, c), h)) in pk[1..=nk].iter().zip(&rk[1..=nk]).zip(h).enumerate() {
+                        let e = *a * b - *c * d;
+                        lanes[i % 4] += (e.re * e.re + e.im * e.im) * (h * h);
+                    }
+                }
+            }
+        }
+        // Each complex entry is a real 2 × 2 block of Frobenius norm √2 |e|.
+        let frobenius = (2.0 * lanes.iter().sum::<f64>()).sqrt();
+        frobenius <= 0.9 / self.inv_norm
+    }
+
+    /// [`AddedMass::solve_velocity`] at this configuration (module doc, "Velocity solve"). Near
+    /// the reference the problem is rotated onto it (`X' = R_−φ X`, `J' = Rot_−φ J`; `v` is
+    /// unchanged, `M_add V` and the gradient rotate back by `φ`) and solved by the bordered
+    /// iteration; otherwise, or when that does not converge, `B` is factorised afresh here.
+    fn velocity_solve(
+        &mut self,
+        reuse: &Reuse,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        prob: &VelocityProblem<'_>,
+        out: VelocityOutput<'_>,
+    ) -> Result<()> {
+        // The coupling below is for this configuration: the cached `2n` systems no longer match.
+        self.key.clear();
+        self.stats.velocity_solves += 1;
+        let near = (reuse.enabled
+            && self.last_velocity_iterations <= reuse.refactor_velocity_iterations)
+            .then(|| self.near_reference(reuse, centres, radii))
+            .flatten();
+        let u = near.unwrap_or(c64::new(1.0, 0.0));
+        let mut bd = std::mem::take(&mut self.bordered);
+        bd.centres.clear();
+        bd.centres.extend(centres.iter().map(|c| {
+            let z = u.conj() * c64::new(c[0], c[1]);
+            [z.re, z.im]
+        }));
+        bd.jacobian.clone_from(prob.jacobian);
+        for mut col in bd.jacobian.column_iter_mut() {
+            rotate_pairs(u, col.as_mut_slice(), true);
+        }
+        self.layout(&bd.centres, radii);
+        let fresh = |ws: &mut Workspace, bd: &Bordered| ws.factorise(&bd.centres, radii);
+        let mut result = if near.is_none() {
+            fresh(self, &bd)
+        } else {
+            Ok(())
+        };
+        let limit = 2 * reuse.max_iterations;
+        let mut done = None;
+        if result.is_ok() {
+            let start = self.warm_start(centres, prob.p);
+            done = self.bordered(&mut bd, prob, radii, limit, start);
+            if done.is_none() && near.is_some() {
+                result = fresh(self, &bd);
+                if result.is_ok() {
+                    done = self.bordered(&mut bd, prob, radii, limit, None);
+                }
+            }
+        }
+        self.bordered = bd;
+        result?;
+        let Some(it) = done else {
+            return Err(self.velocity_failure(prob, centres));
+        };
+        self.last_velocity_iterations = it;
+        self.stats.velocity_iterations += it;
+        self.remember_velocity(u, centres, prob.p);
+        let bd = &self.bordered;
+        out.v.copy_from_slice(bd.v.as_slice());
+        out.madd_v.copy_from_slice(bd.u.as_slice());
+        rotate_pairs(u, out.madd_v, false);
+        if let Some(g) = out.gradient {
+            let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
+            unscale(&self.coupling, y, c);
+            self.cv.clear();
+            self.cv
+                .extend(c.chunks_exact(2).map(|z| c64::new(z[0], z[1])));
+            self.kinetic_gradient(g);
+            rotate_pairs(u, g, false);
+        }
+        Ok(())
+    }
+
+    /// The recent velocity solve to start from, if one is so close (configuration change
+    /// `N · max |Δd_kj| / |d_kj|` and relative momentum change both below [`WARM`]) that it
+    /// beats the zeroth-order start (the iterates of a Newton solve); `None` otherwise.
+    fn warm_start(&self, centres: &[[f64; 2]], p: &[f64]) -> Option<usize> {
+        let nmax = self.coupling.nmax as f64;
+        let pmax = p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let distance = |w: &Warm| {
+            let dp =
+                w.p.iter()
+                    .zip(p)
+                    .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+            (nmax * pair_change(centres, &w.centres)).max(dp / pmax)
+        };
+        let (i, d) = self
+            .warm
+            .iter()
+            .map(distance)
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        (d < WARM).then_some(i)
+    }
+
+    /// Remember this velocity solve (its `y` rotated back to the true frame by `u`) as a warm
+    /// start; the oldest of [`RECENT`] is dropped.
+    fn remember_velocity(&mut self, u: c64, centres: &[[f64; 2]], p: &[f64]) {
+        let mut w = if self.warm.len() >= RECENT {
+            self.warm.pop_front().expect("non-empty")
+        } else {
+            Warm::default()
+        };
+        w.centres.clear();
+        w.centres.extend_from_slice(centres);
+        w.p.clear();
+        w.p.extend_from_slice(p);
+        w.v.clone_from(&self.bordered.v);
+        w.y.clone_from(&self.one.x);
+        rotation_powers(u, self.coupling.nmax, &mut w.rot);
+        rotate_modes(&self.coupling, &w.rot, &mut w.y, false);
+        self.warm.push_back(w);
+    }
+
+    /// The error of a velocity solve that failed after a fresh factorisation: the mass matrix
+    /// (from the fresh `M_add`) is not positive definite, or the iteration did not converge.
+    fn velocity_failure(&self, prob: &VelocityProblem<'_>, centres: &[[f64; 2]]) -> Error {
+        let n2 = 2 * self.coupling.n;
+        let m = DMatrix::from_column_slice(n2, n2, &self.m_ref);
+        let j = &self.bordered.jacobian;
+        let mass = prob.base + j.transpose() * m * j;
+        let min = mass.symmetric_eigenvalues().min();
+        if min <= 0.0 || !min.is_finite() {
+            return Error::NotPositiveDefinite {
+                t: None,
+                which: "mass",
+                model: "multipole".into(),
+                min_eigenvalue: min,
+                centres: centres.to_vec(),
+            };
+        }
+        Error::Model {
+            t: None,
+            model: "multipole".into(),
+            reason: format!(
+                "the velocity solve (order {}, {} cylinders) did not converge after a fresh \
+                 factorisation",
+                self.coupling.nmax, self.coupling.n
+            ),
+        }
+    }
+
+    /// The bordered system `B y = R J' v`, `(base − J'ᵀ a² J') v + 2 J'ᵀ Rᵀ y = p` (its Schur
+    /// complement in `v` is the mass matrix) by defect correction with the block factorisation
+    /// that has `B_ref` in place of `B(X')` (module doc): from zero until both residuals reach
+    /// their round-off floors (or stall there). Leaves `v` and `u = M_add(X') J' v` in `bd`, `y`
+    /// in `self.one.x`. `None`: no convergence within `max_iterations` corrections, or the
+    /// approximate Schur complement is not positive definite.
+    fn bordered(
+        &mut self,
+        bd: &mut Bordered,
+        prob: &VelocityProblem<'_>,
+        radii: &[f64],
+        max_iterations: usize,
+        start: Option<usize>,
+    ) -> Option<usize> {
+        let (n2, d) = (2 * self.coupling.n, prob.p.len());
+        bd.shape(d, n2, self.one.x.nrows());
+        let mref = DMatrix::from_column_slice(n2, n2, &self.m_ref);
+        let schur = prob.base + bd.jacobian.transpose() * mref * &bd.jacobian;
+        let chol = nalgebra::Cholesky::new(schur)?;
+        match start {
+            Some(i) => {
+                let w = &self.warm[i];
+                bd.v.copy_from(&w.v);
+                self.one.x.copy_from(&w.y);
+                rotate_modes(&self.coupling, &self.rot, &mut self.one.x, true);
+            }
+            None => {
+                bd.v.fill(0.0);
+                self.one.x.fill(0.0);
+                bd.r2.copy_from_slice(prob.p);
+                self.correct(bd, radii, &chol, true);
+            }
+        }
+        let mut prev = f64::INFINITY;
+        for it in 0..=max_iterations {
+            let ratio = self.bordered_residual(bd, prob, radii);
+            if ratio <= 1.0 || (ratio > 0.5 * prev && ratio <= 64.0) {
+                return Some(it);
+            }
+            if ratio > 0.5 * prev || it == max_iterations || !ratio.is_finite() {
+                return None;
+            }
+            prev = ratio;
+            self.correct(bd, radii, &chol, false);
+        }
+        None
+    }
+
+    /// Residuals of the bordered system at `(v, y)`: `one.r = R V − B y`, `bd.r2 = p − base v −
+    /// J'ᵀ u` with `V = J' v`, `u = 2 Rᵀ y − a² V`. Returns the larger ratio of a residual to its
+    /// round-off floor (`8 ε ‖B_ref‖∞ ‖y‖∞`, and `8 ε` times the sizes of the terms of `r2`).
+    fn bordered_residual(
+        &mut self,
+        bd: &mut Bordered,
+        prob: &VelocityProblem<'_>,
+        radii: &[f64],
+    ) -> f64 {
+        let cp = &self.coupling;
+        bd.big_v.gemv(1.0, &bd.jacobian, &bd.v, 0.0);
+        set_mode1(
+            cp,
+            radii,
+            bd.big_v.as_slice(),
+            self.one.rhs.col_as_slice_mut(0),
+        );
+        self.one.residual(cp, &mut self.t, &mut self.s);
+        mode1_dot(cp, radii, self.one.x.col_as_slice(0), bd.u.as_mut_slice());
+        for (i, u) in bd.u.iter_mut().enumerate() {
+            let a = radii[i / 2];
+            *u = 2.0 * *u - a * a * bd.big_v[i];
+        }
+        bd.base_v.gemv(1.0, prob.base, &bd.v, 0.0);
+        bd.jt.gemv_tr(1.0, &bd.jacobian, &bd.u, 0.0);
+        for (k, r) in bd.r2.iter_mut().enumerate() {
+            *r = prob.p[k] - bd.base_v[k] - bd.jt[k];
+        }
+        let floor2 = 8.0 * f64::EPSILON * (bd.base_v.amax() + bd.jt.amax())
+            + 8.0 * f64::EPSILON * prob.p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let floor1 = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&self.one.x);
+        (max_abs(&self.one.r) / floor1).max(bd.r2.amax() / floor2)
+    }
+
+    /// One correction of the bordered iteration from the residuals (`one.r`, `bd.r2`; `one.r`
+    /// taken as zero when `zero_r1`): `z = B_ref⁻¹ r1` (single precision: a preconditioner),
+    /// `δv = S̃⁻¹ (r2 − 2 J'ᵀ Rᵀ z)` with `S̃ = base + J'ᵀ M_ref J'`, `δy = z + W J' δv` with
+    /// `W = B_ref⁻¹ R`.
+    fn correct(
+        &mut self,
+        bd: &mut Bordered,
+        radii: &[f64],
+        chol: &nalgebra::Cholesky<f64, nalgebra::Dyn>,
+        zero_r1: bool,
+    ) {
+        let cp = &self.coupling;
+        let z = self.one.tmp.col_as_slice_mut(0);
+        if zero_r1 {
+            z.fill(0.0);
+        } else {
+            let r32 = bd.r32.col_as_slice_mut(0);
+            r32.iter_mut()
+                .zip(self.one.r.col_as_slice(0))
+                .for_each(|(a, b)| *a = *b as f32);
+            let (zv, p, r) = (bd.z32.as_mut(), self.inv32.as_ref(), bd.r32.as_ref());
+            matmul(zv, Accum::Replace, p, r, 1.0, Par::Seq);
+            z.iter_mut()
+                .zip(bd.z32.col_as_slice(0))
+                .for_each(|(a, b)| *a = f64::from(*b));
+        }
+        mode1_dot(cp, radii, z, bd.small.as_mut_slice());
+        bd.jt.gemv_tr(2.0, &bd.jacobian, &bd.small, 0.0);
+        bd.dv.copy_from(&bd.r2);
+        bd.dv -= &bd.jt;
+        chol.solve_mut(&mut bd.dv);
+        bd.small.gemv(1.0, &bd.jacobian, &bd.dv, 0.0);
+        let sv = MatRef::from_column_major_slice(bd.small.as_slice(), bd.small.len(), 1);
+        matmul(
+            self.one.r.as_mut(),
+            Accum::Replace,
+            self.w_ref.as_ref(),
+            sv,
+            1.0,
+            Par::Seq,
+        );
+        let (y, z, w) = (
+            self.one.x.col_as_slice_mut(0),
+            self.one.tmp.col_as_slice(0),
+            self.one.r.col_as_slice(0),
+        );
+        for ((y, z), w) in y.iter_mut().zip(z).zip(w) {
+            *y += z + w;
+        }
+        bd.v += &bd.dv;
+    }
+}
+
 impl Multipole {
     /// Orders per cylinder at this configuration into `out` (fixed: all equal; automatic:
     /// [`auto_orders`]). Does not check overlap.
@@ -1228,6 +1934,25 @@ impl Multipole {
             )),
             Order::Auto => auto_orders(centres, radii, out),
         }
+    }
+
+    /// [`AddedMass::solve_velocity`]: orders and size checks, then the bordered solve.
+    fn velocity(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        problem: &VelocityProblem<'_>,
+        out: VelocityOutput<'_>,
+    ) -> Result<()> {
+        check_overlap(centres, radii)?;
+        let mut ws = self.lock();
+        let mut orders = std::mem::take(&mut ws.orders);
+        let found = self
+            .orders_into(centres, radii, &mut orders)
+            .and_then(|()| check_orders(&orders));
+        ws.orders = orders;
+        found?;
+        ws.velocity_solve(&self.reuse, centres, radii, problem, out)
     }
 
     /// The workspace holding the solutions at this configuration (solved unless cached).
@@ -1258,7 +1983,7 @@ impl AddedMass for Multipole {
     }
 
     fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
-        self.evaluate(centres, radii)?.matrix(radii, m);
+        self.evaluate(centres, radii)?.matrix(m);
         Ok(())
     }
 
@@ -1270,7 +1995,8 @@ impl AddedMass for Multipole {
         dm: &mut Vec<DMatrix<f64>>,
     ) -> Result<()> {
         let mut ws = self.evaluate(centres, radii)?;
-        ws.matrix(radii, m);
+        ws.matrix(m);
+        ws.finish(self.reuse.max_iterations, centres, radii)?;
         ws.derivatives(dm);
         Ok(())
     }
@@ -1282,8 +2008,32 @@ impl AddedMass for Multipole {
         v: &[f64],
         g: &mut [f64],
     ) -> Result<()> {
-        self.evaluate(centres, radii)?.kinetic_gradient(v, g);
+        let mut ws = self.evaluate(centres, radii)?;
+        ws.velocity_solution(v, self.reuse.max_iterations, centres, radii)?;
+        ws.kinetic_gradient(g);
         Ok(())
+    }
+
+    fn solves_velocity(&self) -> bool {
+        true
+    }
+
+    fn certifies_positive(&self, centres: &[[f64; 2]], radii: &[f64]) -> bool {
+        let mut ws = self.lock();
+        let mut orders = std::mem::take(&mut ws.orders);
+        let found = self.orders_into(centres, radii, &mut orders).is_ok();
+        ws.orders = orders;
+        found && self.reuse.enabled && ws.certify(&self.reuse, centres, radii)
+    }
+
+    fn solve_velocity(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        problem: &VelocityProblem<'_>,
+        out: VelocityOutput<'_>,
+    ) -> Option<Result<()>> {
+        Some(self.velocity(centres, radii, problem, out))
     }
 
     fn order_used(&self, centres: &[[f64; 2]], radii: &[f64]) -> Option<usize> {

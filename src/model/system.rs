@@ -15,7 +15,7 @@
 
 use super::ring::{Ring, RingKind};
 use super::small::Small;
-use crate::added_mass::{check_overlap, AddedMass};
+use crate::added_mass::{check_overlap, AddedMass, VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use std::cell::{Cell, RefCell};
@@ -445,7 +445,7 @@ impl System {
     /// and `ws.qdot_full`.
     fn force_full(&self, ws: &mut Workspace) -> Result<()> {
         let ring = &self.ring;
-        let (n, o, eps) = (ring.n, ring.offset(), ring.epsilon);
+        let n = ring.n;
         ring.cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
         for r in 0..2 * n {
             let i = r / 2;
@@ -457,6 +457,14 @@ impl System {
         }
         self.added_mass
             .kinetic_gradient(&ws.centres, &ring.radii, &ws.xdot, &mut ws.grad)?;
+        self.force_from_products(ws);
+        Ok(())
+    }
+
+    /// `∂L/∂Q` into `ws.force_full` from `ws.gxdot = G Ẋ` and `ws.grad = ½ Ẋᵀ ∂M_add Ẋ`.
+    fn force_from_products(&self, ws: &mut Workspace) {
+        let ring = &self.ring;
+        let (n, o, eps) = (ring.n, ring.offset(), ring.epsilon);
         ring.potential_gradient(&ws.qfull, &mut ws.du);
         ws.force_full[..o].fill(0.0);
         for m in 0..n {
@@ -468,7 +476,56 @@ impl System {
             let fluid = ws.grad[2 * m] * t[0] + ws.grad[2 * m + 1] * t[1];
             ws.force_full[o + m] = centripetal + fluid - ws.du[o + m];
         }
-        Ok(())
+    }
+
+    /// The model's own velocity solve ([`AddedMass::solve_velocity`]) at `q`: `ws.rhs = q̇`,
+    /// `ws.qfull`, kinematics, `ws.qdot_full`, `ws.xdot = Ẋ`, `ws.gxdot = G Ẋ` and (if
+    /// `gradient`) `ws.grad`. `Ok(false)` when the model has none (the caller forms `M`).
+    fn model_velocity(
+        &self,
+        ws: &mut Workspace,
+        q: &[f64],
+        p: &[f64],
+        gradient: bool,
+    ) -> Result<bool> {
+        if !self.added_mass.solves_velocity() {
+            return Ok(false);
+        }
+        let ring = &self.ring;
+        self.expand_into(q, &mut ws.qfull);
+        ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+        let jfull = ring.jacobian_from_tangents(&ws.tangents);
+        Self::assemble(ring, &ws.tangents, None, &mut ws.mfull);
+        let (jacobian, base) = match &self.lock {
+            None => (jfull, ws.mfull.clone()),
+            Some(b) => (jfull * b, b.transpose() * &ws.mfull * b),
+        };
+        let problem = VelocityProblem {
+            jacobian: &jacobian,
+            base: &base,
+            p,
+        };
+        let out = VelocityOutput {
+            v: ws.rhs.as_mut_slice(),
+            madd_v: &mut ws.gxdot,
+            gradient: gradient.then_some(&mut ws.grad[..]),
+        };
+        match self
+            .added_mass
+            .solve_velocity(&ws.centres, &ring.radii, &problem, out)
+        {
+            None => return Ok(false),
+            Some(r) => r?,
+        }
+        let mut qd = std::mem::take(&mut ws.qdot_full);
+        self.expand_into(ws.rhs.as_slice(), &mut qd);
+        ws.qdot_full = qd;
+        ring.cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
+        for (r, g) in ws.gxdot.iter_mut().enumerate() {
+            let a = ring.radii[r / 2];
+            *g += a * a * ws.xdot[r];
+        }
+        Ok(true)
     }
 
     /// `q̇ = M(q)⁻¹ p`.
@@ -477,9 +534,11 @@ impl System {
             return Ok(());
         }
         let ws = &mut *self.ws.borrow_mut();
-        self.prepare(ws, q)?;
-        ws.rhs.copy_from_slice(p);
-        self.solve_mass(ws)?;
+        if !self.model_velocity(ws, q, p, false)? {
+            self.prepare(ws, q)?;
+            ws.rhs.copy_from_slice(p);
+            self.solve_mass(ws)?;
+        }
         qdot.copy_from_slice(ws.rhs.as_slice());
         Ok(())
     }
@@ -520,15 +579,20 @@ impl System {
         let d = self.dof();
         let (q, p) = y.split_at(d);
         let ws = &mut *self.ws.borrow_mut();
-        self.prepare(ws, q)?;
-        ws.rhs.copy_from_slice(p);
-        self.solve_mass(ws)?;
         let (dq, dp) = dy.split_at_mut(d);
-        dq.copy_from_slice(ws.rhs.as_slice());
-        let mut qd = std::mem::take(&mut ws.qdot_full);
-        self.expand_into(dq, &mut qd);
-        ws.qdot_full = qd;
-        self.force_full(ws)?;
+        if self.model_velocity(ws, q, p, true)? {
+            dq.copy_from_slice(ws.rhs.as_slice());
+            self.force_from_products(ws);
+        } else {
+            self.prepare(ws, q)?;
+            ws.rhs.copy_from_slice(p);
+            self.solve_mass(ws)?;
+            dq.copy_from_slice(ws.rhs.as_slice());
+            let mut qd = std::mem::take(&mut ws.qdot_full);
+            self.expand_into(dq, &mut qd);
+            ws.qdot_full = qd;
+            self.force_full(ws)?;
+        }
         self.reduce_into(&ws.force_full, dp);
         Ok(())
     }
@@ -547,6 +611,12 @@ impl System {
         self.ring
             .kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
         check_overlap(&ws.centres, &self.ring.radii)?;
+        if self
+            .added_mass
+            .certifies_positive(&ws.centres, &self.ring.radii)
+        {
+            return Ok(());
+        }
         self.added_mass
             .matrix(&ws.centres, &self.ring.radii, &mut ws.madd)?;
         let mut buf = ws.pd.take().unwrap_or_else(|| DMatrix::zeros(0, 0));
