@@ -176,7 +176,7 @@ struct RunArgs {
     /// Number of output samples, 0 and t_end included (overrides run.samples).
     #[arg(long, value_name = "N")]
     samples: Option<usize>,
-    /// Work budget in accepted steps (overrides run.max_steps; default 10000000, 200000 under the multipole model).
+    /// Work budget in accepted steps (overrides run.max_steps; default 10000000, 500000 under the multipole model).
     #[arg(long, value_name = "N")]
     max_steps: Option<usize>,
     /// Output directory [default: runs/SCENARIO-VARIANT].

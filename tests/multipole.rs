@@ -1066,6 +1066,37 @@ impl AddedMass for Checked {
         Some(Ok(()))
     }
 
+    fn velocity_products(
+        &self,
+        c: &[[f64; 2]],
+        a: &[f64],
+        v: &[f64],
+        madd_v: &mut [f64],
+        mut gradient: Option<&mut [f64]>,
+    ) -> Option<hydroring::Result<()>> {
+        let done = self
+            .reused
+            .velocity_products(c, a, v, madd_v, gradient.as_deref_mut())?;
+        if let Err(e) = done {
+            return Some(Err(e));
+        }
+        if self.due() {
+            let m = matrix(&self.fresh, c, a);
+            let mvf = &m * nalgebra::DVector::from_column_slice(v);
+            let mut gf = vec![0.0; v.len()];
+            self.fresh.kinetic_gradient(c, a, v, &mut gf).unwrap();
+            let amax = |x: &[f64]| x.iter().fold(0.0_f64, |s, y| s.max(y.abs()));
+            let ev = max_diff(madd_v, mvf.as_slice(), amax(mvf.as_slice()));
+            let scale = amax(&gf) + 1e-3 * amax(v).powi(2);
+            let eg = gradient.map_or(0.0, |g| max_diff(g, &gf, scale));
+            let mut w = self.velocity.lock().unwrap();
+            w.0 = w.0.max(ev);
+            w.1 = w.1.max(eg);
+            w.2 += 1;
+        }
+        Some(Ok(()))
+    }
+
     fn certifies_positive(&self, c: &[[f64; 2]], a: &[f64]) -> bool {
         let sure = self.bordered && self.reused.certifies_positive(c, a);
         if sure && self.due() {
@@ -1114,7 +1145,8 @@ impl Checked {
 /// Along whole fig. 5 and fig. 7 runs (RK45 rtol 1e-10 and Gauss4 dt 0.01, t = 100) the model
 /// that reuses factorisations agrees with fresh factorisations to 1e-13 relative: through its
 /// velocity solve (`v`, `M_add V` and the kinetic gradient against the mass matrix formed and
-/// factorised afresh), and on fig. 7 (RK45 and the variational integrator) through the general
+/// factorised afresh) and its products at a given velocity (the variational integrator's
+/// momenta and forces), and on fig. 7 (RK45 and the variational integrator) through the general
 /// path (matrix and kinetic gradient); configurations it certifies positive definite are; and
 /// identical runs give bit-identical results.
 #[test]
@@ -1129,6 +1161,7 @@ fn reused_factorisation_matches_fresh_along_runs() {
         ("fig05", "gauss4", true),
         ("fig07", "rk45", true),
         ("fig07", "gauss4", true),
+        ("fig07", "variational", true),
         ("fig07", "rk45", false),
         ("fig07", "variational", false),
     ];

@@ -659,15 +659,15 @@ fn output_directory_with_other_files_is_refused() {
     assert_no_temporaries(&d);
 }
 
-/// The default budget follows the added-mass model: 10⁷ steps for the closed forms, 2·10⁵ for
-/// the multipole series (a step costs 0.06–1 ms there), so a fixed-step multipole run of
-/// 250 000 steps is refused before it starts unless the budget is raised, and the same run under
+/// The default budget follows the added-mass model: 10⁷ steps for the closed forms, 5·10⁵ for
+/// the multipole series (a step costs 0.03–1 ms there), so a fixed-step multipole run of
+/// 10⁶ steps is refused before it starts unless the budget is raised, and the same run under
 /// the far field is accepted.
 #[test]
 fn hang_multipole_default_budget_follows_the_model() {
     let d = tmp("mp-budget");
     let fixed = ["--integrator", "implicit-midpoint", "--dt", "0.01"];
-    let long = [&fixed[..], &["--t-end", "2500", "--samples", "3"]].concat();
+    let long = [&fixed[..], &["--t-end", "10000", "--samples", "3"]].concat();
     let o = run_text(
         &d,
         "s.toml",
@@ -675,7 +675,7 @@ fn hang_multipole_default_budget_follows_the_model() {
         &[&long[..], &["--added-mass", "multipole"]].concat(),
     );
     assert_bad(&o, "run.max_steps", &d);
-    assert!(stderr(&o).contains("200000"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("500000"), "{}", stderr(&o));
     // A short multipole run under the default budget runs.
     let o = run_text(
         &d,
@@ -697,8 +697,8 @@ fn hang_multipole_default_budget_follows_the_model() {
     };
     use hydroring::added_mass::Model;
     assert_eq!(spec(Model::FarField).budget(), 10_000_000);
-    assert_eq!(spec(Model::Multipole).budget(), 200_000);
+    assert_eq!(spec(Model::Multipole).budget(), 500_000);
     let mut s = spec(Model::Multipole);
-    s.max_steps = Some(300_000);
-    assert_eq!(s.budget(), 300_000);
+    s.max_steps = Some(600_000);
+    assert_eq!(s.budget(), 600_000);
 }

@@ -73,7 +73,8 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
         false
     }
 
-    /// Whether [`AddedMass::solve_velocity`] is implemented (callers then prepare its problem).
+    /// Whether [`AddedMass::solve_velocity`] and [`AddedMass::velocity_products`] are
+    /// implemented (callers then prepare their problems).
     fn solves_velocity(&self) -> bool {
         false
     }
@@ -90,6 +91,22 @@ pub trait AddedMass: Send + Sync + std::fmt::Debug {
         _radii: &[f64],
         _problem: &VelocityProblem<'_>,
         _out: VelocityOutput<'_>,
+    ) -> Option<Result<()>> {
+        None
+    }
+
+    /// `M_add V` and (if `gradient` is given) the kinetic gradient `½ Vᵀ (∂M_add/∂X) V` at a
+    /// given Cartesian velocity `V` without forming `M_add` (the Lagrangian form of the
+    /// equations: momenta and forces at `(q, q̇)`). `None` (the default): not implemented; the
+    /// caller forms [`AddedMass::matrix`]. Implemented together with
+    /// [`AddedMass::solve_velocity`] (see [`AddedMass::solves_velocity`]).
+    fn velocity_products(
+        &self,
+        _centres: &[[f64; 2]],
+        _radii: &[f64],
+        _v: &[f64],
+        _madd_v: &mut [f64],
+        _gradient: Option<&mut [f64]>,
     ) -> Option<Result<()>> {
         None
     }
@@ -180,14 +197,14 @@ impl Model {
     /// Default work budget of a run under this model, in accepted steps (`run.max_steps`):
     /// sized so a run that exhausts it takes about a minute on the paper's three-cylinder rings.
     /// The closed forms cost a few µs a step (10⁷ steps: 20 s with RK45, about 90 s with the
-    /// implicit fixed-step methods); the multipole series 0.06–0.4 ms a step with RK45 and
-    /// 1–2 ms with the implicit methods on the closest pairs (2·10⁵ steps: 12–80 s with RK45, up
-    /// to about 7 minutes with Lobatto IIIA–IIIB on fig. 5), above the 88 000 steps of the
-    /// report's longest multipole run (fig. 4 with RK45 to t = 2500).
+    /// implicit fixed-step methods); the multipole series (velocity solve) about 0.1 ms a step
+    /// with RK45 on fig. 7 and up to about 1 ms with the implicit methods on the closest pairs
+    /// (5·10⁵ steps: about a minute with RK45, minutes on fig. 5's implicit runs), above the
+    /// 250 000 steps of the report's longest multipole runs (fig. 4, dt = 0.01 to t = 2500).
     pub fn default_max_steps(self) -> usize {
         match self {
             Model::FarField | Model::Decoupled => crate::integrators::driver::DEFAULT_MAX_STEPS,
-            Model::Multipole => 200_000,
+            Model::Multipole => 500_000,
         }
     }
 

@@ -56,11 +56,40 @@
 //! `docs/added_mass.md` §2a). The state belongs to the instance (no thread-local or global
 //! cache), so a run's numbers depend only on its own evaluations.
 //!
-//! With `D = 2 Σ N_k`: a residual costs `4n Σ_{k≠j} N_k N_j` flops, a refinement iteration one
-//! more `D² × 2n` product, a factorisation with inverse `≈ D³/2` multiply-adds plus the `O(D²)`
-//! assembly, the derivatives one complex `ΣN × ΣN` by `ΣN × 2n` product, the kinetic gradient
-//! `O(Σ N_k N_j)`. `matrix` followed by `kinetic_gradient` at the same centres (as the right-hand
-//! side does) solves once.
+//! [`AddedMass::matrix`] stops refining the `2n` columns once the stationary estimate
+//! `M_add = 2 (Rᵀ x + xᵀ r) − a²` (`r = R − B x`, error `2 rᵀ B⁻¹ r`) is at round-off, about
+//! the square root of the floor; [`AddedMass::kinetic_gradient`] then finishes only the one
+//! column `x V` to the floor, and the derivatives finish all `2n`.
+//!
+//! # Velocity solve
+//!
+//! The equations of motion need `M_add` only through `(base + Jᵀ M_add J) v = p` and, at
+//! `V = J v`, `M_add V` and the kinetic gradient ([`AddedMass::solve_velocity`]). With
+//! `y = B⁻¹ R V` the unknowns `(v, y)` solve the bordered system
+//! `B y − R J v = 0`, `(base − Jᵀ a² J) v + 2 Jᵀ Rᵀ y = p`, whose Schur complement in `v` is the
+//! mass matrix. Rotated onto the reference (`X' = R_−φ X`, `J' = Rot_−φ J`: `v` unchanged,
+//! `M_add V` and the gradient rotate back), it is solved by defect correction with the exact
+//! block factorisation of the same system with `B_ref` in place of `B(X')`: `z = B_ref⁻¹ r₁`,
+//! `δv = S̃⁻¹ (r₂ − 2 J'ᵀ Rᵀ z)` with `S̃ = base + J'ᵀ M_ref J'`, `δy = z + W J' δv`,
+//! `W = B_ref⁻¹ R`, until both residuals reach their round-off floors. It contracts like the
+//! refinement above but on one column: per iteration one structured residual and one `D × D`
+//! product with a vector (in single precision: a preconditioner; the correction is accumulated
+//! in double precision, so the floor is the double one). The Newton iterates of implicit
+//! methods start from a recent solve that is closer than the reference.
+//!
+//! # Positive definiteness
+//!
+//! The eigenvalues of `B` are `1 ± λ` (`docs/added_mass.md` §2a), so
+//! `λmax(B) < 2` makes `B` positive definite and `M_add = 2 Rᵀ B⁻¹ R − a² ⪰ (2/λmax − 1) a²`
+//! positive definite. [`AddedMass::certifies_positive`] bounds
+//! `λmax(B(X)) ≤ 2 − 1/‖B_ref⁻¹‖∞ + ‖K̃(X') − K̃_ref‖_F` from the pair powers, so the per-step
+//! check forms no matrix.
+//!
+//! With `D = 2 Σ N_k`: a residual costs `4n Σ_{k≠j} N_k N_j` flops per column, a refinement
+//! iteration one more `D²` product per column, a factorisation with inverse `≈ D³/2`
+//! multiply-adds plus the `O(D²)` assembly, the derivatives one complex `ΣN × ΣN` by `ΣN × 2n`
+//! product, the kinetic gradient `O(Σ N_k N_j)`. A change of the automatic orders along a run
+//! re-indexes the reference inverse instead of refactorising (`Workspace::rebase`).
 
 use super::{check_overlap, zeroed, AddedMass, Order, VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
@@ -156,7 +185,8 @@ pub struct ReuseStats {
     pub factorisations: usize,
     /// Refinement iterations of the `2n` unit-velocity systems in total.
     pub iterations: usize,
-    /// Refinement iterations of the one velocity system of a kinetic gradient in total.
+    /// Refinement iterations of single columns in total: the velocity column of a kinetic
+    /// gradient after [`AddedMass::matrix`], and the system of [`AddedMass::velocity_products`].
     pub vector_iterations: usize,
     /// Velocity solves ([`AddedMass::solve_velocity`]) and their bordered iterations in total.
     pub velocity_solves: usize,
@@ -320,15 +350,20 @@ pub fn auto_orders(centres: &[[f64; 2]], radii: &[f64], orders: &mut Vec<usize>)
         orders.resize(n, 1);
         return Ok(());
     }
+    // The slowest pair of each cylinder; `pair_ratio` is symmetric, so once per pair.
+    let mut slowest = vec![(f64::NEG_INFINITY, 0); n];
     for k in 0..n {
-        let (mut q, mut jq) = (f64::NEG_INFINITY, k);
-        for j in (0..n).filter(|&j| j != k) {
+        for j in k + 1..n {
             let d = (centres[j][0] - centres[k][0]).hypot(centres[j][1] - centres[k][1]);
             let r = pair_ratio(radii[k], radii[j], d);
-            if r > q || r.is_nan() {
-                (q, jq) = (r, j);
+            for (i, other) in [(k, j), (j, k)] {
+                if r > slowest[i].0 || r.is_nan() {
+                    slowest[i] = (r, other);
+                }
             }
         }
+    }
+    for (k, &(q, jq)) in slowest.iter().enumerate() {
         let need = order_for_ratio(q);
         if need.is_nan() || need > MAX_ORDER as f64 {
             return Err(too_close(centres, radii, k.min(jq), k.max(jq), q, need));
@@ -641,6 +676,8 @@ struct Workspace {
     reference: Vec<[f64; 2]>,
     ref_radii: Vec<f64>,
     ref_orders: Vec<usize>,
+    /// Orders at the last factorisation (`ref_orders` follows [`Workspace::rebase`]).
+    fact_orders: Vec<usize>,
     /// `‖B‖∞` and `‖B⁻¹‖∞` at the reference configuration (scales of the residual tests).
     ref_norm: f64,
     inv_norm: f64,
@@ -715,6 +752,7 @@ impl Default for Workspace {
             reference: Vec::new(),
             ref_radii: Vec::new(),
             ref_orders: Vec::new(),
+            fact_orders: Vec::new(),
             ref_norm: 0.0,
             inv_norm: 0.0,
             last_iterations: 0,
@@ -1092,20 +1130,21 @@ impl Workspace {
         }
     }
 
-    /// Whether the reference factorisation may serve this configuration: same size, radii and
-    /// orders (`self.orders`), and `N · max |Δd_kj| / |d_kj| ≤ reuse.max_change` after the
-    /// best rotation `u = e^(iφ)`; sets `rot` (its powers) and returns `u`.
+    /// Whether the reference factorisation may serve this configuration: same size and radii,
+    /// and `N · max |Δd_kj| / |d_kj| ≤ reuse.max_change` after the best rotation `u = e^(iφ)`;
+    /// sets `rot` (its powers) and returns `u`. Orders that differ from the reference's are
+    /// served by [`Self::rebase`].
     fn near_reference(
         &mut self,
         reuse: &Reuse,
         centres: &[[f64; 2]],
         radii: &[f64],
     ) -> Option<c64> {
-        if self.reference.len() != centres.len()
-            || self.ref_orders != self.orders
-            || self.ref_radii != radii
-        {
+        if self.reference.len() != centres.len() || self.ref_radii != radii {
             return None;
+        }
+        if self.ref_orders != self.orders {
+            self.rebase();
         }
         let nmax = self.orders.iter().copied().max().unwrap_or(1);
         let (u, change) = rotation_between(centres, &self.reference);
@@ -1228,6 +1267,7 @@ impl Workspace {
         self.ref_radii.extend_from_slice(radii);
         self.ref_orders.clone_from(&self.coupling.orders);
         self.ref_powers.clone_from(&self.coupling.powers);
+        self.fact_orders.clone_from(&self.coupling.orders);
         self.stats.factorisations += 1;
         Ok(())
     }
@@ -1466,6 +1506,9 @@ fn max_column_sum(m: &Mat<f64>) -> f64 {
 struct Bordered {
     centres: Vec<[f64; 2]>,
     jacobian: DMatrix<f64>,
+    /// `M_ref J'` and the Schur complement `base + J'ᵀ M_ref J'`.
+    mj: DMatrix<f64>,
+    schur: DMatrix<f64>,
     v: DVector<f64>,
     dv: DVector<f64>,
     r2: DVector<f64>,
@@ -1484,6 +1527,8 @@ impl Default for Bordered {
         Bordered {
             centres: Vec::new(),
             jacobian: DMatrix::zeros(0, 0),
+            mj: DMatrix::zeros(0, 0),
+            schur: DMatrix::zeros(0, 0),
             v: z(),
             dv: z(),
             r2: z(),
@@ -1596,12 +1641,49 @@ fn rotate_pairs(u: c64, v: &mut [f64], inverse: bool) {
 }
 
 impl Workspace {
+    /// Re-index the reference inverse and `W = B_ref⁻¹ R` from the reference's orders to
+    /// `self.orders` (same cylinders): a mode both have keeps its entries, a mode only the new
+    /// orders have gets the identity (and no `W`), a mode they drop is dropped. This serves only
+    /// as a preconditioner, off by the coupling of the modes in between (`|K̃_(k,p),(j,1)| ≈
+    /// (a/d)^(p+1)`, about 1e-7 at the closest pairs of figs. 5–11 against the geometric change
+    /// of ~1e-3 it already absorbs), so a change of the auto orders along a run no longer forces
+    /// a factorisation.
+    fn rebase(&mut self) {
+        let offsets = |orders: &[usize]| {
+            let mut o = vec![0];
+            orders.iter().for_each(|n| o.push(o[o.len() - 1] + n));
+            o
+        };
+        let (old, new) = (offsets(&self.ref_orders), offsets(&self.orders));
+        let mut map = Vec::with_capacity(2 * new[new.len() - 1]);
+        for (k, &nk) in self.orders.iter().enumerate() {
+            for p in 0..nk {
+                let from = (p < self.ref_orders[k]).then_some(old[k] + p);
+                map.push(from.map(|o| 2 * o));
+                map.push(from.map(|o| 2 * o + 1));
+            }
+        }
+        let dim = map.len();
+        let inv = &self.inv;
+        self.inv = Mat::from_fn(dim, dim, |i, j| match (map[i], map[j]) {
+            (Some(a), Some(b)) => inv[(a, b)],
+            _ => f64::from(u8::from(i == j)),
+        });
+        self.inv32 = Mat::from_fn(dim, dim, |i, j| self.inv[(i, j)] as f32);
+        let w = &self.w_ref;
+        self.w_ref = Mat::from_fn(dim, w.ncols(), |i, c| map[i].map_or(0.0, |a| w[(a, c)]));
+        self.ref_orders.clone_from(&self.orders);
+    }
+
     /// Whether `M_add(X) ≻ 0` follows from the reference factorisation (module doc,
     /// "Positive definiteness"): with `X' = R_−φ X` and `B(X) = D_φ B(X') D_φᵀ`,
     /// `λmax(B(X)) ≤ λmax(B_ref) + ‖B(X') − B_ref‖_F ≤ 2 − 1/‖B_ref⁻¹‖∞ + ‖K̃(X') − K̃_ref‖_F`;
     /// below 2, `B(X)` is positive definite and `M_add = 2 Rᵀ B⁻¹ R − a² ⪰ (2/λmax − 1) a² ≻ 0`.
-    /// `false` when the reference is not near (orders, radii, `Reuse::max_change`) or the bound
-    /// is not below 2 with a 10 % margin.
+    /// When the orders changed since the factorisation, `B_ref` stands for its principal
+    /// submatrix on the modes both have, extended by the identity on new modes: by interlacing
+    /// its spectrum stays within that of `B_ref` and 1, so the bound holds with the same
+    /// `‖B_ref⁻¹‖∞`. `false` when the reference is not near (radii, `Reuse::max_change`) or the
+    /// bound is not below 2 with a 10 % margin.
     fn certify(&mut self, reuse: &Reuse, centres: &[[f64; 2]], radii: &[f64]) -> bool {
         let Some(u) = self.near_reference(reuse, centres, radii) else {
             return false;
@@ -1617,19 +1699,25 @@ impl Workspace {
         self.layout(&rotated, radii);
         let cp = &self.coupling;
         let (hs, w) = (cp.nmax, cp.nmax + 1);
+        let fo = &self.fact_orders;
+        let wr = fo.iter().copied().max().unwrap_or(1) + 1;
+        let zero = c64::new(0.0, 0.0);
         let mut lanes = [0.0_f64; 4];
         for k in 0..cp.n {
             for j in (0..cp.n).filter(|&j| j != k) {
                 let base = 2 * (k * cp.n + j) * w;
                 let (pk, pj) = cp.powers[base..base + 2 * w].split_at(w);
-                let (rk, rj) = self.ref_powers[base..base + 2 * w].split_at(w);
+                let rbase = 2 * (k * cp.n + j) * wr;
+                let (rk, rj) = self.ref_powers[rbase..rbase + 2 * wr].split_at(wr);
                 let nk = cp.orders[k];
                 for m in 1..=cp.orders[j] {
-                    // Row m of the symmetric H is contiguous in p.
+                    // Row m of the symmetric H is contiguous in p; entries the reference lacks
+                    // (modes beyond its orders) count in full.
                     let h = &cp.h[(m - 1) * hs..(m - 1) * hs + nk];
-                    let (b, d) = (pj[m], rj[m]);
-                    for (i, ((a, c), h)) in pk[1..=nk].iter().zip(&rk[1..=nk]).zip(h).enumerate() {
-                        let e = *a * b - *c * d;
+                    let (b, d) = (pj[m], if m <= fo[j] { rj[m] } else { zero });
+                    for (i, (a, h)) in pk[1..=nk].iter().zip(h).enumerate() {
+                        let c = if i < fo[k] { rk[i + 1] } else { zero };
+                        let e = *a * b - c * d;
                         lanes[i % 4] += (e.re * e.re + e.im * e.im) * (h * h);
                     }
                 }
@@ -1702,6 +1790,90 @@ impl Workspace {
         out.madd_v.copy_from_slice(bd.u.as_slice());
         rotate_pairs(u, out.madd_v, false);
         if let Some(g) = out.gradient {
+            let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
+            unscale(&self.coupling, y, c);
+            self.cv.clear();
+            self.cv
+                .extend(c.chunks_exact(2).map(|z| c64::new(z[0], z[1])));
+            self.kinetic_gradient(g);
+            rotate_pairs(u, g, false);
+        }
+        Ok(())
+    }
+
+    /// [`AddedMass::velocity_products`] at this configuration: the one system `B y = R V`,
+    /// rotated onto the reference like [`Self::velocity_solve`], refined from `W V'` to the
+    /// round-off floor (a fresh factorisation when the reference is far or that fails); then
+    /// `M_add V = 2 Rᵀ y − a² V` and the kinetic gradient from `c(V) = Ŝ^−½ y`.
+    fn products(
+        &mut self,
+        reuse: &Reuse,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        v: &[f64],
+        madd_v: &mut [f64],
+        gradient: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.key.clear();
+        self.stats.velocity_solves += 1;
+        let near = (reuse.enabled
+            && self.last_velocity_iterations <= reuse.refactor_velocity_iterations)
+            .then(|| self.near_reference(reuse, centres, radii))
+            .flatten();
+        let u = near.unwrap_or(c64::new(1.0, 0.0));
+        let rotated: Vec<[f64; 2]> = centres
+            .iter()
+            .map(|c| {
+                let z = u.conj() * c64::new(c[0], c[1]);
+                [z.re, z.im]
+            })
+            .collect();
+        self.layout(&rotated, radii);
+        if near.is_none() {
+            self.factorise(&rotated, radii)?;
+        }
+        let nmax = self.coupling.nmax;
+        self.rot.clear();
+        self.rot.resize(nmax, c64::new(1.0, 0.0));
+        let mut vr = v.to_vec();
+        rotate_pairs(u, &mut vr, true);
+        set_mode1(&self.coupling, radii, &vr, self.one.rhs.col_as_slice_mut(0));
+        let start = |ws: &mut Workspace| {
+            let vv = MatRef::from_column_major_slice(&vr, vr.len(), 1);
+            matmul(
+                ws.one.x.as_mut(),
+                Accum::Replace,
+                ws.w_ref.as_ref(),
+                vv,
+                1.0,
+                Par::Seq,
+            );
+        };
+        start(self);
+        let limit = 2 * reuse.max_iterations;
+        let mut done = self.refine(Block::One, 0.0, limit);
+        if done.is_none() && near.is_some() {
+            self.factorise(&rotated, radii)?;
+            start(self);
+            done = self.refine(Block::One, 0.0, limit);
+        }
+        let it = done.ok_or_else(|| Error::Model {
+            t: None,
+            model: "multipole".into(),
+            reason: format!(
+                "the velocity system (order {}, {} cylinders) did not converge after a fresh \
+                 factorisation",
+                self.coupling.nmax, self.coupling.n
+            ),
+        })?;
+        self.last_velocity_iterations = it;
+        mode1_dot(&self.coupling, radii, self.one.x.col_as_slice(0), madd_v);
+        for (i, m) in madd_v.iter_mut().enumerate() {
+            let a = radii[i / 2];
+            *m = 2.0 * *m - a * a * vr[i];
+        }
+        rotate_pairs(u, madd_v, false);
+        if let Some(g) = gradient {
             let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
             unscale(&self.coupling, y, c);
             self.cv.clear();
@@ -1798,9 +1970,12 @@ impl Workspace {
     ) -> Option<usize> {
         let (n2, d) = (2 * self.coupling.n, prob.p.len());
         bd.shape(d, n2, self.one.x.nrows());
-        let mref = DMatrix::from_column_slice(n2, n2, &self.m_ref);
-        let schur = prob.base + bd.jacobian.transpose() * mref * &bd.jacobian;
-        let chol = nalgebra::Cholesky::new(schur)?;
+        let mref = nalgebra::DMatrixView::from_slice(&self.m_ref, n2, n2);
+        bd.mj.resize_mut(n2, d, 0.0);
+        bd.mj.gemm(1.0, &mref, &bd.jacobian, 0.0);
+        bd.schur.clone_from(prob.base);
+        bd.schur.gemm_tr(1.0, &bd.jacobian, &bd.mj, 1.0);
+        let chol = nalgebra::Cholesky::new(bd.schur.clone())?;
         match start {
             Some(i) => {
                 let w = &self.warm[i];
@@ -1861,7 +2036,9 @@ impl Workspace {
         let floor2 = 8.0 * f64::EPSILON * (bd.base_v.amax() + bd.jt.amax())
             + 8.0 * f64::EPSILON * prob.p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let floor1 = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&self.one.x);
-        (max_abs(&self.one.r) / floor1).max(bd.r2.amax() / floor2)
+        // A zero residual is converged even on a zero floor (p = 0: the fluid at rest).
+        let over = |r: f64, floor: f64| if r == 0.0 { 0.0 } else { r / floor };
+        over(max_abs(&self.one.r), floor1).max(over(bd.r2.amax(), floor2))
     }
 
     /// One correction of the bordered iteration from the residuals (`one.r`, `bd.r2`; `one.r`
@@ -2034,6 +2211,28 @@ impl AddedMass for Multipole {
         out: VelocityOutput<'_>,
     ) -> Option<Result<()>> {
         Some(self.velocity(centres, radii, problem, out))
+    }
+
+    fn velocity_products(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        v: &[f64],
+        madd_v: &mut [f64],
+        gradient: Option<&mut [f64]>,
+    ) -> Option<Result<()>> {
+        let run = || -> Result<()> {
+            check_overlap(centres, radii)?;
+            let mut ws = self.lock();
+            let mut orders = std::mem::take(&mut ws.orders);
+            let found = self
+                .orders_into(centres, radii, &mut orders)
+                .and_then(|()| check_orders(&orders));
+            ws.orders = orders;
+            found?;
+            ws.products(&self.reuse, centres, radii, v, madd_v, gradient)
+        };
+        Some(run())
     }
 
     fn order_used(&self, centres: &[[f64; 2]], radii: &[f64]) -> Option<usize> {

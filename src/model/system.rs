@@ -545,6 +545,17 @@ impl System {
 
     /// `p = M(q) q̇`.
     pub fn momentum(&self, q: &[f64], qdot: &[f64]) -> Result<Vec<f64>> {
+        {
+            let ws = &mut *self.ws.borrow_mut();
+            if self.model_products(ws, q, qdot, false)? {
+                // p = Bᵀ Jᵀ G Ẋ.
+                let jac = self.ring.jacobian_from_tangents(&ws.tangents);
+                let pf = jac.tr_mul(&DVector::from_column_slice(&ws.gxdot));
+                let mut p = vec![0.0; self.dof()];
+                self.reduce_into(pf.as_slice(), &mut p);
+                return Ok(p);
+            }
+        }
         let m = self.mass_matrix(q)?;
         Ok((m * DVector::from_column_slice(qdot)).as_slice().to_vec())
     }
@@ -561,13 +572,56 @@ impl System {
             return Ok(());
         }
         let ws = &mut *self.ws.borrow_mut();
-        self.prepare(ws, q)?;
+        if self.model_products(ws, q, qdot, true)? {
+            self.force_from_products(ws);
+        } else {
+            self.prepare(ws, q)?;
+            let mut qd = std::mem::take(&mut ws.qdot_full);
+            self.expand_into(qdot, &mut qd);
+            ws.qdot_full = qd;
+            self.force_full(ws)?;
+        }
+        self.reduce_into(&ws.force_full, f);
+        Ok(())
+    }
+
+    /// The model's own products at `(q, q̇)` ([`AddedMass::velocity_products`]): `ws.qfull`,
+    /// kinematics, `ws.qdot_full`, `ws.xdot = Ẋ`, `ws.gxdot = G Ẋ` and (if `gradient`)
+    /// `ws.grad`. `Ok(false)` when the model has none (the caller forms `M`).
+    fn model_products(
+        &self,
+        ws: &mut Workspace,
+        q: &[f64],
+        qdot: &[f64],
+        gradient: bool,
+    ) -> Result<bool> {
+        if !self.added_mass.solves_velocity() {
+            return Ok(false);
+        }
+        let ring = &self.ring;
+        self.expand_into(q, &mut ws.qfull);
+        ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
         let mut qd = std::mem::take(&mut ws.qdot_full);
         self.expand_into(qdot, &mut qd);
         ws.qdot_full = qd;
-        self.force_full(ws)?;
-        self.reduce_into(&ws.force_full, f);
-        Ok(())
+        ring.cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
+        let grad = gradient.then_some(&mut ws.grad[..]);
+        let products = self.added_mass.velocity_products(
+            &ws.centres,
+            &ring.radii,
+            &ws.xdot,
+            &mut ws.gxdot,
+            grad,
+        );
+        match products {
+            None => return Ok(false),
+            Some(r) => r?,
+        }
+        for (r, g) in ws.gxdot.iter_mut().enumerate() {
+            let a = ring.radii[r / 2];
+            *g += a * a * ws.xdot[r];
+        }
+        Ok(true)
     }
 
     /// Hamilton's equations: `y = (q, p)`, `dy = (M⁻¹p, ∂L/∂q)`. Counts one evaluation.
