@@ -147,8 +147,9 @@ pub struct Reuse {
     /// Reuse at all (default true). `false`: a fresh factorisation at every new configuration.
     pub enabled: bool,
     /// Largest configuration change `N · max_kj |d_kj − e^(iφ) d_kj,ref| / |d_kj,ref|` (after
-    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.5; the
-    /// refinement's contraction per iteration is about this change / 17, measured on fig. 7).
+    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.25; the
+    /// refinement's contraction per iteration is about this change / 17, measured on fig. 7;
+    /// with the velocity solve, 0.25 beats 0.5 by 6 % on fig. 7 RK45 and 11 % with Gauss4).
     pub max_change: f64,
     /// Refinement iterations allowed before refactorising at the current configuration
     /// (default 8).
@@ -167,7 +168,7 @@ impl Default for Reuse {
     fn default() -> Self {
         Reuse {
             enabled: true,
-            max_change: 0.5,
+            max_change: 0.25,
             max_iterations: 8,
             refactor_iterations: 4,
             refactor_velocity_iterations: 8,
