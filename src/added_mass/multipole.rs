@@ -147,9 +147,10 @@ pub struct Reuse {
     /// Reuse at all (default true). `false`: a fresh factorisation at every new configuration.
     pub enabled: bool,
     /// Largest configuration change `N · max_kj |d_kj − e^(iφ) d_kj,ref| / |d_kj,ref|` (after
-    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.25; the
+    /// the best rotation `φ`) at which the reference factorisation is tried (default 0.5; the
     /// refinement's contraction per iteration is about this change / 17, measured on fig. 7;
-    /// with the velocity solve, 0.25 beats 0.5 by 6 % on fig. 7 RK45 and 11 % with Gauss4).
+    /// with the velocity solve and its low-order preconditioner 0.5 beats 0.25 by 5–9 % on
+    /// figs. 5 and 7, RK45 and Gauss4).
     pub max_change: f64,
     /// Refinement iterations allowed before refactorising at the current configuration
     /// (default 8).
@@ -168,7 +169,7 @@ impl Default for Reuse {
     fn default() -> Self {
         Reuse {
             enabled: true,
-            max_change: 0.25,
+            max_change: 0.5,
             max_iterations: 8,
             refactor_iterations: 4,
             refactor_velocity_iterations: 8,
@@ -318,16 +319,25 @@ pub const AUTO_PREFACTOR: f64 = 10.0;
 
 /// Smallest `N ≥ 2` with `AUTO_PREFACTOR · q^N ≤ AUTO_TOLERANCE` (infinite for `q ≥ 1`, NaN for NaN).
 fn order_for_ratio(q: f64) -> f64 {
+    order_at(q, AUTO_TOLERANCE)
+}
+
+/// Smallest `N ≥ 2` with `AUTO_PREFACTOR · q^N ≤ tolerance`.
+fn order_at(q: f64, tolerance: f64) -> f64 {
     if q <= 0.0 {
         2.0
     } else if q < 1.0 {
-        ((AUTO_TOLERANCE / AUTO_PREFACTOR).ln() / q.ln())
-            .ceil()
-            .max(2.0)
+        ((tolerance / AUTO_PREFACTOR).ln() / q.ln()).ceil().max(2.0)
     } else {
         f64::INFINITY
     }
 }
+
+/// Relative coupling below which modes are left out of the velocity solve's preconditioner:
+/// it inverts `B_ref` only on the modes `p ≤ L_k` with `AUTO_PREFACTOR · q_k^L_k ≤` this (fig. 7:
+/// 14 of 24), the identity elsewhere, so it is off by the coupling of the modes left out, about
+/// this much, next to the geometric change of ~4e-3 per iteration it already absorbs.
+pub const PRECONDITIONER_TOLERANCE: f64 = 1e-6;
 
 /// Automatic truncation order of the whole configuration: the largest of [`auto_orders`], i.e.
 /// the order of the slowest pair ([`slowest_pair`]); 1 for a single cylinder (exact). Does not
@@ -668,9 +678,13 @@ struct Workspace {
     /// Cholesky factor scratch, and `B⁻¹` at the reference configuration (both triangles).
     chol: Mat<f64>,
     inv: Mat<f64>,
-    /// `B_ref⁻¹` in single precision: the preconditioner of the velocity solve (the iteration
-    /// corrects in double precision, so it still converges to the double-precision floor).
+    /// `B_ref⁻¹` in single precision (the 6-column refinement's preconditioner copy).
     inv32: Mat<f32>,
+    /// The velocity solve's preconditioner: the inverse of `B_ref` on its first `pre_orders[k]`
+    /// modes per cylinder ([`PRECONDITIONER_TOLERANCE`]), in single precision (the iteration
+    /// corrects in double precision, so it still converges to the double-precision floor).
+    pre32: Mat<f32>,
+    pre_orders: Vec<usize>,
     /// Factorisation scratch.
     mem: MemBuffer,
     /// Centres, radii and orders of the reference factorisation; empty = none.
@@ -749,6 +763,8 @@ impl Default for Workspace {
             chol: z(),
             inv: z(),
             inv32: Mat::zeros(0, 0),
+            pre32: Mat::zeros(0, 0),
+            pre_orders: Vec::new(),
             mem: MemBuffer::new(StackReq::empty()),
             reference: Vec::new(),
             ref_radii: Vec::new(),
@@ -1269,8 +1285,54 @@ impl Workspace {
         self.ref_orders.clone_from(&self.coupling.orders);
         self.ref_powers.clone_from(&self.coupling.powers);
         self.fact_orders.clone_from(&self.coupling.orders);
+        self.preconditioner(centres, radii);
         self.stats.factorisations += 1;
         Ok(())
+    }
+
+    /// The velocity solve's low-order preconditioner at the reference ([`PRECONDITIONER_TOLERANCE`]):
+    /// `B` assembled on the first `L_k` modes of each cylinder, Cholesky, inverse, in single
+    /// precision. Runs after a successful factorisation of the whole `B`, so it is positive
+    /// definite too (a principal submatrix); should it still fail, the preconditioner falls
+    /// back to the identity.
+    fn preconditioner(&mut self, centres: &[[f64; 2]], radii: &[f64]) {
+        let n = centres.len();
+        self.pre_orders.clear();
+        for k in 0..n {
+            let mut q: f64 = 0.0;
+            for j in (0..n).filter(|&j| j != k) {
+                let d = (centres[j][0] - centres[k][0]).hypot(centres[j][1] - centres[k][1]);
+                q = q.max(pair_ratio(radii[k], radii[j], d));
+            }
+            let nk = self.coupling.orders[k];
+            let l = order_at(q, PRECONDITIONER_TOLERANCE);
+            self.pre_orders
+                .push(if l < nk as f64 { l as usize } else { nk });
+        }
+        let mut low = Coupling::default();
+        low.set(&self.pre_orders, centres, radii);
+        let mut b = Mat::zeros(0, 0);
+        low.assemble(&mut b);
+        let dim = b.nrows();
+        let stack = MemStack::new(&mut self.mem);
+        let fac = llt::factor::cholesky_in_place(
+            b.as_mut(),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        let mut inv = Mat::zeros(dim, dim);
+        if fac.is_ok() {
+            let stack = MemStack::new(&mut self.mem);
+            llt::inverse::inverse(inv.as_mut(), b.as_ref(), Par::Seq, stack);
+        } else {
+            self.pre_orders.iter_mut().for_each(|l| *l = 0);
+        }
+        self.pre32 = Mat::from_fn(dim, dim, |r, c| {
+            let v = if r >= c { inv[(r, c)] } else { inv[(c, r)] };
+            v as f32
+        });
     }
 
     /// `M_add` from the cached solve.
@@ -1520,6 +1582,9 @@ struct Bordered {
     small: DVector<f64>,
     r32: Mat<f32>,
     z32: Mat<f32>,
+    /// Where each mode of the preconditioner sits in the current layout (`usize::MAX`: a mode
+    /// the current orders lack).
+    index: Vec<usize>,
 }
 
 impl Default for Bordered {
@@ -1540,6 +1605,7 @@ impl Default for Bordered {
             small: z(),
             r32: Mat::zeros(0, 0),
             z32: Mat::zeros(0, 0),
+            index: Vec::new(),
         }
     }
 }
@@ -1970,7 +2036,18 @@ impl Workspace {
         start: Option<usize>,
     ) -> Option<usize> {
         let (n2, d) = (2 * self.coupling.n, prob.p.len());
-        bd.shape(d, n2, self.one.x.nrows());
+        bd.shape(d, n2, self.pre32.nrows());
+        bd.index.clear();
+        let cp = &self.coupling;
+        for (k, &l) in self.pre_orders.iter().enumerate() {
+            for p in 0..l {
+                for a in 0..2 {
+                    let inside = p < cp.orders[k];
+                    let at = 2 * (cp.offsets[k] + p) + a;
+                    bd.index.push(if inside { at } else { usize::MAX });
+                }
+            }
+        }
         let mref = nalgebra::DMatrixView::from_slice(&self.m_ref, n2, n2);
         bd.mj.resize_mut(n2, d, 0.0);
         bd.mj.gemm(1.0, &mref, &bd.jacobian, 0.0);
@@ -2058,15 +2135,20 @@ impl Workspace {
         if zero_r1 {
             z.fill(0.0);
         } else {
+            // The identity on the modes outside the preconditioner, its inverse on those inside.
+            let r = self.one.r.col_as_slice(0);
+            z.copy_from_slice(r);
             let r32 = bd.r32.col_as_slice_mut(0);
-            r32.iter_mut()
-                .zip(self.one.r.col_as_slice(0))
-                .for_each(|(a, b)| *a = *b as f32);
-            let (zv, p, r) = (bd.z32.as_mut(), self.inv32.as_ref(), bd.r32.as_ref());
+            for (a, &i) in r32.iter_mut().zip(&bd.index) {
+                *a = if i == usize::MAX { 0.0 } else { r[i] as f32 };
+            }
+            let (zv, p, r) = (bd.z32.as_mut(), self.pre32.as_ref(), bd.r32.as_ref());
             matmul(zv, Accum::Replace, p, r, 1.0, Par::Seq);
-            z.iter_mut()
-                .zip(bd.z32.col_as_slice(0))
-                .for_each(|(a, b)| *a = f64::from(*b));
+            for (b, &i) in bd.z32.col_as_slice(0).iter().zip(&bd.index) {
+                if i != usize::MAX {
+                    z[i] = f64::from(*b);
+                }
+            }
         }
         mode1_dot(cp, radii, z, bd.small.as_mut_slice());
         bd.jt.gemv_tr(2.0, &bd.jacobian, &bd.small, 0.0);
