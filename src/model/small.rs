@@ -9,7 +9,7 @@
 //! the standard library's two calls were a quarter of an n = 3 right-hand side).
 //!
 //! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
-//! LDLᵀ factorisation, or the cheap positive-definiteness test was inconclusive); the
+//! block factorisation, or the cheap positive-definiteness test was inconclusive); the
 //! caller then runs the general path, which produces the error with its numbers.
 
 use super::ring::{Ring, RingKind};
@@ -203,7 +203,7 @@ impl Small {
 
     /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its
     /// size. Each pair's blocks `G_ij t_j`, `G_ji t_i` are formed once; unlocked, only the lower
-    /// triangle is written (all the LDLᵀ factorisation reads).
+    /// triangle is written (all the solve reads).
     #[inline(always)]
     fn mass<const N: usize, const O: usize, const D: usize>(
         &self,
@@ -345,51 +345,118 @@ impl Small {
         }
     }
 
-    /// Solve `M x = b` in place by `M = L D Lᵀ` (`L` unit lower triangular; `M` of size `d`,
-    /// lower triangle read; `L` overwrites it below the diagonal, `D⁻¹` on it); `None` if a pivot
-    /// is not positive (`M` not positive definite). No square roots: each column waits for one
-    /// division only, the latency that bounds a small solve.
+    /// Solve `M x = b` in place (`M` symmetric of size `d`, lower triangle read and overwritten)
+    /// by block elimination: the leading unknowns in pairs, each 2×2 pivot block `P` inverted
+    /// explicitly (one division), the last `r ≤ 3` unknowns by [`Small::solve_last`].
+    /// `None` if a pivot block or the last block is not positive definite (Sylvester's minors),
+    /// i.e. `M` is not. The chain of dependent divisions, the latency that bounds a small solve,
+    /// is about `d/2` long instead of the `d` of an `LDLᵀ` factorisation (n = 3 free ring: 2
+    /// instead of 5).
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // textbook index form of the factorisation and substitution
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
-        let mut piv = [0.0; D];
-        for j in 0..d {
-            // w_k = L_jk D_k (k < j); D_j = M_jj − Σ L_jk w_k.
-            let mut w = [0.0; D];
-            let mut s = m[j][j];
-            for k in 0..j {
-                w[k] = m[j][k] * piv[k];
-                s -= m[j][k] * w[k];
-            }
-            if s.is_nan() || s <= 0.0 {
-                return None;
-            }
-            piv[j] = s;
-            let inv = 1.0 / s;
-            m[j][j] = inv;
-            for i in j + 1..d {
-                let mut t = m[i][j];
-                for k in 0..j {
-                    t -= m[i][k] * w[k];
-                }
-                m[i][j] = t * inv;
-            }
+        let mut k = 0;
+        while d - k > 3 {
+            Self::eliminate_pair(m, d, k, b)?;
+            k += 2;
         }
-        for i in 0..d {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= m[i][k] * b[k];
+        Self::solve_last(m, k, d - k, b)?;
+        while k > 0 {
+            k -= 2;
+            // x_P = P⁻¹ (b_P − Σ_i B_iᵀ x_i).
+            let (mut r0, mut r1) = (b[k], b[k + 1]);
+            for i in k + 2..d {
+                r0 -= m[i][k] * b[i];
+                r1 -= m[i][k + 1] * b[i];
             }
-            b[i] = s;
-        }
-        for i in (0..d).rev() {
-            let mut s = b[i] * m[i][i];
-            for k in i + 1..d {
-                s -= m[k][i] * b[k];
-            }
-            b[i] = s;
+            let (i00, i10, i11) = (m[k][k], m[k + 1][k], m[k + 1][k + 1]);
+            (b[k], b[k + 1]) = (i00 * r0 + i10 * r1, i10 * r0 + i11 * r1);
         }
         Some(())
+    }
+
+    /// One block step of [`Small::solve`] on the pivot block `P` = rows/columns `k, k + 1`: `P⁻¹`
+    /// replaces `P`, `X_i = P⁻¹ B_iᵀ` replaces the row `B_i` below it, the trailing block becomes
+    /// its Schur complement `S_ij − B_i X_j` and `b_i −= X_i · b_P`.
+    #[inline(always)]
+    fn eliminate_pair<const D: usize>(
+        m: &mut [[f64; D]; D],
+        d: usize,
+        k: usize,
+        b: &mut [f64],
+    ) -> Option<()> {
+        let (p00, p10, p11) = (m[k][k], m[k + 1][k], m[k + 1][k + 1]);
+        let det = p00 * p11 - p10 * p10;
+        if !(p00 > 0.0 && det > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let (i00, i10, i11) = (p11 * inv, -p10 * inv, p00 * inv);
+        (m[k][k], m[k + 1][k], m[k + 1][k + 1]) = (i00, i10, i11);
+        let mut x = [[0.0; 2]; D];
+        for i in k + 2..d {
+            let (b0, b1) = (m[i][k], m[i][k + 1]);
+            x[i] = [i00 * b0 + i10 * b1, i10 * b0 + i11 * b1];
+            for j in k + 2..=i {
+                m[i][j] -= b0 * x[j][0] + b1 * x[j][1];
+            }
+            b[i] -= x[i][0] * b[k] + x[i][1] * b[k + 1];
+        }
+        Some(())
+    }
+
+    /// The last `r ≤ 3` unknowns of [`Small::solve`] (rows `k …`, block `S`, its leading minors
+    /// checked positive): three by the adjugate, `x = adj(S) b / det S` (one division); two by two
+    /// `LDLᵀ` pivots, which on the near-singular n = 2 free ring agree with the general path's
+    /// Cholesky solve 3× more closely than the 2×2 adjugate (4e-14 against 1.6e-13 relative).
+    #[inline(always)]
+    fn solve_last<const D: usize>(
+        m: &[[f64; D]; D],
+        k: usize,
+        r: usize,
+        b: &mut [f64],
+    ) -> Option<()> {
+        let s = |i: usize, j: usize| m[k + i][k + j];
+        match r {
+            0 => Some(()),
+            1 => {
+                let s00 = s(0, 0);
+                (s00 > 0.0).then(|| b[k] /= s00)
+            }
+            2 => {
+                let (s00, s10, s11) = (s(0, 0), s(1, 0), s(1, 1));
+                let l = s10 / s00;
+                let d1 = s11 - l * s10;
+                if !(s00 > 0.0 && d1 > 0.0) {
+                    return None;
+                }
+                let (b0, b1) = (b[k], b[k + 1]);
+                let x1 = (b1 - l * b0) / d1;
+                b[k] = (b0 - s10 * x1) / s00;
+                b[k + 1] = x1;
+                Some(())
+            }
+            _ => {
+                let (s00, s10, s11) = (s(0, 0), s(1, 0), s(1, 1));
+                let (s20, s21, s22) = (s(2, 0), s(2, 1), s(2, 2));
+                // Cofactors (the adjugate is symmetric).
+                let c00 = s11 * s22 - s21 * s21;
+                let c10 = s21 * s20 - s10 * s22;
+                let c20 = s10 * s21 - s11 * s20;
+                let c11 = s00 * s22 - s20 * s20;
+                let c21 = s10 * s20 - s00 * s21;
+                let c22 = s00 * s11 - s10 * s10;
+                let det = s00 * c00 + s10 * c10 + s20 * c20;
+                if !(s00 > 0.0 && c22 > 0.0 && det > 0.0) {
+                    return None;
+                }
+                let (b0, b1, b2) = (b[k], b[k + 1], b[k + 2]);
+                let inv = 1.0 / det;
+                b[k] = (c00 * b0 + c10 * b1 + c20 * b2) * inv;
+                b[k + 1] = (c10 * b0 + c11 * b1 + c21 * b2) * inv;
+                b[k + 2] = (c20 * b0 + c21 * b1 + c22 * b2) * inv;
+                Some(())
+            }
+        }
     }
 
     #[inline(always)]
