@@ -115,8 +115,15 @@ struct Rk<'a> {
     /// The last step's dense-output coefficients ([`Rk::dense_coefficients`]), computed once
     /// per interpolated step and shared by every sample inside it.
     cont: RefCell<Dense853>,
-    /// Scratch of the error estimate (two vectors).
+    /// The error estimate's difference vectors (two), accumulated stage by stage.
     err: Vec<f64>,
+    /// The arguments of stages `1 … s−1` of the trial step (the last is `y₁`), accumulated stage
+    /// by stage: stage `j`'s `k_j` is added to every later argument as soon as it is known.
+    args: Vec<f64>,
+    /// `a_ij` by stage `j` (column-major): `cols[j (s−1) + i − 1] = a_ij`, `i = 1 … s−1`.
+    cols: Vec<f64>,
+    /// The error weights by stage `j`: `ecols[2j]`, `ecols[2j + 1]` (zero when absent).
+    ecols: Vec<f64>,
     steps: usize,
     rejected: usize,
     /// `‖e‖` of the last accepted step (≥ 1e-4), for the step-size rule.
@@ -150,43 +157,128 @@ fn accumulate_avx2(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
     accumulate_any(out, h, w, k)
 }
 
+/// `$body` with the const `$N` equal to `$len` for the state lengths of rings on the fast path
+/// (even, ≤ 20: fixed-size loops that keep the vectors in registers), else `$other`.
+macro_rules! by_len {
+    ($len:expr, $N:ident => $body:expr, $other:expr) => {
+        by_len!(@ $len, $N, $body, $other, 2 4 6 8 10 12 14 16 18 20)
+    };
+    (@ $len:expr, $N:ident, $body:expr, $other:expr, $($n:literal)*) => {
+        match $len {
+            $($n => { const $N: usize = $n; $body })*
+            _ => $other,
+        }
+    };
+}
+
 /// [`accumulate`] for the instruction set of the caller.
 #[inline(always)]
 fn accumulate_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    macro_rules! sized {
-        ($($n:literal)*) => {
-            match out.len() {
-                $($n => accumulate_n::<$n>(out.try_into().unwrap(), h, w, k),)*
-                n => {
-                    for (wj, kj) in w.iter().zip(k.chunks_exact(n)) {
-                        if *wj != 0.0 {
-                            let s = h * wj;
-                            for (o, x) in out.iter_mut().zip(kj) {
-                                *o += s * x;
-                            }
-                        }
-                    }
-                }
-            }
-        };
-    }
-    sized!(2 4 6 8 10 12 14 16 18 20)
+    by_len!(out.len(), N => accumulate_n::<N>(out, h, w, k), accumulate_n::<0>(out, h, w, k))
 }
 
-/// [`accumulate`] for a state of `N` components.
+/// [`accumulate`] for a state of `N` components (`N = 0`: of any length).
 #[inline(always)]
-fn accumulate_n<const N: usize>(out: &mut [f64; N], h: f64, w: &[f64], k: &[f64]) {
-    let mut o = *out;
-    for (wj, kj) in w.iter().zip(k.chunks_exact(N)) {
+fn accumulate_n<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    if N > 0 {
+        // A local copy of `out` stays in registers across the stages.
+        let mut o = [0.0; N];
+        o.copy_from_slice(out);
+        sum_into::<N>(&mut o, h, w, k);
+        out.copy_from_slice(&o);
+    } else {
+        sum_into::<N>(out, h, w, k);
+    }
+}
+
+/// `out += h Σ_j w_j k_j` term by term ([`axpy`]), zero weights skipped.
+#[inline(always)]
+fn sum_into<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    for (wj, kj) in w.iter().zip(k.chunks_exact(out.len())) {
         if *wj != 0.0 {
-            let s = h * wj;
-            let kj: &[f64; N] = kj.try_into().unwrap();
-            for (o, x) in o.iter_mut().zip(kj) {
-                *o += s * x;
-            }
+            axpy::<N>(out, h * wj, kj);
         }
     }
-    *out = o;
+}
+
+/// `out += s x`, with a compile-time length `N` when `N > 0`.
+#[inline(always)]
+fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
+    if N > 0 {
+        let (o, x): (&mut [f64; N], &[f64; N]) = (out.try_into().unwrap(), x.try_into().unwrap());
+        for (o, x) in o.iter_mut().zip(x) {
+            *o += s * x;
+        }
+    } else {
+        for (o, x) in out.iter_mut().zip(x) {
+            *o += s * x;
+        }
+    }
+}
+
+/// `acc_t += h c_t k` for every target `t` with `c_t ≠ 0` (target `t` at `acc[t n ..]`,
+/// `n = k.len()`): the transpose of [`accumulate`], with the same products in the same order,
+/// so a sum built by scattering each stage as it arrives equals the one [`accumulate`] builds
+/// at the end, bit for bit. The additions into later stages' arguments do not wait for the next
+/// right-hand side, so they run while it does.
+fn scatter(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { scatter_avx2(acc, h, c, k) };
+    }
+    scatter_any(acc, h, c, k)
+}
+
+/// [`scatter`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scatter_avx2(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
+    scatter_any(acc, h, c, k)
+}
+
+/// [`scatter`] for the instruction set of the caller.
+#[inline(always)]
+fn scatter_any(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
+    by_len!(k.len(), N => scatter_n::<N>(acc, h, c, k), scatter_n::<0>(acc, h, c, k))
+}
+
+/// [`scatter`] for a state of `N` components (`N = 0`: of any length).
+#[inline(always)]
+fn scatter_n<const N: usize>(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
+    for (ct, at) in c.iter().zip(acc.chunks_exact_mut(k.len())) {
+        if *ct != 0.0 {
+            axpy::<N>(at, h * ct, k);
+        }
+    }
+}
+
+/// The tableau's `a_ij` by stage `j`, for [`scatter`]: `s × (s − 1)`, entry `j (s−1) + i − 1`.
+fn columns(tab: &Tableau) -> Vec<f64> {
+    let t = tab.stages - 1;
+    let mut c = vec![0.0; tab.stages * t];
+    for i in 1..tab.stages {
+        for (j, a) in tab.a[i].iter().enumerate() {
+            c[j * t + i - 1] = *a;
+        }
+    }
+    c
+}
+
+/// The error weights by stage, two per stage (DOP853: `e5`, `e3`; embedded: `ẽ`, 0).
+fn error_columns(tab: &Tableau) -> Vec<f64> {
+    let (wa, wb) = match tab.error {
+        ErrorEstimate::Embedded(w) => (w, &[][..]),
+        ErrorEstimate::Dop853 { e3, e5 } => (e5, e3),
+    };
+    let mut c = vec![0.0; 2 * tab.stages];
+    for (j, w) in wa.iter().enumerate() {
+        c[2 * j] = *w;
+    }
+    for (j, w) in wb.iter().enumerate() {
+        c[2 * j + 1] = *w;
+    }
+    c
 }
 
 impl<'a> Rk<'a> {
@@ -210,6 +302,9 @@ impl<'a> Rk<'a> {
                 tmp: vec![0.0; n],
             }),
             err: vec![0.0; 2 * n],
+            args: vec![0.0; (tab.stages - 1) * n],
+            cols: columns(tab),
+            ecols: error_columns(tab),
             steps: 0,
             rejected: 0,
             err_old: 1e-4,
@@ -265,19 +360,11 @@ impl<'a> Rk<'a> {
         Ok((100.0 * h0).min(h1).min(self.t_end))
     }
 
-    /// The scaled error norm of a trial step from `y` to `y1` (`e`: scratch of `2n`): the
-    /// difference vectors are accumulated stage by stage, then scaled once per component.
-    fn error_norm(&self, k: &[f64], h: f64, y1: &[f64], e: &mut [f64]) -> f64 {
+    /// The scaled error norm of a trial step from `y` to `y1`, from the difference vectors
+    /// `e = (Σ w_a k, Σ w_b k)` accumulated stage by stage, scaled once per component.
+    fn error_norm(&self, h: f64, y1: &[f64], e: &[f64]) -> f64 {
         let n = self.y.len();
-        let (ea, eb) = e.split_at_mut(n);
-        let (wa, wb) = match self.m.tableau.error {
-            ErrorEstimate::Embedded(w) => (w, &[][..]),
-            ErrorEstimate::Dop853 { e3, e5 } => (e5, e3),
-        };
-        ea.fill(0.0);
-        accumulate(ea, 1.0, wa, k);
-        eb.fill(0.0);
-        accumulate(eb, 1.0, wb, k);
+        let (ea, eb) = e.split_at(n);
         let (mut sa, mut sb) = (0.0, 0.0);
         for i in 0..n {
             let sk = self.scale(self.y[i], y1[i]);
@@ -357,6 +444,34 @@ struct Dense853 {
 }
 
 impl Rk<'_> {
+    /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), their
+    /// arguments and `y₁` into `args`, the error differences into `e`, each stage scattered into
+    /// every later sum as soon as it is known ([`scatter`]).
+    fn trial(&mut self, sys: &System, k: &mut [f64], h: f64, e: &mut [f64]) -> Result<()> {
+        let (s, n) = (self.m.tableau.stages, self.y.len());
+        let t = s - 1;
+        for a in self.args.chunks_exact_mut(n) {
+            a.copy_from_slice(&self.y);
+        }
+        e.fill(0.0);
+        for j in 0..s - 1 {
+            let kj = &k[j * n..(j + 1) * n];
+            // Stage j feeds the arguments of stages j + 1 … s − 1 only.
+            scatter(
+                &mut self.args[j * n..],
+                h,
+                &self.cols[j * t + j..(j + 1) * t],
+                kj,
+            );
+            scatter(e, 1.0, &self.ecols[2 * j..2 * j + 2], kj);
+            if j + 1 < s - 1 {
+                let next = &mut k[(j + 1) * n..(j + 2) * n];
+                sys.rhs(&self.args[j * n..(j + 1) * n], next)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Trial steps from `(t, y)` until one is accepted; then `y`, `t`, `f_now` hold the new state.
     fn attempt_until_accepted(
         &mut self,
@@ -382,14 +497,14 @@ impl Rk<'_> {
                     reason: format!("step size underflow (h = {h:e})"),
                 });
             }
-            if let Err(err) = self.stages(sys, k, (&self.y, h), 1..s - 1, tmp) {
+            if let Err(err) = self.trial(sys, k, h, &mut e) {
                 break Err(err);
             }
-            combine(tmp, &self.y, h, tab.b, &k[..tab.b.len() * n]);
+            tmp.copy_from_slice(&self.args[(s - 2) * n..]);
             let err = if fixed {
                 0.0
             } else {
-                self.error_norm(k, h, tmp, &mut e)
+                self.error_norm(h, tmp, &e)
             };
             let fac = 0.9 * err.powf(-(1.0 / tab.error_order as f64 - 0.2 * BETA));
             if err <= 1.0 {
