@@ -25,6 +25,9 @@ use std::cell::RefCell;
 /// evaluations by 12 % against plain control (β = 0).
 const BETA: f64 = 0.04;
 
+/// `ln 10⁻⁴`: the previous error enters the step-size rule as at least 10⁻⁴ (as in Hairer's codes).
+const LN_ERR_MIN: f64 = -9.210340371976184;
+
 /// How the local error is estimated from the stages (weights on stages `1…len`).
 #[derive(Debug, Clone, Copy)]
 pub enum ErrorEstimate {
@@ -126,8 +129,8 @@ struct Rk<'a> {
     ecols: Vec<f64>,
     steps: usize,
     rejected: usize,
-    /// `‖e‖` of the last accepted step (≥ 1e-4), for the step-size rule.
-    err_old: f64,
+    /// `ln ‖e‖` of the last accepted step (`‖e‖ ≥ 1e-4`), for the step-size rule.
+    ln_err_old: f64,
 }
 
 /// `out = y + h Σ_j w_j k_j` (stage `j` of `k` at `k[j n ..]`, `n = out.len()`).
@@ -307,7 +310,7 @@ impl<'a> Rk<'a> {
             ecols: error_columns(tab),
             steps: 0,
             rejected: 0,
-            err_old: 1e-4,
+            ln_err_old: LN_ERR_MIN,
         };
         sys.rhs(y0, &mut rk.f_now)?;
         rk.k.get_mut()[..n].copy_from_slice(&rk.f_now);
@@ -506,10 +509,11 @@ impl Rk<'_> {
             } else {
                 self.error_norm(h, tmp, &e)
             };
-            let fac = 0.9 * err.powf(-(1.0 / tab.error_order as f64 - 0.2 * BETA));
+            // ‖e‖^(−1/q + 0.2β) ‖e_prev‖^β as one exponential of logarithms.
+            let (expo, ln_err) = (-(1.0 / tab.error_order as f64 - 0.2 * BETA), err.ln());
             if err <= 1.0 {
-                let fac = fac * self.err_old.powf(BETA);
-                self.err_old = err.max(1e-4);
+                let fac = 0.9 * (expo * ln_err + BETA * self.ln_err_old).exp();
+                self.ln_err_old = ln_err.max(LN_ERR_MIN);
                 let fac = if no_growth { fac.min(1.0) } else { fac };
                 self.h = self.m.dt.unwrap_or(h * fac.clamp(0.333, 6.0));
                 std::mem::swap(&mut self.y_prev, &mut self.y);
@@ -524,7 +528,7 @@ impl Rk<'_> {
             }
             // NaN errors (a stage left the physical region) shrink the step the most.
             self.h = h * if err.is_finite() {
-                fac.clamp(0.333, 1.0)
+                (0.9 * (expo * ln_err).exp()).clamp(0.333, 1.0)
             } else {
                 0.333
             };
