@@ -270,12 +270,15 @@ impl Small {
         O + 1
     }
 
-    /// `∂L/∂Q` (full coordinates) at the frame with full rates `qd`, reduced to the system's.
+    /// `∂L/∂Q` (full coordinates) at the frame with full rates `qd / σ`, reduced to the system's:
+    /// the velocity terms are quadratic in the rates, so they are computed from `qd` and
+    /// multiplied by `scale2 = 1/σ²`.
     #[inline(always)]
     fn force<const N: usize, const O: usize, const D: usize>(
         &self,
         f: &Frame<N, D>,
         qd: &[f64; D],
+        scale2: f64,
         out: &mut [f64],
     ) {
         let mut xdot = [[0.0; 2]; N];
@@ -322,7 +325,7 @@ impl Small {
             let g = gx[m];
             let centripetal = -self.eps * qd[O + m] * (g[0] * t[1] - g[1] * t[0]);
             let fluid = grad[m][0] * t[0] + grad[m][1] * t[1];
-            let fm = centripetal + fluid - du[m];
+            let fm = scale2 * (centripetal + fluid) - du[m];
             if self.locked {
                 out[O] += fm;
             } else {
@@ -337,7 +340,7 @@ impl Small {
         m: &mut [[f64; D]; D],
         locked: bool,
         b: &mut [f64],
-    ) -> Option<()> {
+    ) -> Option<f64> {
         if locked {
             Self::solve(m, O + 1, b)
         } else {
@@ -345,25 +348,26 @@ impl Small {
         }
     }
 
-    /// Solve `M x = b` in place (`M` symmetric of size `d`, lower triangle read and overwritten)
-    /// by block elimination: the leading unknowns in pairs, each 2×2 pivot block `P` inverted
-    /// explicitly (one division), the last `r ≤ 3` unknowns by [`Small::solve_last`].
+    /// Solve `M x = b` in place up to a returned scale `σ > 0` (`b` becomes `σ x`; `M` symmetric
+    /// of size `d`, lower triangle read and overwritten) by block elimination: the leading
+    /// unknowns in pairs, each 2×2 pivot block `P` inverted explicitly (one division), the last
+    /// `r ≤ 3` unknowns by [`Small::solve_last`].
     /// `None` if a pivot block or the last block is not positive definite (Sylvester's minors),
     /// i.e. `M` is not. The chain of dependent divisions, the latency that bounds a small solve,
     /// is about `d/2` long instead of the `d` of an `LDLᵀ` factorisation (n = 3 free ring: 2
     /// instead of 5).
     #[inline(always)]
-    fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+    fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<f64> {
         let mut k = 0;
         while d - k > 3 {
             Self::eliminate_pair(m, d, k, b)?;
             k += 2;
         }
-        Self::solve_last(m, k, d - k, b)?;
+        let sigma = Self::solve_last(m, k, d - k, b)?;
         while k > 0 {
             k -= 2;
-            // x_P = P⁻¹ (b_P − Σ_i B_iᵀ x_i).
-            let (mut r0, mut r1) = (b[k], b[k + 1]);
+            // σ x_P = P⁻¹ (σ b_P − Σ_i B_iᵀ σ x_i).
+            let (mut r0, mut r1) = (sigma * b[k], sigma * b[k + 1]);
             for i in k + 2..d {
                 r0 -= m[i][k] * b[i];
                 r1 -= m[i][k + 1] * b[i];
@@ -371,7 +375,7 @@ impl Small {
             let (i00, i10, i11) = (m[k][k], m[k + 1][k], m[k + 1][k + 1]);
             (b[k], b[k + 1]) = (i00 * r0 + i10 * r1, i10 * r0 + i11 * r1);
         }
-        Some(())
+        Some(sigma)
     }
 
     /// One block step of [`Small::solve`] on the pivot block `P` = rows/columns `k, k + 1`: `P⁻¹`
@@ -405,7 +409,8 @@ impl Small {
     }
 
     /// The last `r ≤ 3` unknowns of [`Small::solve`] (rows `k …`, block `S`, its leading minors
-    /// checked positive): three by the adjugate, `x = adj(S) b / det S` (one division); two by two
+    /// checked positive; returns the scale `σ` of [`Small::solve`]): three by the adjugate,
+    /// `σ x = adj(S) b` with `σ = det S`, the division left to the caller; two by two
     /// `LDLᵀ` pivots, which on the near-singular n = 2 free ring agree with the general path's
     /// Cholesky solve 3× more closely than the 2×2 adjugate (4e-14 against 1.6e-13 relative).
     #[inline(always)]
@@ -414,13 +419,16 @@ impl Small {
         k: usize,
         r: usize,
         b: &mut [f64],
-    ) -> Option<()> {
+    ) -> Option<f64> {
         let s = |i: usize, j: usize| m[k + i][k + j];
         match r {
-            0 => Some(()),
+            0 => Some(1.0),
             1 => {
                 let s00 = s(0, 0);
-                (s00 > 0.0).then(|| b[k] /= s00)
+                (s00 > 0.0).then(|| {
+                    b[k] /= s00;
+                    1.0
+                })
             }
             2 => {
                 let (s00, s10, s11) = (s(0, 0), s(1, 0), s(1, 1));
@@ -433,7 +441,7 @@ impl Small {
                 let x1 = (b1 - l * b0) / d1;
                 b[k] = (b0 - s10 * x1) / s00;
                 b[k + 1] = x1;
-                Some(())
+                Some(1.0)
             }
             _ => {
                 let (s00, s10, s11) = (s(0, 0), s(1, 0), s(1, 1));
@@ -450,11 +458,10 @@ impl Small {
                     return None;
                 }
                 let (b0, b1, b2) = (b[k], b[k + 1], b[k + 2]);
-                let inv = 1.0 / det;
-                b[k] = (c00 * b0 + c10 * b1 + c20 * b2) * inv;
-                b[k + 1] = (c10 * b0 + c11 * b1 + c21 * b2) * inv;
-                b[k + 2] = (c20 * b0 + c21 * b1 + c22 * b2) * inv;
-                Some(())
+                b[k] = c00 * b0 + c10 * b1 + c20 * b2;
+                b[k + 1] = c10 * b0 + c11 * b1 + c21 * b2;
+                b[k + 2] = c20 * b0 + c21 * b1 + c22 * b2;
+                Some(det)
             }
         }
     }
@@ -470,7 +477,9 @@ impl Small {
         let mut m = [[0.0; D]; D];
         let d = self.mass::<N, O, D>(&f, &mut m);
         qdot[..d].copy_from_slice(&p[..d]);
-        Self::solve_sized::<O, D>(&mut m, self.locked, qdot)
+        let inv = 1.0 / Self::solve_sized::<O, D>(&mut m, self.locked, qdot)?;
+        qdot[..d].iter_mut().for_each(|v| *v *= inv);
+        Some(())
     }
 
     #[inline(always)]
@@ -482,7 +491,7 @@ impl Small {
     ) -> Option<()> {
         let f = self.frame::<N, O, D>(q);
         let qd = self.expand::<N, O, D>(qdot);
-        self.force::<N, O, D>(&f, &qd, out);
+        self.force::<N, O, D>(&f, &qd, 1.0, out);
         Some(())
     }
 
@@ -499,9 +508,12 @@ impl Small {
         let mut m = [[0.0; D]; D];
         self.mass::<N, O, D>(&f, &mut m);
         dq.copy_from_slice(p);
-        Self::solve_sized::<O, D>(&mut m, self.locked, dq)?;
+        // σ q̇ without the division by σ, which runs beside the force (quadratic in q̇).
+        let sigma = Self::solve_sized::<O, D>(&mut m, self.locked, dq)?;
+        let inv = 1.0 / sigma;
         let qd = self.expand::<N, O, D>(dq);
-        self.force::<N, O, D>(&f, &qd, dp);
+        self.force::<N, O, D>(&f, &qd, inv * inv, dp);
+        dq.iter_mut().for_each(|v| *v *= inv);
         Some(())
     }
 
