@@ -360,7 +360,7 @@ impl Small {
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<f64> {
         let mut k = 0;
         while d - k > 3 {
-            Self::eliminate_pair(m, d, k, b)?;
+            Self::eliminate_pair(m, (d, k, d % 2 == 1), b)?;
             k += 2;
         }
         let sigma = Self::solve_last(m, k, d - k, b)?;
@@ -379,13 +379,17 @@ impl Small {
     }
 
     /// One block step of [`Small::solve`] on the pivot block `P` = rows/columns `k, k + 1`: `P⁻¹`
-    /// replaces `P`, `X_i = P⁻¹ B_iᵀ` replaces the row `B_i` below it, the trailing block becomes
-    /// its Schur complement `S_ij − B_i X_j` and `b_i −= X_i · b_P`.
+    /// replaces `P` (the rows `B_i` below it stay, for the back substitution), and the trailing
+    /// block and right-hand side become their Schur complements, `S_ij − B_i P⁻¹ B_jᵀ` and
+    /// `b_i − B_i P⁻¹ b_P`. With `scaled`, both are multiplied by `det P > 0` and formed with
+    /// `adj(P)` instead, so the division `1/det P` (then needed only by the back substitution)
+    /// runs beside the rest of the elimination; used when the last block is the 3×3 solved by
+    /// its adjugate, whose scale [`Small::solve`] returns anyway (before the two `LDLᵀ` pivots of
+    /// an even size the unscaled form stays, the closer one on the near-singular n = 2 free ring).
     #[inline(always)]
     fn eliminate_pair<const D: usize>(
         m: &mut [[f64; D]; D],
-        d: usize,
-        k: usize,
+        (d, k, scaled): (usize, usize, bool),
         b: &mut [f64],
     ) -> Option<()> {
         let (p00, p10, p11) = (m[k][k], m[k + 1][k], m[k + 1][k + 1]);
@@ -396,14 +400,20 @@ impl Small {
         let inv = 1.0 / det;
         let (i00, i10, i11) = (p11 * inv, -p10 * inv, p00 * inv);
         (m[k][k], m[k + 1][k], m[k + 1][k + 1]) = (i00, i10, i11);
+        // x_i = P⁻¹ B_iᵀ, or adj(P) B_iᵀ when scaled.
+        let (a00, a10, a11, c) = if scaled {
+            (p11, -p10, p00, det)
+        } else {
+            (i00, i10, i11, 1.0)
+        };
         let mut x = [[0.0; 2]; D];
         for i in k + 2..d {
             let (b0, b1) = (m[i][k], m[i][k + 1]);
-            x[i] = [i00 * b0 + i10 * b1, i10 * b0 + i11 * b1];
+            x[i] = [a00 * b0 + a10 * b1, a10 * b0 + a11 * b1];
             for j in k + 2..=i {
-                m[i][j] -= b0 * x[j][0] + b1 * x[j][1];
+                m[i][j] = c * m[i][j] - (b0 * x[j][0] + b1 * x[j][1]);
             }
-            b[i] -= x[i][0] * b[k] + x[i][1] * b[k + 1];
+            b[i] = c * b[i] - (x[i][0] * b[k] + x[i][1] * b[k + 1]);
         }
         Some(())
     }
