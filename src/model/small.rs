@@ -354,8 +354,8 @@ impl Small {
     /// `r ≤ 3` unknowns by [`Small::solve_last`].
     /// `None` if a pivot block or the last block is not positive definite (Sylvester's minors),
     /// i.e. `M` is not. The chain of dependent divisions, the latency that bounds a small solve,
-    /// is about `d/2` long instead of the `d` of an `LDLᵀ` factorisation (n = 3 free ring: 2
-    /// instead of 5).
+    /// is at most about `d/2` long instead of the `d` of an `LDLᵀ` factorisation; for odd `d`
+    /// (the n = 3 free ring) there is none before the caller's division by `σ`.
     #[inline(always)]
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<f64> {
         let mut k = 0;
