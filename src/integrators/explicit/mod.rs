@@ -139,25 +139,31 @@ fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
     accumulate(out, h, w, k);
 }
 
+/// `$any(args…)` compiled for AVX2 when the CPU has it (checked at run time), else as is: the
+/// same operations (no fused multiply–add), so the same results.
+macro_rules! avx2_twin {
+    ($any:ident($($a:ident),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn avx2(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+            $any(out, h, w, k)
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { avx2($($a),*) };
+        }
+        $any($($a),*)
+    }};
+}
+
 /// `out += h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`). The state
 /// lengths of rings on the fast path (even, ≤ 20) get a fixed-size loop that keeps `out` in
 /// registers across the stages; the arithmetic (and so the result) is the same for every length,
 /// and the same in the AVX2 build chosen at run time on CPUs that have it (wider vectors, no fused
 /// multiply–add).
 fn accumulate(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { accumulate_avx2(out, h, w, k) };
-    }
-    accumulate_any(out, h, w, k)
-}
-
-/// [`accumulate`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn accumulate_avx2(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    accumulate_any(out, h, w, k)
+    avx2_twin!(accumulate_any(out, h, w, k))
 }
 
 /// `$body` with the const `$N` equal to `$len` for the state lengths of rings on the fast path
@@ -225,19 +231,7 @@ fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
 /// at the end, bit for bit. The additions into later stages' arguments do not wait for the next
 /// right-hand side, so they run while it does.
 fn scatter(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { scatter_avx2(acc, h, c, k) };
-    }
-    scatter_any(acc, h, c, k)
-}
-
-/// [`scatter`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scatter_avx2(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    scatter_any(acc, h, c, k)
+    avx2_twin!(scatter_any(acc, h, c, k))
 }
 
 /// [`scatter`] for the instruction set of the caller.
