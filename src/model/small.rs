@@ -129,6 +129,13 @@ impl Small {
     }
 
     twin! {
+        /// `q̇ = M(q)⁻¹ p` with the centres and tangents at `q` (one frame for both: an observation).
+        fn velocity_kinematics / velocity_kinematics_avx2 (
+            q: &[f64], p: &[f64], qdot: &mut [f64], centres: &mut [[f64; 2]], tangents: &mut [[f64; 2]]
+        ) => velocity_kinematics_n
+    }
+
+    twin! {
         /// `∂L/∂q (q, q̇)` (system coordinates).
         fn lagrangian_force / lagrangian_force_avx2 (q: &[f64], qdot: &[f64], f: &mut [f64]) => force_n
     }
@@ -477,6 +484,21 @@ impl Small {
     }
 
     #[inline(always)]
+    fn velocity_kinematics_n<const N: usize, const O: usize, const D: usize>(
+        &self,
+        q: &[f64],
+        p: &[f64],
+        qdot: &mut [f64],
+        centres: &mut [[f64; 2]],
+        tangents: &mut [[f64; 2]],
+    ) -> Option<()> {
+        let f = self.frame::<N, O, D>(q);
+        centres[..N].copy_from_slice(&f.centres);
+        tangents[..N].copy_from_slice(&f.tangents);
+        self.velocity_at::<N, O, D>(&f, p, qdot)
+    }
+
+    #[inline(always)]
     fn velocity_n<const N: usize, const O: usize, const D: usize>(
         &self,
         q: &[f64],
@@ -484,8 +506,19 @@ impl Small {
         qdot: &mut [f64],
     ) -> Option<()> {
         let f = self.frame::<N, O, D>(q);
+        self.velocity_at::<N, O, D>(&f, p, qdot)
+    }
+
+    /// `q̇ = M⁻¹ p` at the frame `f`.
+    #[inline(always)]
+    fn velocity_at<const N: usize, const O: usize, const D: usize>(
+        &self,
+        f: &Frame<N, D>,
+        p: &[f64],
+        qdot: &mut [f64],
+    ) -> Option<()> {
         let mut m = [[0.0; D]; D];
-        let d = self.mass::<N, O, D>(&f, &mut m);
+        let d = self.mass::<N, O, D>(f, &mut m);
         qdot[..d].copy_from_slice(&p[..d]);
         let inv = 1.0 / Self::solve_sized::<O, D>(&mut m, self.locked, qdot)?;
         qdot[..d].iter_mut().for_each(|v| *v *= inv);

@@ -610,12 +610,24 @@ impl System {
     /// Invariants and diagnostics of the state `(q, p)` (system coordinates), docs/model.md §5.
     pub fn observe(&self, q: &[f64], p: &[f64]) -> Result<Observation> {
         let mut qd = vec![0.0; self.dof()];
-        self.velocity(q, p, &mut qd)?;
+        // The fast path gives the kinematics with the rates, from one frame.
+        let fast = self.small.as_ref().and_then(|s| {
+            let ws = &mut *self.ws.borrow_mut();
+            s.velocity_kinematics(q, p, &mut qd, &mut ws.centres, &mut ws.tangents)
+        });
+        if fast.is_none() {
+            self.velocity(q, p, &mut qd)?;
+        }
         let ws = &mut *self.ws.borrow_mut();
         let ring = &self.ring;
         let (n, o, full) = (ring.n, ring.offset(), ring.dof());
-        let mut qdf = vec![0.0; full];
-        self.expand_into(&qd, &mut qdf);
+        let qdf = if self.is_locked() {
+            let mut v = vec![0.0; full];
+            self.expand_into(&qd, &mut v);
+            v
+        } else {
+            qd
+        };
         // The deformable ring's momenta are the state's own; the locked ring's full momenta are
         // `M(Q) Q̇` (its state holds only `Bᵀ p`).
         let pf: Vec<f64> = if self.is_locked() {
@@ -625,7 +637,9 @@ impl System {
                 .collect()
         } else {
             self.expand_into(q, &mut ws.qfull);
-            ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+            if fast.is_none() {
+                ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+            }
             p.to_vec()
         };
         ring.cartesian_velocity(&qdf, &ws.tangents, &mut ws.xdot);
