@@ -364,12 +364,13 @@ impl<'a> Rk<'a> {
         let (ea, eb) = e.split_at(n);
         let (mut sa, mut sb) = (0.0, 0.0);
         for i in 0..n {
-            let sk = self.scale(self.y[i], y1[i]);
+            // One division per component for both differences.
+            let inv = 1.0 / self.scale(self.y[i], y1[i]);
             match self.m.tableau.error {
-                ErrorEstimate::Embedded(_) => sa += (h * ea[i] / sk).powi(2),
+                ErrorEstimate::Embedded(_) => sa += (h * ea[i] * inv).powi(2),
                 ErrorEstimate::Dop853 { .. } => {
-                    sa += (ea[i] / sk).powi(2);
-                    sb += (eb[i] / sk).powi(2);
+                    sa += (ea[i] * inv).powi(2);
+                    sb += (eb[i] * inv).powi(2);
                 }
             }
         }
