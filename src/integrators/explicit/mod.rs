@@ -210,6 +210,42 @@ fn sum_into<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
     }
 }
 
+/// `out_m = h Σ_j w_mj k_j` for four rows `m` at once (`out`: 4 vectors, `w`: 4 rows of one
+/// weight per stage): each stage is loaded once for the four sums, which stay in registers;
+/// each sum adds the same products in the same order as [`accumulate`] into zeros.
+fn accumulate4(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    avx2_twin!(accumulate4_any(out, h, w, k))
+}
+
+/// [`accumulate4`] for the instruction set of the caller.
+#[inline(always)]
+fn accumulate4_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    let n = out.len() / 4;
+    let fallback = |out: &mut [f64]| {
+        for (o, wm) in out.chunks_exact_mut(n).zip(w.chunks_exact(k.len() / n)) {
+            o.fill(0.0);
+            sum_into::<0>(o, h, wm, k);
+        }
+    };
+    by_len!(n, N => accumulate4_n::<N>(out, h, w, k), fallback(out))
+}
+
+/// [`accumulate4`] for a state of `N > 0` components.
+#[inline(always)]
+fn accumulate4_n<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    let s = k.len() / N;
+    let mut o = [[0.0; N]; 4];
+    for (j, kj) in k.chunks_exact(N).enumerate() {
+        for (m, om) in o.iter_mut().enumerate() {
+            let c = w[m * s + j];
+            if c != 0.0 {
+                axpy::<N>(om, h * c, kj);
+            }
+        }
+    }
+    out.copy_from_slice(o.as_flattened());
+}
+
 /// `out += s x`, with a compile-time length `N` when `N > 0`.
 #[inline(always)]
 fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
@@ -424,11 +460,9 @@ impl<'a> Rk<'a> {
             r[n + i] = h * f0[i] - dy;
             r[2 * n + i] = 2.0 * dy - h * (f0[i] + f1[i]);
         }
-        for (m, rm) in r[3 * n..].chunks_exact_mut(n).enumerate() {
-            rm.fill(0.0);
-            accumulate(rm, 1.0, &d[m], &k);
-            rm.iter_mut().for_each(|v| *v *= h);
-        }
+        let rd = &mut r[3 * n..];
+        accumulate4(rd, 1.0, d.as_flattened(), &k);
+        rd.iter_mut().for_each(|v| *v *= h);
         Ok(())
     }
 }
