@@ -358,13 +358,19 @@ impl Small {
     /// Solve `M x = b` in place up to a returned scale `σ > 0` (`b` becomes `σ x`; `M` symmetric
     /// of size `d`, lower triangle read and overwritten) by block elimination: the leading
     /// unknowns in pairs, each 2×2 pivot block `P` inverted explicitly (one division), the last
-    /// `r ≤ 3` unknowns by [`Small::solve_last`].
+    /// `r ≤ 3` unknowns by [`Small::solve_last`]. Sizes `d > 7` (n = 8 free ring, fixed rings of
+    /// 8) use [`Small::solve_ldl`]: there the longer Schur updates cost more than the divisions
+    /// they take off the chain (one n = 8 right-hand side 605 ns with `LDLᵀ`, 690 ns blocked;
+    /// n = 3: 117 → 95 ns, n = 5: 289 → 219 ns blocked).
     /// `None` if a pivot block or the last block is not positive definite (Sylvester's minors),
     /// i.e. `M` is not. The chain of dependent divisions, the latency that bounds a small solve,
     /// is at most about `d/2` long instead of the `d` of an `LDLᵀ` factorisation; for odd `d`
     /// (the n = 3 free ring) there is none before the caller's division by `σ`.
     #[inline(always)]
     fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<f64> {
+        if d > 7 {
+            return Self::solve_ldl(m, d, b).map(|()| 1.0);
+        }
         let mut k = 0;
         while d - k > 3 {
             Self::eliminate_pair(m, (d, k, d % 2 == 1), b)?;
@@ -383,6 +389,53 @@ impl Small {
             (b[k], b[k + 1]) = (i00 * r0 + i10 * r1, i10 * r0 + i11 * r1);
         }
         Some(sigma)
+    }
+
+    /// [`Small::solve`] for `d > 7`: `M x = b` in place by `M = L D Lᵀ` (`L` unit lower triangular; `M` of size `d`,
+    /// lower triangle read; `L` overwrites it below the diagonal, `D⁻¹` on it); `None` if a pivot
+    /// is not positive (`M` not positive definite). No square roots: each column waits for one
+    /// division only, the latency that bounds a small solve.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // textbook index form of the factorisation and substitution
+    fn solve_ldl<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+        let mut piv = [0.0; D];
+        for j in 0..d {
+            // w_k = L_jk D_k (k < j); D_j = M_jj − Σ L_jk w_k.
+            let mut w = [0.0; D];
+            let mut s = m[j][j];
+            for k in 0..j {
+                w[k] = m[j][k] * piv[k];
+                s -= m[j][k] * w[k];
+            }
+            if s.is_nan() || s <= 0.0 {
+                return None;
+            }
+            piv[j] = s;
+            let inv = 1.0 / s;
+            m[j][j] = inv;
+            for i in j + 1..d {
+                let mut t = m[i][j];
+                for k in 0..j {
+                    t -= m[i][k] * w[k];
+                }
+                m[i][j] = t * inv;
+            }
+        }
+        for i in 0..d {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= m[i][k] * b[k];
+            }
+            b[i] = s;
+        }
+        for i in (0..d).rev() {
+            let mut s = b[i] * m[i][i];
+            for k in i + 1..d {
+                s -= m[k][i] * b[k];
+            }
+            b[i] = s;
+        }
+        Some(())
     }
 
     /// One block step of [`Small::solve`] on the pivot block `P` = rows/columns `k, k + 1`: `P⁻¹`
