@@ -9,7 +9,7 @@
 //! the standard library's two calls were a quarter of an n = 3 right-hand side).
 //!
 //! Every function returns `None` when the fast path cannot decide (the mass matrix failed its
-//! LDLᵀ factorisation, or the cheap positive-definiteness test was inconclusive); the
+//! block factorisation, or the cheap positive-definiteness test was inconclusive); the
 //! caller then runs the general path, which produces the error with its numbers.
 
 use super::ring::{Ring, RingKind};
@@ -129,6 +129,13 @@ impl Small {
     }
 
     twin! {
+        /// `q̇ = M(q)⁻¹ p` with the centres and tangents at `q` (one frame for both: an observation).
+        fn velocity_kinematics / velocity_kinematics_avx2 (
+            q: &[f64], p: &[f64], qdot: &mut [f64], centres: &mut [[f64; 2]], tangents: &mut [[f64; 2]]
+        ) => velocity_kinematics_n
+    }
+
+    twin! {
         /// `∂L/∂q (q, q̇)` (system coordinates).
         fn lagrangian_force / lagrangian_force_avx2 (q: &[f64], qdot: &[f64], f: &mut [f64]) => force_n
     }
@@ -203,7 +210,7 @@ impl Small {
 
     /// The full mass matrix `Jᵀ G J` (docs/model.md §2), reduced `Bᵀ M B` when locked; returns its
     /// size. Each pair's blocks `G_ij t_j`, `G_ji t_i` are formed once; unlocked, only the lower
-    /// triangle is written (all the LDLᵀ factorisation reads).
+    /// triangle is written (all the solve reads).
     #[inline(always)]
     fn mass<const N: usize, const O: usize, const D: usize>(
         &self,
@@ -270,12 +277,15 @@ impl Small {
         O + 1
     }
 
-    /// `∂L/∂Q` (full coordinates) at the frame with full rates `qd`, reduced to the system's.
+    /// `∂L/∂Q` (full coordinates) at the frame with full rates `qd / σ`, reduced to the system's:
+    /// the velocity terms are quadratic in the rates, so they are computed from `qd` and
+    /// multiplied by `scale2 = 1/σ²`.
     #[inline(always)]
     fn force<const N: usize, const O: usize, const D: usize>(
         &self,
         f: &Frame<N, D>,
         qd: &[f64; D],
+        scale2: f64,
         out: &mut [f64],
     ) {
         let mut xdot = [[0.0; 2]; N];
@@ -322,7 +332,7 @@ impl Small {
             let g = gx[m];
             let centripetal = -self.eps * qd[O + m] * (g[0] * t[1] - g[1] * t[0]);
             let fluid = grad[m][0] * t[0] + grad[m][1] * t[1];
-            let fm = centripetal + fluid - du[m];
+            let fm = scale2 * (centripetal + fluid) - du[m];
             if self.locked {
                 out[O] += fm;
             } else {
@@ -337,7 +347,7 @@ impl Small {
         m: &mut [[f64; D]; D],
         locked: bool,
         b: &mut [f64],
-    ) -> Option<()> {
+    ) -> Option<f64> {
         if locked {
             Self::solve(m, O + 1, b)
         } else {
@@ -345,13 +355,49 @@ impl Small {
         }
     }
 
-    /// Solve `M x = b` in place by `M = L D Lᵀ` (`L` unit lower triangular; `M` of size `d`,
+    /// Solve `M x = b` in place up to a returned scale `σ > 0` (`b` becomes `σ x`; `M` symmetric
+    /// of size `d`, lower triangle read and overwritten) by block elimination: the leading
+    /// unknowns in pairs, each 2×2 pivot block `P` inverted explicitly (one division), the last
+    /// `r ≤ 3` unknowns by [`Small::solve_last`]. Sizes `d > 7` (n = 8 free ring, fixed rings of
+    /// 8) use [`Small::solve_ldl`]: there the longer Schur updates cost more than the divisions
+    /// they take off the chain (one n = 8 right-hand side 605 ns with `LDLᵀ`, 690 ns blocked;
+    /// n = 3: 117 → 95 ns, n = 5: 289 → 219 ns blocked).
+    /// `None` if a pivot block or the last block is not positive definite (Sylvester's minors),
+    /// i.e. `M` is not. The chain of dependent divisions, the latency that bounds a small solve,
+    /// is at most about `d/2` long instead of the `d` of an `LDLᵀ` factorisation; for odd `d`
+    /// (the n = 3 free ring) there is none before the caller's division by `σ`.
+    #[inline(always)]
+    fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<f64> {
+        if d > 7 {
+            return Self::solve_ldl(m, d, b).map(|()| 1.0);
+        }
+        let mut k = 0;
+        while d - k > 3 {
+            Self::eliminate_pair(m, (d, k, d % 2 == 1), b)?;
+            k += 2;
+        }
+        let sigma = Self::solve_last(m, k, d - k, b)?;
+        while k > 0 {
+            k -= 2;
+            // σ x_P = P⁻¹ (σ b_P − Σ_i B_iᵀ σ x_i).
+            let (mut r0, mut r1) = (sigma * b[k], sigma * b[k + 1]);
+            for i in k + 2..d {
+                r0 -= m[i][k] * b[i];
+                r1 -= m[i][k + 1] * b[i];
+            }
+            let (i00, i10, i11) = (m[k][k], m[k + 1][k], m[k + 1][k + 1]);
+            (b[k], b[k + 1]) = (i00 * r0 + i10 * r1, i10 * r0 + i11 * r1);
+        }
+        Some(sigma)
+    }
+
+    /// [`Small::solve`] for `d > 7`: `M x = b` in place by `M = L D Lᵀ` (`L` unit lower triangular; `M` of size `d`,
     /// lower triangle read; `L` overwrites it below the diagonal, `D⁻¹` on it); `None` if a pivot
     /// is not positive (`M` not positive definite). No square roots: each column waits for one
     /// division only, the latency that bounds a small solve.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // textbook index form of the factorisation and substitution
-    fn solve<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+    fn solve_ldl<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
         let mut piv = [0.0; D];
         for j in 0..d {
             // w_k = L_jk D_k (k < j); D_j = M_jj − Σ L_jk w_k.
@@ -392,6 +438,119 @@ impl Small {
         Some(())
     }
 
+    /// One block step of [`Small::solve`] on the pivot block `P` = rows/columns `k, k + 1`: `P⁻¹`
+    /// replaces `P` (the rows `B_i` below it stay, for the back substitution), and the trailing
+    /// block and right-hand side become their Schur complements, `S_ij − B_i P⁻¹ B_jᵀ` and
+    /// `b_i − B_i P⁻¹ b_P`. With `scaled`, both are multiplied by `det P > 0` and formed with
+    /// `adj(P)` instead, so the division `1/det P` (then needed only by the back substitution)
+    /// runs beside the rest of the elimination; used when the last block is the 3×3 solved by
+    /// its adjugate, whose scale [`Small::solve`] returns anyway (before the two `LDLᵀ` pivots of
+    /// an even size the unscaled form stays, the closer one on the near-singular n = 2 free ring).
+    #[inline(always)]
+    fn eliminate_pair<const D: usize>(
+        m: &mut [[f64; D]; D],
+        (d, k, scaled): (usize, usize, bool),
+        b: &mut [f64],
+    ) -> Option<()> {
+        let (p00, p10, p11) = (m[k][k], m[k + 1][k], m[k + 1][k + 1]);
+        let det = p00 * p11 - p10 * p10;
+        if !(p00 > 0.0 && det > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let (i00, i10, i11) = (p11 * inv, -p10 * inv, p00 * inv);
+        (m[k][k], m[k + 1][k], m[k + 1][k + 1]) = (i00, i10, i11);
+        // x_i = P⁻¹ B_iᵀ, or adj(P) B_iᵀ when scaled.
+        let (a00, a10, a11, c) = if scaled {
+            (p11, -p10, p00, det)
+        } else {
+            (i00, i10, i11, 1.0)
+        };
+        let mut x = [[0.0; 2]; D];
+        for i in k + 2..d {
+            let (b0, b1) = (m[i][k], m[i][k + 1]);
+            x[i] = [a00 * b0 + a10 * b1, a10 * b0 + a11 * b1];
+            for j in k + 2..=i {
+                m[i][j] = c * m[i][j] - (b0 * x[j][0] + b1 * x[j][1]);
+            }
+            b[i] = c * b[i] - (x[i][0] * b[k] + x[i][1] * b[k + 1]);
+        }
+        Some(())
+    }
+
+    /// The last `r ≤ 3` unknowns of [`Small::solve`] (rows `k …`, block `S`, its leading minors
+    /// checked positive; returns the scale `σ` of [`Small::solve`]): three by the adjugate,
+    /// `σ x = adj(S) b` with `σ = det S`, the division left to the caller; two by two
+    /// `LDLᵀ` pivots, which on the near-singular n = 2 free ring agree with the general path's
+    /// Cholesky solve 3× more closely than the 2×2 adjugate (4e-14 against 1.6e-13 relative).
+    #[inline(always)]
+    fn solve_last<const D: usize>(
+        m: &[[f64; D]; D],
+        k: usize,
+        r: usize,
+        b: &mut [f64],
+    ) -> Option<f64> {
+        let s = |i: usize, j: usize| m[k + i][k + j];
+        match r {
+            0 => Some(1.0),
+            1 => {
+                let s00 = s(0, 0);
+                (s00 > 0.0).then(|| {
+                    b[k] /= s00;
+                    1.0
+                })
+            }
+            2 => {
+                let (s00, s10, s11) = (s(0, 0), s(1, 0), s(1, 1));
+                let l = s10 / s00;
+                let d1 = s11 - l * s10;
+                if !(s00 > 0.0 && d1 > 0.0) {
+                    return None;
+                }
+                let (b0, b1) = (b[k], b[k + 1]);
+                let x1 = (b1 - l * b0) / d1;
+                b[k] = (b0 - s10 * x1) / s00;
+                b[k + 1] = x1;
+                Some(1.0)
+            }
+            _ => {
+                let (s00, s10, s11) = (s(0, 0), s(1, 0), s(1, 1));
+                let (s20, s21, s22) = (s(2, 0), s(2, 1), s(2, 2));
+                // Cofactors (the adjugate is symmetric).
+                let c00 = s11 * s22 - s21 * s21;
+                let c10 = s21 * s20 - s10 * s22;
+                let c20 = s10 * s21 - s11 * s20;
+                let c11 = s00 * s22 - s20 * s20;
+                let c21 = s10 * s20 - s00 * s21;
+                let c22 = s00 * s11 - s10 * s10;
+                let det = s00 * c00 + s10 * c10 + s20 * c20;
+                if !(s00 > 0.0 && c22 > 0.0 && det > 0.0) {
+                    return None;
+                }
+                let (b0, b1, b2) = (b[k], b[k + 1], b[k + 2]);
+                b[k] = c00 * b0 + c10 * b1 + c20 * b2;
+                b[k + 1] = c10 * b0 + c11 * b1 + c21 * b2;
+                b[k + 2] = c20 * b0 + c21 * b1 + c22 * b2;
+                Some(det)
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn velocity_kinematics_n<const N: usize, const O: usize, const D: usize>(
+        &self,
+        q: &[f64],
+        p: &[f64],
+        qdot: &mut [f64],
+        centres: &mut [[f64; 2]],
+        tangents: &mut [[f64; 2]],
+    ) -> Option<()> {
+        let f = self.frame::<N, O, D>(q);
+        centres[..N].copy_from_slice(&f.centres);
+        tangents[..N].copy_from_slice(&f.tangents);
+        self.velocity_at::<N, O, D>(&f, p, qdot)
+    }
+
     #[inline(always)]
     fn velocity_n<const N: usize, const O: usize, const D: usize>(
         &self,
@@ -400,10 +559,23 @@ impl Small {
         qdot: &mut [f64],
     ) -> Option<()> {
         let f = self.frame::<N, O, D>(q);
+        self.velocity_at::<N, O, D>(&f, p, qdot)
+    }
+
+    /// `q̇ = M⁻¹ p` at the frame `f`.
+    #[inline(always)]
+    fn velocity_at<const N: usize, const O: usize, const D: usize>(
+        &self,
+        f: &Frame<N, D>,
+        p: &[f64],
+        qdot: &mut [f64],
+    ) -> Option<()> {
         let mut m = [[0.0; D]; D];
-        let d = self.mass::<N, O, D>(&f, &mut m);
+        let d = self.mass::<N, O, D>(f, &mut m);
         qdot[..d].copy_from_slice(&p[..d]);
-        Self::solve_sized::<O, D>(&mut m, self.locked, qdot)
+        let inv = 1.0 / Self::solve_sized::<O, D>(&mut m, self.locked, qdot)?;
+        qdot[..d].iter_mut().for_each(|v| *v *= inv);
+        Some(())
     }
 
     #[inline(always)]
@@ -415,7 +587,7 @@ impl Small {
     ) -> Option<()> {
         let f = self.frame::<N, O, D>(q);
         let qd = self.expand::<N, O, D>(qdot);
-        self.force::<N, O, D>(&f, &qd, out);
+        self.force::<N, O, D>(&f, &qd, 1.0, out);
         Some(())
     }
 
@@ -432,9 +604,12 @@ impl Small {
         let mut m = [[0.0; D]; D];
         self.mass::<N, O, D>(&f, &mut m);
         dq.copy_from_slice(p);
-        Self::solve_sized::<O, D>(&mut m, self.locked, dq)?;
+        // σ q̇ without the division by σ, which runs beside the force (quadratic in q̇).
+        let sigma = Self::solve_sized::<O, D>(&mut m, self.locked, dq)?;
+        let inv = 1.0 / sigma;
         let qd = self.expand::<N, O, D>(dq);
-        self.force::<N, O, D>(&f, &qd, dp);
+        self.force::<N, O, D>(&f, &qd, inv * inv, dp);
+        dq.iter_mut().for_each(|v| *v *= inv);
         Some(())
     }
 
