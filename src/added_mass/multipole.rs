@@ -1453,11 +1453,7 @@ impl Workspace {
                 combine(&self.all.x, &mut self.one.x);
             }
         }
-        let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
-        unscale(&self.coupling, y, c);
-        self.cv.clear();
-        let pairs = c.chunks_exact(2).map(|z| c64::new(z[0], z[1]));
-        self.cv.extend(pairs);
+        self.cv_from_one();
         Ok(())
     }
 
@@ -1807,25 +1803,13 @@ impl Workspace {
         prob: &VelocityProblem<'_>,
         out: VelocityOutput<'_>,
     ) -> Result<()> {
-        // The coupling below is for this configuration: the cached `2n` systems no longer match.
-        self.key.clear();
-        self.stats.velocity_solves += 1;
-        let near = (reuse.enabled
-            && self.last_velocity_iterations <= reuse.refactor_velocity_iterations)
-            .then(|| self.near_reference(reuse, centres, radii))
-            .flatten();
-        let u = near.unwrap_or(c64::new(1.0, 0.0));
         let mut bd = std::mem::take(&mut self.bordered);
-        bd.centres.clear();
-        bd.centres.extend(centres.iter().map(|c| {
-            let z = u.conj() * c64::new(c[0], c[1]);
-            [z.re, z.im]
-        }));
+        let near = self.reference_frame(reuse, centres, radii, &mut bd.centres);
+        let u = near.unwrap_or(c64::new(1.0, 0.0));
         bd.jacobian.clone_from(prob.jacobian);
         for mut col in bd.jacobian.column_iter_mut() {
             rotate_pairs(u, col.as_mut_slice(), true);
         }
-        self.layout(&bd.centres, radii);
         let fresh = |ws: &mut Workspace, bd: &Bordered| ws.factorise(&bd.centres, radii);
         let mut result = if near.is_none() {
             fresh(self, &bd)
@@ -1857,15 +1841,52 @@ impl Workspace {
         out.madd_v.copy_from_slice(bd.u.as_slice());
         rotate_pairs(u, out.madd_v, false);
         if let Some(g) = out.gradient {
-            let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
-            unscale(&self.coupling, y, c);
-            self.cv.clear();
-            self.cv
-                .extend(c.chunks_exact(2).map(|z| c64::new(z[0], z[1])));
-            self.kinetic_gradient(g);
-            rotate_pairs(u, g, false);
+            self.one_gradient(u, g);
         }
         Ok(())
+    }
+
+    /// The frame of the velocity solves: the key cleared (the coupling is about to change), the
+    /// reference tried ([`Self::near_reference`]), `rotated = R_−φ X` (`φ = 0` when it is not
+    /// near) and the layout at it. Returns the rotation `e^(iφ)` if the reference is near.
+    fn reference_frame(
+        &mut self,
+        reuse: &Reuse,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        rotated: &mut Vec<[f64; 2]>,
+    ) -> Option<c64> {
+        self.key.clear();
+        self.stats.velocity_solves += 1;
+        let near = (reuse.enabled
+            && self.last_velocity_iterations <= reuse.refactor_velocity_iterations)
+            .then(|| self.near_reference(reuse, centres, radii))
+            .flatten();
+        let u = near.unwrap_or(c64::new(1.0, 0.0));
+        rotated.clear();
+        rotated.extend(centres.iter().map(|c| {
+            let z = u.conj() * c64::new(c[0], c[1]);
+            [z.re, z.im]
+        }));
+        self.layout(rotated, radii);
+        near
+    }
+
+    /// `c = Ŝ^−½ y` of the one-column system (`one.x`) into `cv`.
+    fn cv_from_one(&mut self) {
+        let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
+        unscale(&self.coupling, y, c);
+        self.cv.clear();
+        self.cv
+            .extend(c.chunks_exact(2).map(|z| c64::new(z[0], z[1])));
+    }
+
+    /// The kinetic gradient from the one-column system in the frame rotated by `−φ`, rotated
+    /// back by `u = e^(iφ)`, into `g`.
+    fn one_gradient(&mut self, u: c64, g: &mut [f64]) {
+        self.cv_from_one();
+        self.kinetic_gradient(g);
+        rotate_pairs(u, g, false);
     }
 
     /// [`AddedMass::velocity_products`] at this configuration: the one system `B y = R V`,
@@ -1881,21 +1902,9 @@ impl Workspace {
         madd_v: &mut [f64],
         gradient: Option<&mut [f64]>,
     ) -> Result<()> {
-        self.key.clear();
-        self.stats.velocity_solves += 1;
-        let near = (reuse.enabled
-            && self.last_velocity_iterations <= reuse.refactor_velocity_iterations)
-            .then(|| self.near_reference(reuse, centres, radii))
-            .flatten();
+        let mut rotated = Vec::with_capacity(centres.len());
+        let near = self.reference_frame(reuse, centres, radii, &mut rotated);
         let u = near.unwrap_or(c64::new(1.0, 0.0));
-        let rotated: Vec<[f64; 2]> = centres
-            .iter()
-            .map(|c| {
-                let z = u.conj() * c64::new(c[0], c[1]);
-                [z.re, z.im]
-            })
-            .collect();
-        self.layout(&rotated, radii);
         if near.is_none() {
             self.factorise(&rotated, radii)?;
         }
@@ -1941,13 +1950,7 @@ impl Workspace {
         }
         rotate_pairs(u, madd_v, false);
         if let Some(g) = gradient {
-            let (y, c) = (self.one.x.col_as_slice(0), self.one.tmp.col_as_slice_mut(0));
-            unscale(&self.coupling, y, c);
-            self.cv.clear();
-            self.cv
-                .extend(c.chunks_exact(2).map(|z| c64::new(z[0], z[1])));
-            self.kinetic_gradient(g);
-            rotate_pairs(u, g, false);
+            self.one_gradient(u, g);
         }
         Ok(())
     }

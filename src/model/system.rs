@@ -517,15 +517,28 @@ impl System {
             None => return Ok(false),
             Some(r) => r?,
         }
+        let v = std::mem::take(&mut ws.rhs);
+        self.set_rates(ws, v.as_slice());
+        ws.rhs = v;
+        self.add_body_momenta(ws);
+        Ok(true)
+    }
+
+    /// `ws.qdot_full` and `ws.xdot = Ẋ` from the system's rates (kinematics at hand).
+    fn set_rates(&self, ws: &mut Workspace, qdot: &[f64]) {
         let mut qd = std::mem::take(&mut ws.qdot_full);
-        self.expand_into(ws.rhs.as_slice(), &mut qd);
+        self.expand_into(qdot, &mut qd);
         ws.qdot_full = qd;
-        ring.cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
+        self.ring
+            .cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
+    }
+
+    /// `ws.gxdot += M_cyl Ẋ` (from `M_add Ẋ` to `G Ẋ`).
+    fn add_body_momenta(&self, ws: &mut Workspace) {
         for (r, g) in ws.gxdot.iter_mut().enumerate() {
-            let a = ring.radii[r / 2];
+            let a = self.ring.radii[r / 2];
             *g += a * a * ws.xdot[r];
         }
-        Ok(true)
     }
 
     /// `q̇ = M(q)⁻¹ p`.
@@ -601,10 +614,7 @@ impl System {
         let ring = &self.ring;
         self.expand_into(q, &mut ws.qfull);
         ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
-        let mut qd = std::mem::take(&mut ws.qdot_full);
-        self.expand_into(qdot, &mut qd);
-        ws.qdot_full = qd;
-        ring.cartesian_velocity(&ws.qdot_full, &ws.tangents, &mut ws.xdot);
+        self.set_rates(ws, qdot);
         let grad = gradient.then_some(&mut ws.grad[..]);
         let products = self.added_mass.velocity_products(
             &ws.centres,
@@ -617,10 +627,7 @@ impl System {
             None => return Ok(false),
             Some(r) => r?,
         }
-        for (r, g) in ws.gxdot.iter_mut().enumerate() {
-            let a = ring.radii[r / 2];
-            *g += a * a * ws.xdot[r];
-        }
+        self.add_body_momenta(ws);
         Ok(true)
     }
 
