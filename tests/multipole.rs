@@ -1054,7 +1054,6 @@ impl AddedMass for Checked {
         }
         if self.due() {
             let (vf, mvf, gf) = self.fresh_velocity(c, a, prob);
-            let amax = |x: &[f64]| x.iter().fold(0.0_f64, |s, y| s.max(y.abs()));
             let ev = max_diff(v, &vf, amax(&vf)).max(max_diff(madd_v, &mvf, amax(&mvf)));
             let scale = amax(&gf) + 1e-3 * amax(&vf).powi(2);
             let eg = gradient.map_or(0.0, |g| max_diff(g, &gf, scale));
@@ -1085,7 +1084,6 @@ impl AddedMass for Checked {
             let mvf = &m * nalgebra::DVector::from_column_slice(v);
             let mut gf = vec![0.0; v.len()];
             self.fresh.kinetic_gradient(c, a, v, &mut gf).unwrap();
-            let amax = |x: &[f64]| x.iter().fold(0.0_f64, |s, y| s.max(y.abs()));
             let ev = max_diff(madd_v, mvf.as_slice(), amax(mvf.as_slice()));
             let scale = amax(&gf) + 1e-3 * amax(v).powi(2);
             let eg = gradient.map_or(0.0, |g| max_diff(g, &gf, scale));
@@ -1107,6 +1105,11 @@ impl AddedMass for Checked {
         }
         sure
     }
+}
+
+/// `max |x|`.
+fn amax(x: &[f64]) -> f64 {
+    x.iter().fold(0.0_f64, |s, y| s.max(y.abs()))
 }
 
 /// `max |a − b| / scale`.

@@ -187,12 +187,13 @@ pub struct ReuseStats {
     pub factorisations: usize,
     /// Refinement iterations of the `2n` unit-velocity systems in total.
     pub iterations: usize,
-    /// Refinement iterations of single columns in total: the velocity column of a kinetic
-    /// gradient after [`AddedMass::matrix`], and the system of [`AddedMass::velocity_products`].
+    /// Refinement iterations of the velocity column of a kinetic gradient after
+    /// [`AddedMass::matrix`] in total.
     pub vector_iterations: usize,
-    /// Velocity solves ([`AddedMass::solve_velocity`]) and their bordered iterations in total.
+    /// Velocity solves: calls of [`AddedMass::solve_velocity`] and
+    /// [`AddedMass::velocity_products`].
     pub velocity_solves: usize,
-    /// Bordered iterations of the velocity solves in total.
+    /// Their iterations in total (bordered, and single-column).
     pub velocity_iterations: usize,
 }
 
@@ -678,8 +679,6 @@ struct Workspace {
     /// Cholesky factor scratch, and `B⁻¹` at the reference configuration (both triangles).
     chol: Mat<f64>,
     inv: Mat<f64>,
-    /// `B_ref⁻¹` in single precision (the 6-column refinement's preconditioner copy).
-    inv32: Mat<f32>,
     /// The velocity solve's preconditioner: the inverse of `B_ref` on its first `pre_orders[k]`
     /// modes per cylinder ([`PRECONDITIONER_TOLERANCE`]), in single precision (the iteration
     /// corrects in double precision, so it still converges to the double-precision floor).
@@ -762,7 +761,6 @@ impl Default for Workspace {
             coupling: Coupling::default(),
             chol: z(),
             inv: z(),
-            inv32: Mat::zeros(0, 0),
             pre32: Mat::zeros(0, 0),
             pre_orders: Vec::new(),
             mem: MemBuffer::new(StackReq::empty()),
@@ -1094,9 +1092,8 @@ impl Workspace {
             }
             prev = r;
             cols.precondition(coupling, inv, rot);
-            match block {
-                Block::All => stats.iterations += 1,
-                Block::One => stats.vector_iterations += 1,
+            if block == Block::All {
+                stats.iterations += 1;
             }
         }
         self.last_iterations = usize::MAX;
@@ -1263,11 +1260,6 @@ impl Workspace {
             }
         }
         self.inv_norm = max_column_sum(&self.inv);
-        ensure(&mut self.inv32, dim, dim);
-        for c in 0..dim {
-            let (d, s) = (self.inv32.col_as_slice_mut(c), self.inv.col_as_slice(c));
-            d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32);
-        }
         ensure(&mut self.w_ref, dim, self.all.rhs.ncols());
         let (w, p, r) = (
             self.w_ref.as_mut(),
@@ -1448,7 +1440,9 @@ impl Workspace {
         combine(&self.all.x, &mut self.one.x);
         if !self.at_floor {
             combine(&self.all.rhs, &mut self.one.rhs);
-            if self.refine(Block::One, 0.0, max_iterations).is_none() {
+            let done = self.refine(Block::One, 0.0, max_iterations);
+            self.stats.vector_iterations += done.unwrap_or(0);
+            if done.is_none() {
                 self.fresh(centres, radii)?;
                 combine(&self.all.x, &mut self.one.x);
             }
@@ -1732,7 +1726,6 @@ impl Workspace {
             (Some(a), Some(b)) => inv[(a, b)],
             _ => f64::from(u8::from(i == j)),
         });
-        self.inv32 = Mat::from_fn(dim, dim, |i, j| self.inv[(i, j)] as f32);
         let w = &self.w_ref;
         self.w_ref = Mat::from_fn(dim, w.ncols(), |i, c| map[i].map_or(0.0, |a| w[(a, c)]));
         self.ref_orders.clone_from(&self.orders);
@@ -1943,6 +1936,7 @@ impl Workspace {
             ),
         })?;
         self.last_velocity_iterations = it;
+        self.stats.velocity_iterations += it;
         mode1_dot(&self.coupling, radii, self.one.x.col_as_slice(0), madd_v);
         for (i, m) in madd_v.iter_mut().enumerate() {
             let a = radii[i / 2];
@@ -2199,23 +2193,28 @@ impl Multipole {
         }
     }
 
-    /// [`AddedMass::solve_velocity`]: orders and size checks, then the bordered solve.
-    fn velocity(
-        &self,
-        centres: &[[f64; 2]],
-        radii: &[f64],
-        problem: &VelocityProblem<'_>,
-        out: VelocityOutput<'_>,
-    ) -> Result<()> {
-        check_overlap(centres, radii)?;
-        let mut ws = self.lock();
+    /// The orders at this configuration into `ws.orders`, checked against the size limit.
+    fn set_orders(&self, ws: &mut Workspace, centres: &[[f64; 2]], radii: &[f64]) -> Result<()> {
         let mut orders = std::mem::take(&mut ws.orders);
         let found = self
             .orders_into(centres, radii, &mut orders)
             .and_then(|()| check_orders(&orders));
         ws.orders = orders;
-        found?;
-        ws.velocity_solve(&self.reuse, centres, radii, problem, out)
+        found
+    }
+
+    /// `f` on the workspace after the overlap check and with the orders of this configuration
+    /// set ([`Self::set_orders`]): the entry of the velocity solves.
+    fn with_orders<T>(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        f: impl FnOnce(&mut Workspace) -> Result<T>,
+    ) -> Result<T> {
+        check_overlap(centres, radii)?;
+        let mut ws = self.lock();
+        self.set_orders(&mut ws, centres, radii)?;
+        f(&mut ws)
     }
 
     /// The workspace holding the solutions at this configuration (solved unless cached).
@@ -2229,12 +2228,7 @@ impl Multipole {
         if ws.is_for(self.order, centres, radii) {
             return Ok(ws);
         }
-        let mut orders = std::mem::take(&mut ws.orders);
-        let found = self
-            .orders_into(centres, radii, &mut orders)
-            .and_then(|()| check_orders(&orders));
-        ws.orders = orders;
-        found?;
+        self.set_orders(&mut ws, centres, radii)?;
         ws.solve(self.order, &self.reuse, centres, radii)?;
         Ok(ws)
     }
@@ -2283,9 +2277,7 @@ impl AddedMass for Multipole {
 
     fn certifies_positive(&self, centres: &[[f64; 2]], radii: &[f64]) -> bool {
         let mut ws = self.lock();
-        let mut orders = std::mem::take(&mut ws.orders);
-        let found = self.orders_into(centres, radii, &mut orders).is_ok();
-        ws.orders = orders;
+        let found = self.set_orders(&mut ws, centres, radii).is_ok();
         found && self.reuse.enabled && ws.certify(&self.reuse, centres, radii)
     }
 
@@ -2296,7 +2288,9 @@ impl AddedMass for Multipole {
         problem: &VelocityProblem<'_>,
         out: VelocityOutput<'_>,
     ) -> Option<Result<()>> {
-        Some(self.velocity(centres, radii, problem, out))
+        Some(self.with_orders(centres, radii, |ws| {
+            ws.velocity_solve(&self.reuse, centres, radii, problem, out)
+        }))
     }
 
     fn velocity_products(
@@ -2307,18 +2301,9 @@ impl AddedMass for Multipole {
         madd_v: &mut [f64],
         gradient: Option<&mut [f64]>,
     ) -> Option<Result<()>> {
-        let run = || -> Result<()> {
-            check_overlap(centres, radii)?;
-            let mut ws = self.lock();
-            let mut orders = std::mem::take(&mut ws.orders);
-            let found = self
-                .orders_into(centres, radii, &mut orders)
-                .and_then(|()| check_orders(&orders));
-            ws.orders = orders;
-            found?;
+        Some(self.with_orders(centres, radii, |ws| {
             ws.products(&self.reuse, centres, radii, v, madd_v, gradient)
-        };
-        Some(run())
+        }))
     }
 
     fn order_used(&self, centres: &[[f64; 2]], radii: &[f64]) -> Option<usize> {

@@ -401,11 +401,16 @@ impl System {
         Ok(0.5 * v.dot(&(&m * &v)) - self.potential(q))
     }
 
-    /// Fill `ws.centres`, `ws.tangents`, `ws.madd` and the full mass matrix at `q`.
-    fn prepare(&self, ws: &mut Workspace, q: &[f64]) -> Result<()> {
+    /// `ws.qfull`, `ws.centres` and `ws.tangents` at the system coordinates `q`.
+    fn locate(&self, ws: &mut Workspace, q: &[f64]) {
         self.expand_into(q, &mut ws.qfull);
         self.ring
             .kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+    }
+
+    /// Fill `ws.centres`, `ws.tangents`, `ws.madd` and the full mass matrix at `q`.
+    fn prepare(&self, ws: &mut Workspace, q: &[f64]) -> Result<()> {
+        self.locate(ws, q);
         self.added_mass
             .matrix(&ws.centres, &self.ring.radii, &mut ws.madd)?;
         Self::assemble(&self.ring, &ws.tangents, Some(&ws.madd), &mut ws.mfull);
@@ -492,17 +497,20 @@ impl System {
             return Ok(false);
         }
         let ring = &self.ring;
-        self.expand_into(q, &mut ws.qfull);
-        ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+        self.locate(ws, q);
         let jfull = ring.jacobian_from_tangents(&ws.tangents);
         Self::assemble(ring, &ws.tangents, None, &mut ws.mfull);
+        let locked;
         let (jacobian, base) = match &self.lock {
-            None => (jfull, ws.mfull.clone()),
-            Some(b) => (jfull * b, b.transpose() * &ws.mfull * b),
+            None => (jfull, &ws.mfull),
+            Some(b) => {
+                locked = b.transpose() * &ws.mfull * b;
+                (jfull * b, &locked)
+            }
         };
         let problem = VelocityProblem {
             jacobian: &jacobian,
-            base: &base,
+            base,
             p,
         };
         let out = VelocityOutput {
@@ -612,8 +620,7 @@ impl System {
             return Ok(false);
         }
         let ring = &self.ring;
-        self.expand_into(q, &mut ws.qfull);
-        ring.kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+        self.locate(ws, q);
         self.set_rates(ws, qdot);
         let grad = gradient.then_some(&mut ws.grad[..]);
         let products = self.added_mass.velocity_products(
@@ -668,9 +675,7 @@ impl System {
             return Ok(());
         }
         let ws = &mut *self.ws.borrow_mut();
-        self.expand_into(q, &mut ws.qfull);
-        self.ring
-            .kinematics(&ws.qfull, &mut ws.centres, &mut ws.tangents);
+        self.locate(ws, q);
         check_overlap(&ws.centres, &self.ring.radii)?;
         if self
             .added_mass
