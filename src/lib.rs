@@ -2,6 +2,8 @@
 //! "Hydrodynamically coupled oscillators". Conventions: `docs/model.md` (scaled variables, mass
 //! matrix, invariants); file formats and CLI: `docs/interface.md`.
 //!
+//! - [`dynamics`]: what an integrator needs of a system ([`dynamics::VectorField`],
+//!   [`dynamics::Mechanical`]), the bottom layer;
 //! - [`model`]: the ring, its mass matrix, Hamiltonian right-hand side and invariants;
 //! - [`added_mass`]: added-mass models behind the [`added_mass::AddedMass`] trait;
 //! - [`integrators`]: time integrators behind [`integrators::Integrator`], one shared driver loop;
@@ -13,6 +15,7 @@
 
 pub mod added_mass;
 pub mod console;
+pub mod dynamics;
 pub mod error;
 pub mod harness;
 pub mod integrators;

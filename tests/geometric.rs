@@ -234,7 +234,7 @@ fn one_step_maps_are_symplectic() {
             let integ = fixed(kind, h).integrator().unwrap();
             let map = |y: &[f64]| -> Vec<f64> {
                 let cfg = RunConfig::new(h, 2);
-                integ.integrate(sys, y, &cfg).unwrap().final_state
+                integ.integrate(*sys, y, &cfg).unwrap().final_state
             };
             let defect = symplectic_defect(&map, y0);
             eprintln!("{label} {kind}: max |JᵀΩJ − Ω| = {defect:.2e}");

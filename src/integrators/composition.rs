@@ -22,8 +22,8 @@
 //! previous steps. Dense output: the shared cubic Hermite interpolant ([`super::fixed_step`]).
 
 use super::fixed_step::{DynFixedStep, FixedStepMethod, OneStep};
+use crate::dynamics::Mechanical;
 use crate::error::Result;
-use crate::model::System;
 use std::sync::Arc;
 
 /// A coefficient list: `scheme = "…"` of a method file, `--scheme` on the command line.
@@ -110,7 +110,7 @@ impl FixedStepMethod for Composition {
         self.dt
     }
 
-    fn scheme(&self, sys: &System) -> Composed {
+    fn scheme(&self, sys: &dyn Mechanical) -> Composed {
         let gammas = self.scheme.coefficients();
         Composed {
             stages: gammas.iter().map(|_| self.base.boxed_scheme(sys)).collect(),
@@ -136,7 +136,7 @@ impl OneStep for Composed {
 
     fn advance(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         nominal: bool,

@@ -34,8 +34,8 @@
 use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
+use crate::dynamics::Mechanical;
 use crate::error::Result;
-use crate::model::System;
 use nalgebra::DMatrix;
 
 /// Kind name in `methods/*.toml`.
@@ -67,7 +67,7 @@ impl FixedStepMethod for DiscreteGradient {
         self.dt
     }
 
-    fn scheme(&self, sys: &System) -> DgScheme {
+    fn scheme(&self, sys: &dyn Mechanical) -> DgScheme {
         let m = sys.state_len();
         DgScheme {
             newton: Newton::new(self.newton, sys.dof(), m),
@@ -96,19 +96,19 @@ pub struct DgScheme {
     f: Vec<f64>,
 }
 
-/// `H(q, p) = ½ q̇·p + U(q)`, `q̇ = M(q)⁻¹p`; `qdot` is scratch of length `dof`.
-pub fn hamiltonian(sys: &System, y: &[f64], qdot: &mut [f64]) -> Result<f64> {
+/// `H(t, q, p) = ½ q̇·p + U(t, q)`, `q̇ = M(t, q)⁻¹p`; `qdot` is scratch of length `dof`.
+pub fn hamiltonian(sys: &dyn Mechanical, t: f64, y: &[f64], qdot: &mut [f64]) -> Result<f64> {
     let (q, p) = y.split_at(sys.dof());
-    sys.velocity(q, p, qdot)?;
+    sys.velocity(t, q, p, qdot)?;
     let kinetic: f64 = qdot.iter().zip(p).map(|(a, b)| a * b).sum();
-    Ok(0.5 * kinetic + sys.potential(q))
+    Ok(0.5 * kinetic + sys.potential(t, q))
 }
 
 /// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc); `w`, `f` scratch of the state's length.
 #[allow(clippy::too_many_arguments)]
 fn residual(
-    sys: &System,
-    h: f64,
+    sys: &dyn Mechanical,
+    (t, h): (f64, f64),
     y0: &[f64],
     h0: f64,
     d: &[f64],
@@ -120,11 +120,11 @@ fn residual(
     for i in 0..m {
         w[i] = y0[i] + d[i];
     }
-    let h1 = hamiltonian(sys, w, &mut g[..dof])?;
+    let h1 = hamiltonian(sys, t + h, w, &mut g[..dof])?;
     for i in 0..m {
         w[i] = y0[i] + 0.5 * d[i];
     }
-    sys.rhs(w, f)?;
+    sys.rhs(t + 0.5 * h, w, f)?;
     // ∇H(ȳ)·Δy with ∇H = (−ṗ, q̇).
     let grad_dot: f64 = (0..dof)
         .map(|i| -f[dof + i] * d[i] + f[i] * d[dof + i])
@@ -149,7 +149,7 @@ impl OneStep for DgScheme {
 
     fn advance(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         nominal: bool,
@@ -163,7 +163,7 @@ impl OneStep for DgScheme {
                 self.d.iter_mut().for_each(|v| *v *= r);
             }
         } else {
-            sys.rhs(y0, &mut self.f)?;
+            sys.rhs(t, y0, &mut self.f)?;
             for (d, f) in self.d.iter_mut().zip(&self.f) {
                 *d = h * f;
             }
@@ -175,19 +175,19 @@ impl OneStep for DgScheme {
             }
             self.h_matrix = h;
         }
-        let h0 = hamiltonian(sys, y0, &mut self.w[..sys.dof()])?;
+        let h0 = hamiltonian(sys, t, y0, &mut self.w[..sys.dof()])?;
         let (w, f, jac) = (&mut self.w, &mut self.f, &mut self.jac);
         self.newton.solve(
             t,
             KIND,
             state_scale(y0),
             &mut self.d,
-            |d, g| residual(sys, h, y0, h0, d, w, f, g),
+            |d, g| residual(sys, (t, h), y0, h0, d, w, f, g),
             |d| {
                 let ym: Vec<f64> = (0..m).map(|i| y0[i] + 0.5 * d[i]).collect();
                 let mut fm = vec![0.0; m];
-                sys.rhs(&ym, &mut fm)?;
-                let j = rhs_jacobian(sys, &ym, &fm)?;
+                sys.rhs(t + 0.5 * h, &ym, &mut fm)?;
+                let j = rhs_jacobian(sys, t + 0.5 * h, &ym, &fm)?;
                 let it = shifted_identity(&j, 0.5 * h);
                 *jac = Some(j);
                 Ok(it)

@@ -6,16 +6,15 @@
 //! when, and what it costs: docs/monitoring.md.
 
 use super::Stepper;
+use crate::dynamics::{Invariants, Mechanical, Observation};
 use crate::error::{Error, Result};
-use crate::model::{Invariants, Observation, System};
 use serde::Serialize;
 use std::cell::RefCell;
 use std::time::Instant;
 
-/// Default work budget of a run ([`RunConfig::max_steps`]): 10⁷ accepted steps, about a minute
-/// for the cheapest models at a few µs a step; a fixed-step run above it is refused before it
-/// starts, an adaptive run stops with [`Error::Budget`].
-pub const DEFAULT_MAX_STEPS: usize = 10_000_000;
+/// Default work budget of a run ([`RunConfig::max_steps`]): a fixed-step run above it is refused
+/// before it starts, an adaptive run stops with [`Error::Budget`].
+pub use crate::dynamics::DEFAULT_MAX_STEPS;
 
 /// What to integrate to, what to record, and who watches.
 pub struct RunConfig<'a> {
@@ -52,7 +51,7 @@ impl<'a> RunConfig<'a> {
 /// One accepted step as the observers see it.
 pub struct StepView<'a> {
     /// The system being integrated.
-    pub sys: &'a System,
+    pub sys: &'a dyn Mechanical,
     /// The stepper, for dense output inside the step ([`Stepper::interpolate`]).
     pub stepper: &'a dyn Stepper,
     /// Time before the step.
@@ -64,7 +63,7 @@ pub struct StepView<'a> {
     /// The state `y = (q, p)` after the step (system coordinates).
     pub state: &'a [f64],
     /// The total invariants of that state (E, h, p_x, p_y), computed once per step from the
-    /// rates the step already has where it has them ([`System::invariants`]).
+    /// rates the step already has where it has them ([`Mechanical::invariants`]).
     pub invariants: &'a Invariants,
 }
 
@@ -104,7 +103,6 @@ impl Sampler {
 
 impl Observer for Sampler {
     fn observe(&mut self, s: &StepView) -> Result<()> {
-        let d = s.sys.dof();
         while self.next < self.grid.len() && self.grid[self.next] <= s.t * (1.0 + 1e-14) {
             let ts = self.grid[self.next];
             if (ts - s.t).abs() <= 1e-12 * s.t.abs().max(1.0) {
@@ -112,8 +110,7 @@ impl Observer for Sampler {
             } else {
                 s.stepper.interpolate(s.sys, ts, &mut self.buf)?;
             }
-            let (q, p) = self.buf.split_at(d);
-            let o = s.sys.observe(q, p).map_err(|e| e.at_time(ts))?;
+            let o = s.sys.observe(ts, &self.buf).map_err(|e| e.at_time(ts))?;
             self.samples.push(Sample { t: ts, obs: o });
             self.next += 1;
         }
@@ -239,7 +236,7 @@ fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 
 /// Take one step and check the new state: finite, time advanced, admissible configuration;
 /// return the new time and the state's total invariants.
-fn advance(sys: &System, stepper: &mut dyn Stepper) -> Result<(f64, Invariants)> {
+fn advance(sys: &dyn Mechanical, stepper: &mut dyn Stepper) -> Result<(f64, Invariants)> {
     let d = sys.dof();
     let t_prev = stepper.time();
     stepper.step(sys).map_err(|e| e.at_time(t_prev))?;
@@ -258,24 +255,28 @@ fn advance(sys: &System, stepper: &mut dyn Stepper) -> Result<(f64, Invariants)>
             reason: format!("step did not advance time (t = {t_prev})"),
         });
     }
-    sys.check_configuration(&y[..d]).map_err(|e| e.at_time(t))?;
+    sys.check_configuration(t, &y[..d])
+        .map_err(|e| e.at_time(t))?;
     let qdot = stepper.derivative().map(|f| &f[..d]);
-    let inv = sys.invariants(y, qdot).map_err(|e| e.at_time(t))?;
+    let inv = sys.invariants(t, y, qdot).map_err(|e| e.at_time(t))?;
     Ok((t, inv))
 }
 
 /// Run `stepper` from its current state to `cfg.t_end`, calling the sampler, the drift monitor
 /// and `cfg.observers` after every accepted step. The stepper must start at t = 0.
-pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result<RunOutput> {
+pub fn drive(
+    sys: &dyn Mechanical,
+    stepper: &mut dyn Stepper,
+    cfg: &RunConfig,
+) -> Result<RunOutput> {
     let wall = Instant::now();
-    let evals0 = sys.rhs_evals();
+    let evals0 = sys.evaluations();
     let d = sys.dof();
     let y0 = stepper.state().to_vec();
-    sys.check_configuration(&y0[..d])
-        .map_err(|e| e.at_time(0.0))?;
-    let initial = sys
-        .observe(&y0[..d], &y0[d..])
-        .map_err(|e| e.at_time(0.0))?;
+    let t0 = stepper.time();
+    sys.check_configuration(t0, &y0[..d])
+        .map_err(|e| e.at_time(t0))?;
+    let initial = sys.observe(t0, &y0).map_err(|e| e.at_time(t0))?;
     let mut sampler = Sampler::new(cfg.t_end, cfg.samples, &initial, y0.len());
     let mut monitor = DriftMonitor::new(initial.total);
     let mut extra = cfg.observers.borrow_mut();
@@ -307,13 +308,12 @@ pub fn drive(sys: &System, stepper: &mut dyn Stepper, cfg: &RunConfig) -> Result
         }
     }
     let y = stepper.state();
-    let last = sys
-        .observe(&y[..d], &y[d..])
-        .map_err(|e| e.at_time(stepper.time()))?;
+    let t = stepper.time();
+    let last = sys.observe(t, y).map_err(|e| e.at_time(t))?;
     let stats = Stats {
         steps,
         rejected: stepper.rejected(),
-        rhs_evals: sys.rhs_evals() - evals0,
+        rhs_evals: sys.evaluations() - evals0,
         newton_iterations: stepper.newton_iterations(),
         wall_seconds: wall.elapsed().as_secs_f64(),
     };

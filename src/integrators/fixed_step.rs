@@ -4,7 +4,7 @@
 //! ## Dense output
 //!
 //! Cubic Hermite interpolation between the two endpoints of the last step, using the states
-//! `y0, y1` and the vector field `f(y0), f(y1)` (two evaluations of `System::rhs`, made only for
+//! `y0, y1` and the vector field `f(t0, y0), f(t1, y1)` (two evaluations of `VectorField::rhs`, made only for
 //! steps that contain an output time, and cached):
 //!
 //! ```text
@@ -20,8 +20,8 @@
 //! keeps its nodal order there.
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
+use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};
-use crate::model::System;
 use std::cell::RefCell;
 
 /// A configured fixed-step method: its step and how it builds its one-step map. Every such
@@ -32,15 +32,20 @@ pub trait FixedStepMethod: Send + Sync {
     /// Step size (scaled time, units 1/ω_n).
     fn dt(&self) -> f64;
     /// A fresh one-step map for `sys`.
-    fn scheme(&self, sys: &System) -> Self::Scheme;
+    fn scheme(&self, sys: &dyn Mechanical) -> Self::Scheme;
     /// A stepper at `y0`, `t = 0`, that ends exactly at `t_end`.
-    fn stepper(&self, sys: &System, y0: &[f64], t_end: f64) -> Result<FixedStepper<Self::Scheme>> {
+    fn stepper(
+        &self,
+        sys: &dyn Mechanical,
+        y0: &[f64],
+        t_end: f64,
+    ) -> Result<FixedStepper<Self::Scheme>> {
         Ok(FixedStepper::new(self.scheme(sys), y0, self.dt(), t_end))
     }
 }
 
 impl<M: FixedStepMethod> Integrator for M {
-    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
+    fn integrate(&self, sys: &dyn Mechanical, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
         let mut s = self.stepper(sys, y0, cfg.t_end)?;
         drive(sys, &mut s, cfg)
     }
@@ -52,7 +57,7 @@ pub trait DynFixedStep: Send + Sync {
     /// Step size.
     fn step_size(&self) -> f64;
     /// A fresh one-step map for `sys`, boxed.
-    fn boxed_scheme(&self, sys: &System) -> Box<dyn OneStep>;
+    fn boxed_scheme(&self, sys: &dyn Mechanical) -> Box<dyn OneStep>;
 }
 
 impl<M: FixedStepMethod> DynFixedStep for M
@@ -62,7 +67,7 @@ where
     fn step_size(&self) -> f64 {
         self.dt()
     }
-    fn boxed_scheme(&self, sys: &System) -> Box<dyn OneStep> {
+    fn boxed_scheme(&self, sys: &dyn Mechanical) -> Box<dyn OneStep> {
         Box::new(self.scheme(sys))
     }
 }
@@ -72,7 +77,7 @@ impl FixedStepMethod for std::sync::Arc<dyn DynFixedStep> {
     fn dt(&self) -> f64 {
         (**self).step_size()
     }
-    fn scheme(&self, sys: &System) -> Box<dyn OneStep> {
+    fn scheme(&self, sys: &dyn Mechanical) -> Box<dyn OneStep> {
         (**self).boxed_scheme(sys)
     }
 }
@@ -83,7 +88,7 @@ impl OneStep for Box<dyn OneStep> {
     }
     fn advance(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         nominal: bool,
@@ -108,7 +113,7 @@ pub trait OneStep {
     /// step (its unknowns should not enter the extrapolation history).
     fn advance(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         nominal: bool,
@@ -205,7 +210,7 @@ impl<S: OneStep> FixedStepper<S> {
 }
 
 impl<S: OneStep> Stepper for FixedStepper<S> {
-    fn step(&mut self, sys: &System) -> Result<()> {
+    fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
         if self.k >= self.n_steps {
             return Err(Error::Integrator {
                 t: self.t,
@@ -237,7 +242,7 @@ impl<S: OneStep> Stepper for FixedStepper<S> {
         &self.y
     }
 
-    fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()> {
+    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
         let h = self.t - self.t_prev;
         if h <= 0.0 {
             out.copy_from_slice(&self.y);
@@ -247,8 +252,8 @@ impl<S: OneStep> Stepper for FixedStepper<S> {
         if cache.as_ref().is_none_or(|c| c.step != self.k) {
             let mut f0 = vec![0.0; self.y.len()];
             let mut f1 = vec![0.0; self.y.len()];
-            sys.rhs(&self.y_prev, &mut f0)?;
-            sys.rhs(&self.y, &mut f1)?;
+            sys.rhs(self.t_prev, &self.y_prev, &mut f0)?;
+            sys.rhs(self.t, &self.y, &mut f1)?;
             *cache = Some(Slopes {
                 step: self.k,
                 f0,

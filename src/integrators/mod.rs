@@ -20,23 +20,24 @@ pub use driver::{
     DEFAULT_MAX_STEPS,
 };
 
+use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};
-use crate::model::System;
 use fixed_step::DynFixedStep;
 use implicit_rk::{gauss, lobatto, radau, ImplicitRk};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// One step at a time. `y = (q, p)` in the system's coordinates.
+/// One step at a time. `y = (q, p)` in the system's coordinates; `sys` is the system the
+/// stepper was built for (any [`Mechanical`] system, autonomous or not).
 pub trait Stepper {
     /// Advance by one accepted step, never past the end time given at construction.
-    fn step(&mut self, sys: &System) -> Result<()>;
+    fn step(&mut self, sys: &dyn Mechanical) -> Result<()>;
     /// Current time.
     fn time(&self) -> f64;
     /// Current state.
     fn state(&self) -> &[f64];
     /// The state at `t` in `[t_previous, t_now]` (dense output of the last step).
-    fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()>;
+    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()>;
     /// `f(y)` at the current state if the method already has it (the first-same-as-last stage
     /// of an explicit step): the driver reads `q̇` from it to monitor the energy without a solve.
     fn derivative(&self) -> Option<&[f64]> {
@@ -55,7 +56,7 @@ pub trait Stepper {
 /// A configured time-integration method.
 pub trait Integrator: Send + Sync {
     /// Integrate `y0` from `t = 0` to `cfg.t_end` through the shared driver.
-    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput>;
+    fn integrate(&self, sys: &dyn Mechanical, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput>;
 }
 
 /// The integrator kinds: the `integrator = "…"` of a method file and `--integrator` on the command

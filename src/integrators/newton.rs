@@ -24,8 +24,8 @@
 //! [`Error::Newton`]. A successful solve whose observed contraction rate `‖G_k‖/‖G_{k−1}‖`
 //! exceeded `refresh_contraction` marks the matrix for rebuilding before the next solve.
 //!
+use crate::dynamics::VectorField;
 use crate::error::{Error, Result};
-use crate::model::System;
 use nalgebra::{DMatrix, DVector, Dyn, LU};
 use std::collections::VecDeque;
 
@@ -272,10 +272,10 @@ impl Predictor {
     }
 }
 
-/// Forward-difference Jacobian `∂f/∂y` of Hamilton's equations at `y`, given `fy = f(y)`:
+/// Forward-difference Jacobian `∂f/∂y` of a vector field at `(t, y)`, given `fy = f(t, y)`:
 /// column j is `(f(y + δ_j e_j) − f(y))/δ_j`, `δ_j = √ε · max(|y_j|, 1)`. Costs
 /// `state_len` right-hand side evaluations.
-pub fn rhs_jacobian(sys: &System, y: &[f64], fy: &[f64]) -> Result<DMatrix<f64>> {
+pub fn rhs_jacobian(sys: &dyn VectorField, t: f64, y: &[f64], fy: &[f64]) -> Result<DMatrix<f64>> {
     let m = y.len();
     let mut jac = DMatrix::zeros(m, m);
     let mut yp = y.to_vec();
@@ -284,7 +284,7 @@ pub fn rhs_jacobian(sys: &System, y: &[f64], fy: &[f64]) -> Result<DMatrix<f64>>
         let delta = f64::EPSILON.sqrt() * y[j].abs().max(1.0);
         yp[j] = y[j] + delta;
         let dj = yp[j] - y[j];
-        sys.rhs(&yp, &mut fp)?;
+        sys.rhs(t, &yp, &mut fp)?;
         for i in 0..m {
             jac[(i, j)] = (fp[i] - fy[i]) / dj;
         }

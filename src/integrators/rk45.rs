@@ -5,8 +5,8 @@
 //! to the tolerance.
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
+use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};
-use crate::model::System;
 use diffsol::{
     NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorCommon,
 };
@@ -42,7 +42,7 @@ where
     Eqn: OdeEquations<T = f64, V = diffsol::NalgebraVec<f64>> + 'a,
     S: OdeSolverMethod<'a, Eqn>,
 {
-    fn step(&mut self, _sys: &System) -> Result<()> {
+    fn step(&mut self, _sys: &dyn Mechanical) -> Result<()> {
         let t = self.solver.state().t;
         let r = self.solver.step();
         if let Some(e) = self.error.borrow_mut().take() {
@@ -67,7 +67,7 @@ where
         self.solver.state().y.inner().as_slice()
     }
 
-    fn interpolate(&self, _sys: &System, t: f64, out: &mut [f64]) -> Result<()> {
+    fn interpolate(&self, _sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
         let v = self.solver.interpolate(t).map_err(|e| Error::Integrator {
             t,
             method: "rk45".into(),
@@ -88,7 +88,7 @@ where
 }
 
 impl Integrator for Rk45 {
-    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
+    fn integrate(&self, sys: &dyn Mechanical, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
         let error = RefCell::new(None);
         let fail = |reason: String| Error::Integrator {
             t: 0.0,
@@ -98,8 +98,8 @@ impl Integrator for Rk45 {
         let mut problem = OdeBuilder::<NalgebraMat<f64>>::new()
             .rtol(self.rtol)
             .atol([self.atol])
-            .rhs(|y: &[f64], _p: &[f64], _t: f64, dy: &mut [f64]| {
-                if let Err(e) = sys.rhs(y, dy) {
+            .rhs(|y: &[f64], _p: &[f64], t: f64, dy: &mut [f64]| {
+                if let Err(e) = sys.rhs(t, y, dy) {
                     // Keep the first error; zeros keep diffsol away from NaNs until we stop.
                     error.borrow_mut().get_or_insert(e);
                     dy.fill(0.0);

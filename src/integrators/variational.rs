@@ -6,8 +6,8 @@
 //! p0 = −D1 L_d(q0, q1)   (solved for q1),      p1 = D2 L_d(q0, q1)
 //! ```
 //!
-//! With `v = (q1 − q0)/h`, `F(q, v) = ∂L/∂q (q, v)` ([`System::lagrangian_force`]) and
-//! `∂L/∂q̇ (q, v) = M(q) v` ([`System::momentum`]), the chain rule (`∂v/∂q0 = −1/h`,
+//! With `v = (q1 − q0)/h`, `F(q, v) = ∂L/∂q (q, v)` ([`Mechanical::lagrangian_force`]) and
+//! `∂L/∂q̇ (q, v) = M(q) v` ([`Mechanical::momentum`]), the chain rule (`∂v/∂q0 = −1/h`,
 //! `∂v/∂q1 = 1/h`) gives exactly:
 //!
 //! **Trapezoidal** (`variational`), `L_d = (h/2) [L(q0, v) + L(q1, v)]`:
@@ -54,8 +54,8 @@
 use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
 use super::newton::{Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
+use crate::dynamics::Mechanical;
 use crate::error::Result;
-use crate::model::System;
 use nalgebra::{DMatrix, DVector};
 
 /// Which discrete Lagrangian.
@@ -106,7 +106,7 @@ impl FixedStepMethod for Variational {
         self.dt
     }
 
-    fn scheme(&self, sys: &System) -> VariationalScheme {
+    fn scheme(&self, sys: &dyn Mechanical) -> VariationalScheme {
         VariationalScheme::new(sys, self.rule, self.newton)
     }
 }
@@ -125,7 +125,7 @@ pub struct VariationalScheme {
 }
 
 impl VariationalScheme {
-    fn new(sys: &System, rule: Rule, options: NewtonOptions) -> VariationalScheme {
+    fn new(sys: &dyn Mechanical, rule: Rule, options: NewtonOptions) -> VariationalScheme {
         let d = sys.dof();
         VariationalScheme {
             rule,
@@ -148,7 +148,7 @@ impl VariationalScheme {
     /// `v` with `q1 = q0 + h v`, then `p1 = p0 + ½h (∂L/∂q(q0, v) + ∂L/∂q(q1, v))`.
     fn trapezoidal(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         y0: &[f64],
@@ -158,7 +158,8 @@ impl VariationalScheme {
         let (q0, p0) = y0.split_at(d);
         let (kind, scale) = (self.rule.kind(), state_scale(y0));
         let (q, force) = (&mut self.q, &mut self.force);
-        let m0 = sys.mass_matrix(q0)?;
+        let t1 = t + h;
+        let m0 = sys.mass_matrix(t, q0)?;
         self.newton.set_matrix(m0.clone());
         self.newton.solve(
             t,
@@ -170,8 +171,8 @@ impl VariationalScheme {
                     q[i] = q0[i] + h * v[i];
                 }
                 let a = mat_vec(&m0, v);
-                let b = sys.momentum(q, v)?;
-                sys.lagrangian_force(q0, v, force)?;
+                let b = sys.momentum(t1, q, v)?;
+                sys.lagrangian_force(t, q0, v, force)?;
                 for i in 0..d {
                     g[i] = 0.5 * (a[i] + b[i]) - 0.5 * h * force[i] - p0[i];
                 }
@@ -179,13 +180,13 @@ impl VariationalScheme {
             },
             |v| {
                 let q1: Vec<f64> = (0..d).map(|i| q0[i] + h * v[i]).collect();
-                Ok((&m0 + sys.mass_matrix(&q1)?) * 0.5)
+                Ok((&m0 + sys.mass_matrix(t1, &q1)?) * 0.5)
             },
         )?;
         for ((q1, q0), v) in self.q.iter_mut().zip(q0).zip(&self.v) {
             *q1 = q0 + h * v;
         }
-        sys.lagrangian_force(&self.q, &self.v, &mut self.force1)?;
+        sys.lagrangian_force(t1, &self.q, &self.v, &mut self.force1)?;
         let (q1, p1) = y1.split_at_mut(d);
         q1.copy_from_slice(&self.q);
         for i in 0..d {
@@ -196,18 +197,26 @@ impl VariationalScheme {
 
     /// One step of the midpoint rule: solve `M(q̄) v − ½h ∂L/∂q(q̄, v) = p0` for `v` with
     /// `q̄ = q0 + ½h v`, then `q1 = q0 + h v`, `p1 = p0 + h ∂L/∂q(q̄, v)`.
-    fn midpoint(&mut self, sys: &System, t: f64, h: f64, y0: &[f64], y1: &mut [f64]) -> Result<()> {
+    fn midpoint(
+        &mut self,
+        sys: &dyn Mechanical,
+        t: f64,
+        h: f64,
+        y0: &[f64],
+        y1: &mut [f64],
+    ) -> Result<()> {
         let d = sys.dof();
         let (q0, p0) = y0.split_at(d);
         let (kind, scale) = (self.rule.kind(), state_scale(y0));
         let (q, force) = (&mut self.q, &mut self.force);
+        let tm = t + 0.5 * h;
         let qbar = |v: &[f64], q: &mut [f64]| {
             for i in 0..d {
                 q[i] = q0[i] + 0.5 * h * v[i];
             }
         };
         qbar(&self.v, q);
-        self.newton.set_matrix(sys.mass_matrix(q)?);
+        self.newton.set_matrix(sys.mass_matrix(tm, q)?);
         self.newton.solve(
             t,
             kind,
@@ -215,8 +224,8 @@ impl VariationalScheme {
             &mut self.v,
             |v, g| {
                 qbar(v, q);
-                let a = sys.momentum(q, v)?;
-                sys.lagrangian_force(q, v, force)?;
+                let a = sys.momentum(tm, q, v)?;
+                sys.lagrangian_force(tm, q, v, force)?;
                 for i in 0..d {
                     g[i] = a[i] - 0.5 * h * force[i] - p0[i];
                 }
@@ -225,7 +234,7 @@ impl VariationalScheme {
             |v| {
                 let mut qm = vec![0.0; d];
                 qbar(v, &mut qm);
-                sys.mass_matrix(&qm)
+                sys.mass_matrix(tm, &qm)
             },
         )?;
         let (q1, p1) = y1.split_at_mut(d);
@@ -244,7 +253,7 @@ impl OneStep for VariationalScheme {
 
     fn advance(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         nominal: bool,
@@ -254,7 +263,7 @@ impl OneStep for VariationalScheme {
         let d = sys.dof();
         let (q0, p0) = y0.split_at(d);
         if !self.predictor.predict(&mut self.v) {
-            sys.velocity(q0, p0, &mut self.v)?;
+            sys.velocity(t, q0, p0, &mut self.v)?;
         }
         match self.rule {
             Rule::Trapezoidal => self.trapezoidal(sys, t, h, y0, y1)?,

@@ -7,6 +7,7 @@ mod small;
 pub mod system;
 pub mod variant;
 
+pub use crate::dynamics::{Invariants, Observation};
 pub use ring::{Ring, RingKind};
-pub use system::{Invariants, Observation, System};
+pub use system::System;
 pub use variant::{InitialCondition, LockedMomentum, Variant};

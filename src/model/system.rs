@@ -16,6 +16,7 @@
 use super::ring::{Ring, RingKind};
 use super::small::Small;
 use crate::added_mass::{check_overlap, AddedMass, VelocityOutput, VelocityProblem};
+use crate::dynamics::{Invariants, Mechanical, Observation, VectorField};
 use crate::error::{Error, Result};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use std::cell::{Cell, RefCell};
@@ -63,54 +64,6 @@ impl Clone for System {
             small: self.small.clone(),
             ws: RefCell::new(self.ws.borrow().clone()),
             rhs_evals: Cell::new(0),
-        }
-    }
-}
-
-/// Total, body-only parts of the invariants (docs/model.md §5). `px`, `py` are `None` for a fixed ring.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
-pub struct Invariants {
-    #[serde(rename = "E")]
-    /// Energy `E`.
-    pub energy: f64,
-    /// Angular momentum `h`.
-    pub h: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    /// Linear momentum `p_x` (free ring).
-    pub px: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    /// Linear momentum `p_y` (free ring).
-    pub py: Option<f64>,
-}
-
-/// Everything recorded about one state, in the full coordinates of the ring.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
-    /// Full generalised coordinates `(x0, y0, Θ…)` or `(Θ…)`.
-    pub q: Vec<f64>,
-    /// Their rates.
-    pub qdot: Vec<f64>,
-    /// Full canonical momenta `M(Q) Q̇`.
-    pub p: Vec<f64>,
-    /// Fluid + bodies.
-    pub total: Invariants,
-    /// Bodies only (`M_cyl`): `E_body = ½ẊᵀM_cylẊ + U`, `P_body = Σa_i²ṙ_i`, `h_body = Σa_i² r_i×ṙ_i`.
-    pub body: Invariants,
-    /// Centre of mass of the cylinders, `Σ a_i² r_i / Σ a_i²`.
-    pub centre_of_mass: [f64; 2],
-    /// Ring centre `r0`.
-    pub ring_centre: [f64; 2],
-}
-
-impl Observation {
-    /// Fluid parts of the invariants: total minus bodies (docs/model.md §5).
-    pub fn fluid(&self) -> Invariants {
-        let d = |a: Option<f64>, b: Option<f64>| Some(a? - b?);
-        Invariants {
-            energy: self.total.energy - self.body.energy,
-            h: self.total.h - self.body.h,
-            px: d(self.total.px, self.body.px),
-            py: d(self.total.py, self.body.py),
         }
     }
 }
@@ -820,5 +773,59 @@ impl System {
             centre_of_mass: [cx / mass, cy / mass],
             ring_centre: r0,
         })
+    }
+}
+
+/// The ring is autonomous: every method of the traits is the inherent one at any `t`.
+impl VectorField for System {
+    fn state_len(&self) -> usize {
+        System::state_len(self)
+    }
+
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+        System::rhs(self, y, dy)
+    }
+
+    fn evaluations(&self) -> usize {
+        self.rhs_evals()
+    }
+}
+
+impl Mechanical for System {
+    fn dof(&self) -> usize {
+        System::dof(self)
+    }
+
+    fn velocity(&self, _t: f64, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Result<()> {
+        System::velocity(self, q, p, qdot)
+    }
+
+    fn momentum(&self, _t: f64, q: &[f64], qdot: &[f64]) -> Result<Vec<f64>> {
+        System::momentum(self, q, qdot)
+    }
+
+    fn lagrangian_force(&self, _t: f64, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Result<()> {
+        System::lagrangian_force(self, q, qdot, f)
+    }
+
+    fn mass_matrix(&self, _t: f64, q: &[f64]) -> Result<DMatrix<f64>> {
+        System::mass_matrix(self, q)
+    }
+
+    fn potential(&self, _t: f64, q: &[f64]) -> f64 {
+        System::potential(self, q)
+    }
+
+    fn check_configuration(&self, _t: f64, q: &[f64]) -> Result<()> {
+        System::check_configuration(self, q)
+    }
+
+    fn invariants(&self, _t: f64, y: &[f64], qdot: Option<&[f64]>) -> Result<Invariants> {
+        System::invariants(self, y, qdot)
+    }
+
+    fn observe(&self, _t: f64, y: &[f64]) -> Result<Observation> {
+        let (q, p) = y.split_at(System::dof(self));
+        System::observe(self, q, p)
     }
 }

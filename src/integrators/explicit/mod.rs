@@ -16,8 +16,8 @@ pub mod dop853;
 pub mod verner98;
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
+use crate::dynamics::{Mechanical, VectorField};
 use crate::error::{Error, Result};
-use crate::model::System;
 use std::cell::RefCell;
 
 /// Exponent of the previous error in the step-size rule (Gustafsson's PI control as in Hairer's
@@ -315,7 +315,7 @@ fn error_columns(tab: &Tableau) -> Vec<f64> {
 }
 
 impl<'a> Rk<'a> {
-    fn new(m: &'a ExplicitRk, sys: &System, y0: &[f64], t_end: f64) -> Result<Rk<'a>> {
+    fn new(m: &'a ExplicitRk, sys: &dyn VectorField, y0: &[f64], t_end: f64) -> Result<Rk<'a>> {
         let n = y0.len();
         let tab = m.tableau;
         let mut rk = Rk {
@@ -342,7 +342,7 @@ impl<'a> Rk<'a> {
             rejected: 0,
             ln_err_old: LN_ERR_MIN,
         };
-        sys.rhs(y0, &mut rk.f_now)?;
+        sys.rhs(0.0, y0, &mut rk.f_now)?;
         rk.k.get_mut()[..n].copy_from_slice(&rk.f_now);
         rk.h = match m.dt {
             Some(dt) => dt,
@@ -356,7 +356,7 @@ impl<'a> Rk<'a> {
     }
 
     /// Hairer's starting step (HNW I, §II.4): from `‖y₀‖`, `‖f₀‖` and one Euler trial step.
-    fn initial_step(&mut self, sys: &System) -> Result<f64> {
+    fn initial_step(&mut self, sys: &dyn VectorField) -> Result<f64> {
         let k = self.k.get_mut();
         let n = self.y.len();
         let rms =
@@ -377,7 +377,7 @@ impl<'a> Rk<'a> {
         let h0 = h0.min(self.t_end);
         combine(&mut self.ytmp, &self.y, h0, &[1.0], k0);
         let k1 = &mut rest[..n];
-        sys.rhs(&self.ytmp, k1)?;
+        sys.rhs(self.t + h0, &self.ytmp, k1)?;
         let d2 = rms(&mut k1
             .iter()
             .zip(k0.iter())
@@ -420,12 +420,12 @@ impl<'a> Rk<'a> {
         }
     }
 
-    /// Stages `range` of a step of size `h` from `y` into `k` (`tmp`: scratch).
+    /// Stages `range` of a step of size `h` from `(t, y)` into `k` (`tmp`: scratch).
     fn stages(
         &self,
-        sys: &System,
+        sys: &dyn VectorField,
         k: &mut [f64],
-        (y, h): (&[f64], f64),
+        (t, y, h): (f64, &[f64], f64),
         range: std::ops::Range<usize>,
         tmp: &mut [f64],
     ) -> Result<()> {
@@ -434,20 +434,26 @@ impl<'a> Rk<'a> {
         for i in range {
             let (done, rest) = k.split_at_mut(i * n);
             combine(tmp, y, h, tab.a[i], done);
-            sys.rhs(tmp, &mut rest[..n])?;
+            sys.rhs(t + tab.c[i] * h, tmp, &mut rest[..n])?;
         }
         Ok(())
     }
 
     /// The dense-output stages of the last step and what every sample inside it shares:
     /// DOP853's `r₀ … r₆` (7 vectors, into `c.r`); for a polynomial interpolant only the stages.
-    fn dense_coefficients(&self, sys: &System, c: &mut Dense853) -> Result<()> {
+    fn dense_coefficients(&self, sys: &dyn VectorField, c: &mut Dense853) -> Result<()> {
         let tab = self.m.tableau;
         let n = self.y.len();
         let h = self.t - self.t_prev;
         let mut k = self.k.borrow_mut();
         let range = tab.stages..tab.c.len();
-        self.stages(sys, &mut k, (&self.y_prev, h), range, &mut c.tmp)?;
+        self.stages(
+            sys,
+            &mut k,
+            (self.t_prev, &self.y_prev, h),
+            range,
+            &mut c.tmp,
+        )?;
         let Dense::Dop853 { d } = tab.dense else {
             return Ok(());
         };
@@ -479,7 +485,7 @@ impl Rk<'_> {
     /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), their
     /// arguments and `y₁` into `args`, the error differences into `e`, each stage scattered into
     /// every later sum as soon as it is known ([`scatter`]).
-    fn trial(&mut self, sys: &System, k: &mut [f64], h: f64, e: &mut [f64]) -> Result<()> {
+    fn trial(&mut self, sys: &dyn VectorField, k: &mut [f64], h: f64, e: &mut [f64]) -> Result<()> {
         let (s, n) = (self.m.tableau.stages, self.y.len());
         let t = s - 1;
         for a in self.args.chunks_exact_mut(n) {
@@ -498,7 +504,8 @@ impl Rk<'_> {
             scatter(e, 1.0, &self.ecols[2 * j..2 * j + 2], kj);
             if j + 1 < s - 1 {
                 let next = &mut k[(j + 1) * n..(j + 2) * n];
-                sys.rhs(&self.args[j * n..(j + 1) * n], next)?;
+                let tj = self.t + self.m.tableau.c[j + 1] * h;
+                sys.rhs(tj, &self.args[j * n..(j + 1) * n], next)?;
             }
         }
         Ok(())
@@ -507,7 +514,7 @@ impl Rk<'_> {
     /// Trial steps from `(t, y)` until one is accepted; then `y`, `t`, `f_now` hold the new state.
     fn attempt_until_accepted(
         &mut self,
-        sys: &System,
+        sys: &dyn VectorField,
         k: &mut [f64],
         tmp: &mut Vec<f64>,
     ) -> Result<()> {
@@ -547,11 +554,12 @@ impl Rk<'_> {
                 self.h = self.m.dt.unwrap_or(h * fac.clamp(0.333, 6.0));
                 std::mem::swap(&mut self.y_prev, &mut self.y);
                 std::mem::swap(&mut self.y, tmp);
-                if let Err(err) = sys.rhs(&self.y, &mut self.f_now) {
+                let t_new = if last { self.t_end } else { self.t + h };
+                if let Err(err) = sys.rhs(t_new, &self.y, &mut self.f_now) {
                     break Err(err);
                 }
                 self.t_prev = self.t;
-                self.t = if last { self.t_end } else { self.t + h };
+                self.t = t_new;
                 self.steps += 1;
                 break Ok(());
             }
@@ -570,7 +578,7 @@ impl Rk<'_> {
 }
 
 impl Stepper for Rk<'_> {
-    fn step(&mut self, sys: &System) -> Result<()> {
+    fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
         let tab = self.m.tableau;
         let (s, n) = (tab.stages, self.y.len());
         let mut k = std::mem::take(self.k.get_mut());
@@ -598,7 +606,7 @@ impl Stepper for Rk<'_> {
         Some(&self.f_now)
     }
 
-    fn interpolate(&self, sys: &System, t: f64, out: &mut [f64]) -> Result<()> {
+    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
         let tab = self.m.tableau;
         let h = self.t - self.t_prev;
         let mut cont = self.cont.borrow_mut();
@@ -635,7 +643,7 @@ impl Stepper for Rk<'_> {
 }
 
 impl Integrator for ExplicitRk {
-    fn integrate(&self, sys: &System, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
+    fn integrate(&self, sys: &dyn Mechanical, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
         let mut rk = Rk::new(self, sys, y0, cfg.t_end).map_err(|e| e.at_time(0.0))?;
         drive(sys, &mut rk, cfg)
     }

@@ -37,8 +37,8 @@ pub mod tableau;
 use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep, StepEnds};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
+use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};
-use crate::model::System;
 use dense::StageInterpolant;
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -82,7 +82,7 @@ impl FixedStepMethod for ImplicitRk {
         self.dt
     }
 
-    fn scheme(&self, sys: &System) -> RkScheme {
+    fn scheme(&self, sys: &dyn Mechanical) -> RkScheme {
         RkScheme::new(sys, self.tableau.clone(), self.newton)
     }
 }
@@ -107,7 +107,7 @@ pub struct RkScheme {
 }
 
 impl RkScheme {
-    fn new(sys: &System, tableau: Arc<Tableau>, options: NewtonOptions) -> RkScheme {
+    fn new(sys: &dyn Mechanical, tableau: Arc<Tableau>, options: NewtonOptions) -> RkScheme {
         let (m, s) = (sys.state_len(), tableau.s);
         RkScheme {
             dense: StageInterpolant::for_tableau(&tableau),
@@ -125,7 +125,13 @@ impl RkScheme {
     }
 
     /// First guess of `Z`: extrapolated, or `c_i h f(y0)`.
-    fn guess(&mut self, sys: &System, h: f64, nominal: bool, y0: &[f64]) -> Result<()> {
+    fn guess(
+        &mut self,
+        sys: &dyn Mechanical,
+        (t, h): (f64, f64),
+        nominal: bool,
+        y0: &[f64],
+    ) -> Result<()> {
         let m = y0.len();
         if self.predictor.predict(&mut self.z) {
             if !nominal {
@@ -134,7 +140,7 @@ impl RkScheme {
             }
             return Ok(());
         }
-        sys.rhs(y0, &mut self.f[..m])?;
+        sys.rhs(t, y0, &mut self.f[..m])?;
         for s in 0..self.tableau.s {
             for i in 0..m {
                 self.z[s * m + i] = self.tableau.c[s] * h * self.f[i];
@@ -178,7 +184,7 @@ impl OneStep for RkScheme {
 
     fn advance(
         &mut self,
-        sys: &System,
+        sys: &dyn Mechanical,
         t: f64,
         h: f64,
         nominal: bool,
@@ -186,7 +192,7 @@ impl OneStep for RkScheme {
         y1: &mut [f64],
     ) -> Result<()> {
         let (m, s) = (y0.len(), self.tableau.s);
-        self.guess(sys, h, nominal, y0)?;
+        self.guess(sys, (t, h), nominal, y0)?;
         if h != self.h_matrix {
             if let Some(j) = &self.jac {
                 self.newton
@@ -208,7 +214,7 @@ impl OneStep for RkScheme {
                     for i in 0..m {
                         w[i] = y0[i] + z[st * m + i];
                     }
-                    sys.rhs(w, &mut f[st * m..(st + 1) * m])?;
+                    sys.rhs(t + tab.c[st] * h, w, &mut f[st * m..(st + 1) * m])?;
                 }
                 for st in 0..s {
                     for r in 0..m {
@@ -225,8 +231,8 @@ impl OneStep for RkScheme {
                     .map(|i| y0[i] + (0..s).map(|st| z[st * m + i]).sum::<f64>() / s as f64)
                     .collect();
                 let mut fm = vec![0.0; m];
-                sys.rhs(&ym, &mut fm)?;
-                let j = rhs_jacobian(sys, &ym, &fm)?;
+                sys.rhs(t + 0.5 * h, &ym, &mut fm)?;
+                let j = rhs_jacobian(sys, t + 0.5 * h, &ym, &fm)?;
                 let it = iteration_matrix(&tab, dof, &j, h);
                 *jac = Some(j);
                 Ok(it)
