@@ -321,7 +321,9 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
     harness::run::write_outputs(&out, &result)?;
     if a.json {
         stdout(
-            &(serde_json::to_string_pretty(&result.summary).expect("summary serialises") + "\n"),
+            &(serde_json::to_string_pretty(&harness::run::summary_json(&result.summary))
+                .expect("summary serialises")
+                + "\n"),
         )?;
     } else {
         let s = &result.summary;

@@ -3,7 +3,7 @@
 //! fig. 7 (coupled, far-field): observed orders, dense-output order, conserved momenta.
 
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
-use hydroring::integrators::explicit::{dop853::DOP853, verner98::VERNER98, Dense, Tableau};
+use hydroring::integrators::explicit::{dop853::DOP853, verner98::VERNER98, Dense, Rows, Tableau};
 use hydroring::integrators::MethodConfig;
 use hydroring::model::Variant;
 use std::collections::BTreeSet;
@@ -62,6 +62,14 @@ fn trees(p: usize) -> Vec<Tree> {
     all
 }
 
+/// The rows of a built-in pair's `a` (static data).
+fn rows(tab: &Tableau) -> &'static [&'static [f64]] {
+    match tab.a {
+        Rows::Static(a) => a,
+        Rows::Owned(_) => panic!("{}: built-in pairs are static data", tab.name),
+    }
+}
+
 /// Largest `|Σ w_i g(t)_i − target(t)|` over the trees of order ≤ p.
 fn defect(
     tab: &Tableau,
@@ -74,7 +82,7 @@ fn defect(
         .iter()
         .filter(|t| t.order() <= p)
         .map(|t| {
-            let g = t.weights(tab.a);
+            let g = t.weights(rows(tab));
             let phi: f64 = w.iter().zip(&g).map(|(x, y)| x * y).sum();
             (phi - target(t)).abs()
         })
@@ -88,7 +96,7 @@ fn order_conditions(tab: &Tableau, p: usize, embedded: &[(&str, Vec<f64>, usize)
         [1, 2, 4, 8, 17, 37, 85, 200, 486, 1205][p],
         "tree count"
     );
-    for (i, row) in tab.a.iter().enumerate() {
+    for (i, row) in rows(tab).iter().enumerate() {
         let s: f64 = row.iter().sum();
         assert!(
             (s - tab.c[i]).abs() <= 1e-14,
@@ -98,8 +106,8 @@ fn order_conditions(tab: &Tableau, p: usize, embedded: &[(&str, Vec<f64>, usize)
         );
     }
     let exact = |t: &Tree| 1.0 / t.density();
-    let ok = defect(tab, tab.b, &ts, p, exact);
-    let next = defect(tab, tab.b, &ts, p + 1, exact);
+    let ok = defect(tab, &tab.b, &ts, p, exact);
+    let next = defect(tab, &tab.b, &ts, p + 1, exact);
     eprintln!(
         "{}: order {p} defect {ok:.1e}; with order {} trees {next:.1e}",
         tab.name,
@@ -135,8 +143,8 @@ fn dop853_satisfies_the_order_conditions() {
         panic!("DOP853 has its own estimator")
     };
     let emb = [
-        ("b − e5", minus(DOP853.b, e5), 5),
-        ("b − e3", minus(DOP853.b, e3), 3),
+        ("b − e5", minus(&DOP853.b, e5), 5),
+        ("b − e3", minus(&DOP853.b, e3), 3),
     ];
     order_conditions(&DOP853, 8, &emb);
 }
@@ -146,7 +154,7 @@ fn verner98_and_its_interpolant_satisfy_the_order_conditions() {
     let hydroring::integrators::explicit::ErrorEstimate::Embedded(e) = VERNER98.error else {
         panic!("Verner's pair is embedded")
     };
-    order_conditions(&VERNER98, 9, &[("b̂ = b − ẽ", minus(VERNER98.b, e), 8)]);
+    order_conditions(&VERNER98, 9, &[("b̂ = b − ẽ", minus(&VERNER98.b, &e), 8)]);
     // Interpolant: Σ b_i(θ) g(t)_i = θ^|t| / γ(t) for |t| ≤ 9.
     let Dense::Polynomial(r) = VERNER98.dense else {
         panic!("polynomial interpolant")

@@ -478,7 +478,7 @@ fn gauss_rk(s: usize, name: &'static str, newton: NewtonOptions) -> ImplicitRk {
     let tableau = gauss::tableau(s).expect("Gauss tableau");
     ImplicitRk {
         tableau: std::sync::Arc::new(hydroring::integrators::implicit_rk::tableau::Tableau {
-            name,
+            name: name.into(),
             ..tableau
         }),
         dt: 0.01,

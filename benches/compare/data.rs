@@ -60,7 +60,9 @@ pub fn scenario(name: &str) -> Scenario {
 }
 
 /// The method files, one per distinct integrator (rk45-loose and rk45-tight are rk45 at other
-/// tolerances: the comparison chooses the tolerance itself).
+/// tolerances: the comparison chooses the tolerance itself), and the method files listed in
+/// `HYDRORING_EXTRA_METHODS` (paths separated by `:`, e.g. a tableau file
+/// `examples/methods/rk4.toml`; calibrate them first with `calibrate_compare`).
 pub fn methods() -> Vec<MethodConfig> {
     let dir = root().join("methods");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -69,6 +71,14 @@ pub fn methods() -> Vec<MethodConfig> {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     files.sort();
+    if let Ok(extra) = std::env::var("HYDRORING_EXTRA_METHODS") {
+        files.extend(
+            extra
+                .split(':')
+                .filter(|f| !f.is_empty())
+                .map(PathBuf::from),
+        );
+    }
     let mut all: Vec<MethodConfig> = files
         .iter()
         .map(|f| load_method(Path::new(f)).unwrap_or_else(|e| panic!("{e}")))
@@ -79,6 +89,7 @@ pub fn methods() -> Vec<MethodConfig> {
     for m in all {
         let same = |o: &MethodConfig| {
             (&o.integrator, &o.base, &o.scheme) == (&m.integrator, &m.base, &m.scheme)
+                && (&o.a, &o.b, &o.b_hat) == (&m.a, &m.b, &m.b_hat)
         };
         if !out.iter().any(same) {
             out.push(m);

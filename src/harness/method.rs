@@ -39,13 +39,34 @@ pub fn method_from_table(table: toml::Table, file: &str, stem: &str) -> Result<M
         Error::Input { key, reason, .. } => Error::input(file, key, reason),
         e => e,
     };
+    // Tableau entries given as expressions, in double precision (docs/methods.md).
+    crate::integrators::tableau_file::evaluate(&mut m, &crate::harness::scenario::expr::eval)
+        .map_err(named)?;
     m.check_applicable().map_err(named)?;
     m.integrator().map_err(named)?;
     Ok(m)
 }
 
-/// `NAME.toml` under `dir`.
+/// Whether a `--method` (or a gate's `method`) names a file by its path rather than by its name
+/// in the methods directory: it ends in `.toml` or contains a path separator.
+pub fn is_path(name: &str) -> bool {
+    name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR)
+}
+
+/// `NAME.toml` under `dir`, or the file `name` itself if it is a path ([`is_path`]; relative
+/// to the working directory).
 pub fn find_method(dir: &Path, name: &str) -> Result<MethodConfig> {
+    if is_path(name) {
+        let path = Path::new(name);
+        if !path.is_file() {
+            return Err(Error::input(
+                "command line",
+                "--method",
+                format!("no method file {name:?}"),
+            ));
+        }
+        return load_method(path);
+    }
     crate::harness::files::check_name("command line", "--method", name)?;
     let path = dir.join(format!("{name}.toml"));
     if !path.exists() {

@@ -83,7 +83,7 @@ impl FixedStepMethod for std::sync::Arc<dyn DynFixedStep> {
 }
 
 impl OneStep for Box<dyn OneStep> {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         (**self).name()
     }
     fn advance(
@@ -108,7 +108,7 @@ impl OneStep for Box<dyn OneStep> {
 /// The method-specific part of a fixed-step scheme: one step `y0 ↦ y1` of size `h`.
 pub trait OneStep {
     /// Kind name (as in `methods/*.toml`), used in errors.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &str;
     /// Advance `y0` at time `t` by `h` into `y1`. `nominal` is `false` for the shortened last
     /// step (its unknowns should not enter the extrapolation history).
     fn advance(

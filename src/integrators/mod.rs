@@ -12,7 +12,10 @@ pub mod explicit;
 pub mod fixed_step;
 pub mod implicit_rk;
 pub mod newton;
+pub mod order_conditions;
+pub mod properties;
 pub mod rk45;
+pub mod tableau_file;
 pub mod variational;
 
 pub use driver::{
@@ -108,11 +111,17 @@ pub enum Kind {
     Compose,
     /// Gonzalez's midpoint discrete gradient: conserves E to the solver tolerance (`dt`).
     DiscreteGradient,
+    /// An explicit Butcher tableau from the method file (`c`, `a`, `b`, `order`; `dt`, or
+    /// `b_hat`, `embedded_order` with `rtol`, `atol`): [`tableau_file::explicit_rk`].
+    ExplicitRk,
+    /// An implicit Butcher tableau from the method file (full `a`, `b`, `c`, `order`, `dt`,
+    /// Newton options): [`tableau_file::implicit_rk`].
+    ImplicitRk,
 }
 
 impl Kind {
     /// Every kind, in documentation order.
-    pub const ALL: [Kind; 15] = [
+    pub const ALL: [Kind; 17] = [
         Kind::Rk45,
         Kind::Dop853,
         Kind::Verner98,
@@ -128,6 +137,8 @@ impl Kind {
         Kind::Lobatto3ab,
         Kind::Compose,
         Kind::DiscreteGradient,
+        Kind::ExplicitRk,
+        Kind::ImplicitRk,
     ];
 
     /// The name in method files and on the command line.
@@ -148,6 +159,8 @@ impl Kind {
             Kind::DiscreteGradient => "discrete-gradient",
             Kind::Dop853 => "dop853",
             Kind::Verner98 => "verner98",
+            Kind::ExplicitRk => "explicit-rk",
+            Kind::ImplicitRk => "implicit-rk",
         }
     }
 
@@ -161,10 +174,19 @@ impl Kind {
         !self.explicit()
     }
 
-    /// Whether the kind is an explicit Runge–Kutta pair (adaptive; `dop853` and `verner98` also
-    /// take an optional fixed `dt`).
+    /// Whether the kind is an explicit Runge–Kutta pair (adaptive; `dop853`, `verner98` and
+    /// `explicit-rk` also take a fixed `dt`).
     pub fn explicit(self) -> bool {
-        matches!(self, Kind::Rk45 | Kind::Dop853 | Kind::Verner98)
+        matches!(
+            self,
+            Kind::Rk45 | Kind::Dop853 | Kind::Verner98 | Kind::ExplicitRk
+        )
+    }
+
+    /// Whether the kind reads its Butcher tableau from the method file (`explicit-rk`,
+    /// `implicit-rk`).
+    pub fn tableau_file(self) -> bool {
+        matches!(self, Kind::ExplicitRk | Kind::ImplicitRk)
     }
 
     /// Whether the kind solves a nonlinear system per step (reads the Newton options).
@@ -178,10 +200,16 @@ impl Kind {
                 rtol: cfg.rtol.unwrap_or(1e-10),
                 atol: cfg.atol.unwrap_or(1e-12),
             }),
+            Kind::ExplicitRk => Box::new(tableau_file::explicit_rk(cfg)?),
+            Kind::ImplicitRk => Box::new(tableau_file::implicit_rk(cfg)?),
             Kind::Dop853 | Kind::Verner98 => Box::new(explicit::ExplicitRk {
-                tableau: explicit::tableau(self).ok_or_else(|| {
-                    Error::input(&cfg.name, "integrator", format!("{self} has no tableau"))
-                })?,
+                tableau: Arc::new(
+                    explicit::tableau(self)
+                        .ok_or_else(|| {
+                            Error::input(&cfg.name, "integrator", format!("{self} has no tableau"))
+                        })?
+                        .clone(),
+                ),
                 rtol: cfg.rtol.unwrap_or(1e-10),
                 atol: cfg.atol.unwrap_or(1e-12),
                 dt: cfg.dt,
@@ -264,6 +292,25 @@ pub struct MethodConfig {
     /// Newton iteration cap per solve of implicit methods (default 50).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub newton_max_iterations: Option<usize>,
+    /// Nodes `c_i` of a tableau file (`explicit-rk`, `implicit-rk`; docs/methods.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c: Option<Vec<tableau_file::Coef>>,
+    /// Rows of `a` of a tableau file: the strictly lower triangle for `explicit-rk`
+    /// (`[[], [a21], [a31, a32], …]`), the full `s × s` matrix for `implicit-rk`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<Vec<Vec<tableau_file::Coef>>>,
+    /// Weights `b_i` of a tableau file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b: Option<Vec<tableau_file::Coef>>,
+    /// Embedded weights `b̂_i` of an `explicit-rk` pair (error estimate `h Σ (b_i − b̂_i) k_i`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b_hat: Option<Vec<tableau_file::Coef>>,
+    /// The order of `b` a tableau file claims (checked against the order conditions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order: Option<u32>,
+    /// The order of `b_hat` (checked likewise; required with `b_hat`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub embedded_order: Option<u32>,
 }
 
 impl Default for MethodConfig {
@@ -278,6 +325,12 @@ impl Default for MethodConfig {
             scheme: None,
             newton_tolerance: None,
             newton_max_iterations: None,
+            c: None,
+            a: None,
+            b: None,
+            b_hat: None,
+            order: None,
+            embedded_order: None,
         }
     }
 }
@@ -295,6 +348,12 @@ impl MethodConfig {
             scheme: None,
             newton_tolerance: None,
             newton_max_iterations: None,
+            c: None,
+            a: None,
+            b: None,
+            b_hat: None,
+            order: None,
+            embedded_order: None,
         }
     }
 
@@ -307,7 +366,9 @@ impl MethodConfig {
             ("atol", self.atol.is_some() && k.fixed_step()),
             (
                 "dt",
-                self.dt.is_some() && !k.fixed_step() && !matches!(k, Kind::Dop853 | Kind::Verner98),
+                self.dt.is_some()
+                    && !k.fixed_step()
+                    && !matches!(k, Kind::Dop853 | Kind::Verner98 | Kind::ExplicitRk),
             ),
             (
                 "newton_tolerance",
@@ -365,6 +426,7 @@ impl MethodConfig {
         if self.newton_max_iterations == Some(0) {
             return Err(bad("newton_max_iterations", "must be at least 1".into()));
         }
+        self.check_tableau_keys()?;
         if self.integrator != Kind::Compose && (self.base.is_some() || self.scheme.is_some()) {
             let key = if self.base.is_some() {
                 "base"
@@ -374,6 +436,29 @@ impl MethodConfig {
             return Err(bad(key, "only for integrator = \"compose\"".into()));
         }
         self.integrator.build(self)
+    }
+
+    /// Tableau keys (`c`, `a`, `b`, `b_hat`, `order`, `embedded_order`) only with a tableau kind.
+    fn check_tableau_keys(&self) -> Result<()> {
+        if self.integrator.tableau_file() {
+            return Ok(());
+        }
+        let given = [
+            ("c", self.c.is_some()),
+            ("a", self.a.is_some()),
+            ("b", self.b.is_some()),
+            ("b_hat", self.b_hat.is_some()),
+            ("order", self.order.is_some()),
+            ("embedded_order", self.embedded_order.is_some()),
+        ];
+        match given.iter().find(|g| g.1) {
+            Some((key, _)) => Err(Error::input(
+                &self.name,
+                *key,
+                "only for integrator = \"explicit-rk\" or \"implicit-rk\" (a tableau file)",
+            )),
+            None => Ok(()),
+        }
     }
 
     /// The symmetric fixed-step method of kind `kind` with this file's parameters, `None` for
@@ -389,7 +474,7 @@ impl MethodConfig {
             Kind::ImplicitMidpoint => Arc::new(ImplicitRk::from_config(
                 self,
                 gauss::tableau(1).map(|t| implicit_rk::tableau::Tableau {
-                    name: "implicit-midpoint",
+                    name: "implicit-midpoint".into(),
                     ..t
                 }),
             )?),

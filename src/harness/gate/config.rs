@@ -92,7 +92,13 @@ fn spec_of(
     err: &dyn Fn(&str, String) -> Error,
 ) -> Result<RunSpec> {
     let sc = Scenario::load(dir.join(&g.scenario)).map_err(|e| err("scenario", e.to_string()))?;
-    let method = find_method(methods_dir, &g.method).map_err(|e| err("method", e.to_string()))?;
+    // A path is relative to the gates file, as the scenario is.
+    let method = if crate::harness::method::is_path(&g.method) {
+        crate::harness::method::load_method(&dir.join(&g.method))
+    } else {
+        find_method(methods_dir, &g.method)
+    }
+    .map_err(|e| err("method", e.to_string()))?;
     let mut spec = RunSpec::new(sc, method, g.variant.unwrap_or(Variant::Coupled));
     spec.added_mass = g.added_mass.unwrap_or(Model::FarField);
     spec.locked_momentum = g.locked_momentum.unwrap_or_default();

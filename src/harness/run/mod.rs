@@ -12,7 +12,7 @@ use crate::integrators::{Drift, MethodConfig, Observer, RunConfig, RunOutput, St
 use crate::model::{Invariants, LockedMomentum, Variant};
 use serde::Serialize;
 
-pub use output::{csv_columns, observation_row, trajectory_csv, write_outputs};
+pub use output::{csv_columns, observation_row, summary_json, trajectory_csv, write_outputs};
 
 /// Everything that defines a run.
 #[derive(Debug, Clone)]

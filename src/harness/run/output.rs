@@ -63,12 +63,28 @@ pub fn trajectory_csv(r: &RunResult) -> String {
     s
 }
 
+/// `summary.json` as written by `run` (and printed by `run --json`): the summary with the
+/// method's properties under `method.properties` ([`crate::integrators::properties`]; omitted
+/// if they cannot be computed).
+pub fn summary_json(s: &super::Summary) -> serde_json::Value {
+    let mut v = serde_json::to_value(s).expect("summary serialises");
+    if let (Some(m), Ok(p)) = (v.get_mut("method"), s.method.properties()) {
+        if let Some(m) = m.as_object_mut() {
+            m.insert(
+                "properties".into(),
+                serde_json::to_value(p).expect("serialises"),
+            );
+        }
+    }
+    v
+}
+
 /// Write `DIR/trajectory.csv` and `DIR/summary.json`, both or neither, published together
 /// ([`Staging`]: a reader sees the old pair or the new pair; one fsync, of the trajectory).
 /// `DIR` may hold nothing else.
 pub fn write_outputs(dir: &Path, r: &RunResult) -> Result<()> {
     let csv = trajectory_csv(r);
-    let json = serde_json::to_string_pretty(&r.summary).map_err(|e| Error::Io {
+    let json = serde_json::to_string_pretty(&summary_json(&r.summary)).map_err(|e| Error::Io {
         path: dir.join("summary.json").display().to_string(),
         reason: e.to_string(),
     })? + "\n";

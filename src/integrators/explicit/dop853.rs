@@ -8,7 +8,8 @@
 //! `tests/explicit_rk.rs`). Stage 13 is `f(t + h, y₁)` (row = `b`), reused as the next step's
 //! stage 1; stages 14–16 are computed only when a step is interpolated.
 
-use super::{Dense, ErrorEstimate, Tableau};
+use super::{Dense, ErrorEstimate, Rows, Tableau};
+use std::borrow::Cow;
 
 /// The weights `b` (order 8).
 const B: &[f64] = &[
@@ -28,11 +29,11 @@ const B: &[f64] = &[
 
 /// The DOP853 tableau.
 pub const DOP853: Tableau = Tableau {
-    name: "dop853",
+    name: Cow::Borrowed("dop853"),
     order: 8,
     error_order: 8,
     stages: 13,
-    c: &[
+    c: Cow::Borrowed(&[
         0.0,
         0.05260015195876773,
         0.0789002279381516,
@@ -49,8 +50,8 @@ pub const DOP853: Tableau = Tableau {
         0.1,
         0.2,
         0.7777777777777778,
-    ],
-    a: &[
+    ]),
+    a: Rows::Static(&[
         &[],
         &[0.05260015195876773],
         &[0.0197250569845379, 0.0591751709536137],
@@ -180,8 +181,8 @@ pub const DOP853: Tableau = Tableau {
             2.9475147891527724,
             -9.15095847217987,
         ],
-    ],
-    b: B,
+    ]),
+    b: Cow::Borrowed(B),
     error: ErrorEstimate::Dop853 {
         e3: &[
             -0.18980075407240762,

@@ -15,10 +15,14 @@
 pub mod dop853;
 pub mod verner98;
 
+mod hermite;
+
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::dynamics::{Mechanical, VectorField};
 use crate::error::{Error, Result};
+use std::borrow::Cow;
 use std::cell::RefCell;
+use std::sync::Arc;
 
 /// Exponent of the previous error in the step-size rule (Gustafsson's PI control as in Hairer's
 /// codes): on fig. 5 at rtol = 1e-10 it cuts DOP853's rejected steps from 474 to 65 and its RHS
@@ -29,10 +33,11 @@ const BETA: f64 = 0.04;
 const LN_ERR_MIN: f64 = -9.210340371976184;
 
 /// How the local error is estimated from the stages (weights on stages `1…len`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub enum ErrorEstimate {
-    /// `e = h Σ ẽ_i k_i`, `ẽ = b − b̂` of an embedded pair.
-    Embedded(&'static [f64]),
+    /// `e = h Σ ẽ_i k_i`, `ẽ = b − b̂` of an embedded pair (all zero: no estimate, for a
+    /// fixed-step tableau file).
+    Embedded(Cow<'static, [f64]>),
     /// Hairer's DOP853 estimate from a 5th-order (`e5`) and a 3rd-order (`e3`) difference:
     /// `‖e‖ = |h| ‖e5‖² / (‖e5‖² + 0.01 ‖e3‖²)^½` (RMS norms of `Σ e·k`).
     Dop853 {
@@ -46,6 +51,10 @@ pub enum ErrorEstimate {
 /// The continuous extension on `t₀ + θh`, `θ ∈ [0, 1]`.
 #[derive(Debug, Clone, Copy)]
 pub enum Dense {
+    /// Cubic Hermite on `(y₀, f₀, y₁, f₁)` (the first and the first-same-as-last stage),
+    /// `O(h⁴)` between the steps: the dense output of tableau files, which give no interpolant
+    /// ([`hermite`]).
+    Hermite,
     /// DOP853's order-7 form: `r₀ = Δy`, `r₁ = h f₀ − Δy`, `r₂ = 2Δy − h(f₀ + f₁)`,
     /// `r₃₊ₖ = h Σ_i d_ki k_i`, `y = y₀ + θ(r₀ + (1−θ)(r₁ + θ(r₂ + (1−θ)(r₃ + θ(r₄ + (1−θ)(r₅ + θ r₆))))))`.
     Dop853 {
@@ -56,12 +65,51 @@ pub enum Dense {
     Polynomial(&'static [[f64; 9]]),
 }
 
+/// The rows of `a`: the static data of a built-in pair, or the owned rows of a tableau file.
+#[derive(Debug, Clone)]
+pub enum Rows {
+    /// Compile-time data.
+    Static(&'static [&'static [f64]]),
+    /// Rows read at run time.
+    Owned(Vec<Vec<f64>>),
+}
+
+impl Rows {
+    /// Row `i`: `a_i1 … a_i,i−1`.
+    pub fn row(&self, i: usize) -> &[f64] {
+        match self {
+            Rows::Static(r) => r[i],
+            Rows::Owned(r) => &r[i],
+        }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        match self {
+            Rows::Static(r) => r.len(),
+            Rows::Owned(r) => r.len(),
+        }
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The rows as owned vectors.
+    pub fn to_vecs(&self) -> Vec<Vec<f64>> {
+        (0..self.len()).map(|i| self.row(i).to_vec()).collect()
+    }
+}
+
 /// An explicit Runge–Kutta pair as data. Row `i` of `a` holds `a_i1 … a_i,i−1`; stages
-/// `stages …` (beyond the first `stages`) are the dense-output stages.
-#[derive(Debug, Clone, Copy)]
+/// `stages …` (beyond the first `stages`) are the dense-output stages. The built-in pairs are
+/// constants borrowing static data; a tableau file's pair owns its coefficients
+/// ([`super::tableau_file`]); the core reads both the same way.
+#[derive(Debug, Clone)]
 pub struct Tableau {
     /// Kind name (`methods/*.toml`), used in errors.
-    pub name: &'static str,
+    pub name: Cow<'static, str>,
     /// Order of the propagated solution.
     pub order: u32,
     /// `q` of the step-size rule `‖e‖^(−1/q)` (local error estimate `O(h^q)`).
@@ -69,11 +117,11 @@ pub struct Tableau {
     /// Stages per step; the last is `f(t + h, y₁)` (its row of `a` equals `b`).
     pub stages: usize,
     /// Nodes `c_i`.
-    pub c: &'static [f64],
+    pub c: Cow<'static, [f64]>,
     /// Rows `a_i1 … a_i,i−1` (propagation and dense-output stages).
-    pub a: &'static [&'static [f64]],
+    pub a: Rows,
     /// Weights `b_i` of the propagated solution.
-    pub b: &'static [f64],
+    pub b: Cow<'static, [f64]>,
     /// The local error estimate.
     pub error: ErrorEstimate,
     /// The continuous extension.
@@ -82,18 +130,21 @@ pub struct Tableau {
 
 /// The tableau of an explicit integrator kind (`"dop853"`, `"verner98"`).
 pub fn tableau(kind: super::Kind) -> Option<&'static Tableau> {
+    // Constants are inlined at each use: statics give the one shared copy.
+    static DOP853: Tableau = dop853::DOP853;
+    static VERNER98: Tableau = verner98::VERNER98;
     match kind {
-        super::Kind::Dop853 => Some(&dop853::DOP853),
-        super::Kind::Verner98 => Some(&verner98::VERNER98),
+        super::Kind::Dop853 => Some(&DOP853),
+        super::Kind::Verner98 => Some(&VERNER98),
         _ => None,
     }
 }
 
 /// An explicit pair with its tolerances (a configured [`Integrator`]).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct ExplicitRk {
-    /// The pair.
-    pub tableau: &'static Tableau,
+    /// The pair (shared: a built-in constant or a tableau file's coefficients).
+    pub tableau: Arc<Tableau>,
     /// Relative tolerance (default 1e-10).
     pub rtol: f64,
     /// Absolute tolerance on every component of (q, p) (default 1e-12).
@@ -291,7 +342,7 @@ fn columns(tab: &Tableau) -> Vec<f64> {
     let t = tab.stages - 1;
     let mut c = vec![0.0; tab.stages * t];
     for i in 1..tab.stages {
-        for (j, a) in tab.a[i].iter().enumerate() {
+        for (j, a) in tab.a.row(i).iter().enumerate() {
             c[j * t + i - 1] = *a;
         }
     }
@@ -300,9 +351,9 @@ fn columns(tab: &Tableau) -> Vec<f64> {
 
 /// The error weights by stage, two per stage (DOP853: `e5`, `e3`; embedded: `ẽ`, 0).
 fn error_columns(tab: &Tableau) -> Vec<f64> {
-    let (wa, wb) = match tab.error {
-        ErrorEstimate::Embedded(w) => (w, &[][..]),
-        ErrorEstimate::Dop853 { e3, e5 } => (e5, e3),
+    let (wa, wb) = match &tab.error {
+        ErrorEstimate::Embedded(w) => (&w[..], &[][..]),
+        ErrorEstimate::Dop853 { e3, e5 } => (*e5, *e3),
     };
     let mut c = vec![0.0; 2 * tab.stages];
     for (j, w) in wa.iter().enumerate() {
@@ -317,7 +368,7 @@ fn error_columns(tab: &Tableau) -> Vec<f64> {
 impl<'a> Rk<'a> {
     fn new(m: &'a ExplicitRk, sys: &dyn VectorField, y0: &[f64], t_end: f64) -> Result<Rk<'a>> {
         let n = y0.len();
-        let tab = m.tableau;
+        let tab = &*m.tableau;
         let mut rk = Rk {
             m,
             t_end,
@@ -429,11 +480,11 @@ impl<'a> Rk<'a> {
         range: std::ops::Range<usize>,
         tmp: &mut [f64],
     ) -> Result<()> {
-        let tab = self.m.tableau;
+        let tab = &*self.m.tableau;
         let n = y.len();
         for i in range {
             let (done, rest) = k.split_at_mut(i * n);
-            combine(tmp, y, h, tab.a[i], done);
+            combine(tmp, y, h, tab.a.row(i), done);
             sys.rhs(t + tab.c[i] * h, tmp, &mut rest[..n])?;
         }
         Ok(())
@@ -442,7 +493,7 @@ impl<'a> Rk<'a> {
     /// The dense-output stages of the last step and what every sample inside it shares:
     /// DOP853's `r₀ … r₆` (7 vectors, into `c.r`); for a polynomial interpolant only the stages.
     fn dense_coefficients(&self, sys: &dyn VectorField, c: &mut Dense853) -> Result<()> {
-        let tab = self.m.tableau;
+        let tab = &*self.m.tableau;
         let n = self.y.len();
         let h = self.t - self.t_prev;
         let mut k = self.k.borrow_mut();
@@ -518,7 +569,8 @@ impl Rk<'_> {
         k: &mut [f64],
         tmp: &mut Vec<f64>,
     ) -> Result<()> {
-        let tab = self.m.tableau;
+        let m = self.m;
+        let tab = &*m.tableau;
         let s = tab.stages;
         let n = self.y.len();
         let mut e = std::mem::take(&mut self.err);
@@ -532,7 +584,7 @@ impl Rk<'_> {
             if h.is_nan() || h <= 1e-14 * self.t.abs().max(1.0) {
                 break Err(Error::Integrator {
                     t: self.t,
-                    method: tab.name.into(),
+                    method: tab.name.to_string(),
                     reason: format!("step size underflow (h = {h:e})"),
                 });
             }
@@ -579,8 +631,7 @@ impl Rk<'_> {
 
 impl Stepper for Rk<'_> {
     fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
-        let tab = self.m.tableau;
-        let (s, n) = (tab.stages, self.y.len());
+        let (s, n) = (self.m.tableau.stages, self.y.len());
         let mut k = std::mem::take(self.k.get_mut());
         let mut tmp = std::mem::take(&mut self.ytmp);
         k[..n].copy_from_slice(&self.f_now);
@@ -607,7 +658,7 @@ impl Stepper for Rk<'_> {
     }
 
     fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
-        let tab = self.m.tableau;
+        let tab = &*self.m.tableau;
         let h = self.t - self.t_prev;
         let mut cont = self.cont.borrow_mut();
         if !cont.ready {
@@ -622,6 +673,12 @@ impl Stepper for Rk<'_> {
                     *wi = ri.iter().rev().fold(0.0, |acc, c| (acc + c) * th);
                 }
                 combine(out, &self.y_prev, h, &w[..r.len()], &self.k.borrow());
+            }
+            Dense::Hermite => {
+                let n = out.len();
+                let k = self.k.borrow();
+                let (f0, f1) = (&k[..n], &k[(tab.stages - 1) * n..tab.stages * n]);
+                hermite::interpolate(out, (&self.y_prev, f0), (&self.y, f1), h, th);
             }
             Dense::Dop853 { .. } => {
                 let n = out.len();

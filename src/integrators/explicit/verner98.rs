@@ -8,7 +8,8 @@
 //! evaluated to 60 digits and rounded to the nearest f64 (generated; the order conditions and the
 //! interpolant's order are checked in `tests/explicit_rk.rs`).
 
-use super::{Dense, ErrorEstimate, Tableau};
+use super::{Dense, ErrorEstimate, Rows, Tableau};
+use std::borrow::Cow;
 
 /// The weights `b` (order 9).
 const B: &[f64] = &[
@@ -32,11 +33,11 @@ const B: &[f64] = &[
 
 /// The Verner 9(8) tableau with its interpolant.
 pub const VERNER98: Tableau = Tableau {
-    name: "verner98",
+    name: Cow::Borrowed("verner98"),
     order: 9,
     error_order: 9,
     stages: 17,
-    c: &[
+    c: Cow::Borrowed(&[
         0.0,
         0.03462,
         0.09702435063878044,
@@ -63,8 +64,8 @@ pub const VERNER98: Tableau = Tableau {
         0.32,
         0.78,
         0.96,
-    ],
-    a: &[
+    ]),
+    a: Rows::Static(&[
         &[],
         &[0.03462],
         &[-0.038933543885728734, 0.13595789452450918],
@@ -410,9 +411,9 @@ pub const VERNER98: Tableau = Tableau {
             0.0,
             0.0,
         ],
-    ],
-    b: B,
-    error: ErrorEstimate::Embedded(&[
+    ]),
+    b: Cow::Borrowed(B),
+    error: ErrorEstimate::Embedded(Cow::Borrowed(&[
         -0.005357988290444578,
         0.0,
         0.0,
@@ -429,7 +430,7 @@ pub const VERNER98: Tableau = Tableau {
         0.13643174034822156,
         0.030570139830827976,
         -0.048342313738239585,
-    ]),
+    ])),
     dense: Dense::Polynomial(&[
         [
             1.0,

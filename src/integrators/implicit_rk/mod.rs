@@ -178,8 +178,8 @@ fn iteration_matrix(t: &Tableau, dof: usize, jac: &DMatrix<f64>, h: f64) -> DMat
 }
 
 impl OneStep for RkScheme {
-    fn name(&self) -> &'static str {
-        self.tableau.name
+    fn name(&self) -> &str {
+        &self.tableau.name
     }
 
     fn advance(
@@ -206,7 +206,7 @@ impl OneStep for RkScheme {
         let (w, f, jac) = (&mut self.w, &mut self.f, &mut self.jac);
         self.newton.solve(
             t,
-            tab.name,
+            &tab.name,
             state_scale(y0),
             &mut self.z,
             |z, g| {

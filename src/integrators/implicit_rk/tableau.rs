@@ -16,6 +16,7 @@
 //!
 //! A *partitioned* tableau has a second matrix `Ā` for the momenta (Lobatto IIIA–IIIB).
 
+use std::borrow::Cow;
 use thiserror::Error;
 
 /// Largest residual accepted by the checks (the coefficients are computed to rounding).
@@ -28,7 +29,7 @@ pub enum TableauError {
     #[error("tableau {name}: {what} has {got} entries, expected {expected}")]
     Shape {
         /// The tableau.
-        name: &'static str,
+        name: Cow<'static, str>,
         /// Which array (`c`, `b`, `a`, `a_p`).
         what: &'static str,
         /// Its number of entries.
@@ -40,7 +41,7 @@ pub enum TableauError {
     #[error("tableau {name}: {condition} fails at k = {k}, row {row}: residual {residual:.3e}")]
     Condition {
         /// The tableau.
-        name: &'static str,
+        name: Cow<'static, str>,
         /// `B(p)`, `C(q)` or the row-sum condition.
         condition: &'static str,
         /// The power `k` of the condition.
@@ -55,8 +56,8 @@ pub enum TableauError {
 /// A Butcher tableau, optionally partitioned (`a_p` for the momenta).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tableau {
-    /// Kind name (`methods/*.toml`), used in errors.
-    pub name: &'static str,
+    /// Kind name (`methods/*.toml`) or the tableau file's `name`, used in errors.
+    pub name: Cow<'static, str>,
     /// Stages `s`.
     pub s: usize,
     /// `a_ij` applied to the coordinates `q` (row-major, `s × s`).
@@ -78,7 +79,7 @@ impl Tableau {
     /// row sums) to [`CHECK_TOLERANCE`].
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        name: &'static str,
+        name: impl Into<Cow<'static, str>>,
         a_q: Vec<f64>,
         a_p: Vec<f64>,
         b: Vec<f64>,
@@ -86,7 +87,7 @@ impl Tableau {
         order: usize,
         stage_order: usize,
     ) -> Result<Tableau, TableauError> {
-        let s = b.len();
+        let (s, name) = (b.len(), name.into());
         for (what, got, expected) in [
             ("c", c.len(), s),
             ("a_q", a_q.len(), s * s),
@@ -94,7 +95,7 @@ impl Tableau {
         ] {
             if got != expected {
                 return Err(TableauError::Shape {
-                    name,
+                    name: name.clone(),
                     what,
                     got,
                     expected,
@@ -176,7 +177,7 @@ impl Tableau {
 
     fn fail(&self, condition: &'static str, k: usize, row: usize, residual: f64) -> TableauError {
         TableauError::Condition {
-            name: self.name,
+            name: self.name.clone(),
             condition,
             k,
             row,
