@@ -57,10 +57,11 @@ fn config(label: &str, dt: f64) -> MethodConfig {
 /// Every registered fixed-step kind, and every composition scheme, has a row.
 #[test]
 fn theory_table_covers_the_registry() {
-    // The explicit pairs have their own tests (tests/explicit_rk.rs).
+    // The explicit pairs have their own tests (tests/explicit_rk.rs), the tableau files theirs
+    // (tests/tableau_files.rs).
     for kind in Kind::ALL
         .into_iter()
-        .filter(|k| k.fixed_step() && *k != Kind::Compose)
+        .filter(|k| k.fixed_step() && *k != Kind::Compose && !k.tableau_file())
     {
         let kind = kind.name();
         assert!(THEORY.iter().any(|t| t.0 == kind), "{kind}: no row");

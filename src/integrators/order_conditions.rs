@@ -262,6 +262,6 @@ mod tests {
         let b = [0.5, 0.5];
         assert_eq!(order_of(&a, &b, 10), 2);
         let s = structure(&a, &b);
-        assert!(s.stiffly_accurate && s.fsal && s.explicit && !s.symplectic);
+        assert!(s.stiffly_accurate && s.fsal && !s.explicit && !s.symplectic);
     }
 }

@@ -107,20 +107,28 @@ fn rows(cfg: &MethodConfig, s: usize, explicit: bool) -> Result<Vec<Vec<f64>>> {
         )));
     }
     let triangle = explicit && raw.iter().enumerate().all(|(i, r)| r.len() == i);
+    let square = raw.iter().all(|r| r.len() == s);
+    if !triangle && !square {
+        // The first row that fits neither shape (else, of a mix, the first off the triangle).
+        let want = |i: usize| if explicit { i } else { s };
+        let off = |(i, r): &(usize, &Vec<Coef>)| r.len() != want(*i);
+        let rows = || raw.iter().enumerate();
+        let (i, r) = (rows().find(|x| off(x) && x.1.len() != s))
+            .or_else(|| rows().find(off))
+            .expect("a row off both shapes");
+        let shape = if explicit {
+            format!("{i} (a strictly lower triangle, a = [[], [a21], [a31, a32], …]) or {s} in every row")
+        } else {
+            format!("{s} (a square {s} × {s} matrix)")
+        };
+        return Err(bad(format!(
+            "ragged: row {} has {} entries, expected {shape}",
+            i + 1,
+            r.len()
+        )));
+    }
     let mut a = Vec::with_capacity(s);
     for (i, r) in raw.iter().enumerate() {
-        if !triangle && r.len() != s {
-            let shape = if explicit {
-                format!("{i} (a strictly lower triangle, a = [[], [a21], [a31, a32], …]) or {s}")
-            } else {
-                format!("{s} (a square {s} × {s} matrix)")
-            };
-            return Err(bad(format!(
-                "ragged: row {} has {} entries, expected {shape}",
-                i + 1,
-                r.len()
-            )));
-        }
         let mut row = values(&cfg.name, "a", r)?;
         if let Some(j) = (explicit && !triangle)
             .then(|| (i..s).find(|&j| row[j] != 0.0))

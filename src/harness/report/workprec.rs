@@ -189,16 +189,21 @@ fn curves(
     point: &dyn Fn(Role, String, &MethodConfig) -> WorkPoint,
 ) -> Vec<WorkPoint> {
     let mut out = Vec::new();
-    let mut kinds: Vec<Kind> = Vec::new();
+    let mut kinds: Vec<String> = Vec::new();
     for m in methods.iter().filter(|m| m.dt.is_none()) {
-        if kinds.contains(&m.integrator) {
+        // One curve per built-in kind; a tableau file is its own method.
+        let kind = match m.integrator.tableau_file() {
+            true => m.name.clone(),
+            false => m.integrator.to_string(),
+        };
+        if kinds.contains(&kind) {
             continue;
         }
-        kinds.push(m.integrator);
-        let label = format!("{} (rtol sweep)", m.integrator);
+        kinds.push(kind.clone());
+        let label = format!("{kind} (rtol sweep)");
         for &rt in rtols {
             let mc = MethodConfig {
-                name: format!("{}-rtol{rt:e}", m.integrator),
+                name: format!("{kind}-rtol{rt:e}"),
                 rtol: Some(rt),
                 atol: Some(rt * settings.atol_per_rtol),
                 ..m.clone()
