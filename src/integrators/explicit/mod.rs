@@ -13,7 +13,10 @@
 //! output without extra stages, so neither pair fits it.)
 
 pub mod dop853;
+mod solve;
 pub mod verner98;
+
+pub use solve::{ExplicitSolution, ExplicitStep};
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::dynamics::{Mechanical, VectorField};
@@ -577,8 +580,9 @@ impl Rk<'_> {
     }
 }
 
-impl Stepper for Rk<'_> {
-    fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
+impl Rk<'_> {
+    /// One accepted step of `sys` ([`Stepper::step`] for any vector field).
+    fn advance(&mut self, sys: &dyn VectorField) -> Result<()> {
         let tab = self.m.tableau;
         let (s, n) = (tab.stages, self.y.len());
         let mut k = std::mem::take(self.k.get_mut());
@@ -594,19 +598,8 @@ impl Stepper for Rk<'_> {
         r
     }
 
-    fn time(&self) -> f64 {
-        self.t
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.y
-    }
-
-    fn derivative(&self) -> Option<&[f64]> {
-        Some(&self.f_now)
-    }
-
-    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
+    /// The state at `t` inside the last step ([`Stepper::interpolate`] for any vector field).
+    fn dense_at(&self, sys: &dyn VectorField, t: f64, out: &mut [f64]) -> Result<()> {
         let tab = self.m.tableau;
         let h = self.t - self.t_prev;
         let mut cont = self.cont.borrow_mut();
@@ -635,6 +628,28 @@ impl Stepper for Rk<'_> {
             }
         }
         Ok(())
+    }
+}
+
+impl Stepper for Rk<'_> {
+    fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
+        self.advance(sys)
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn derivative(&self) -> Option<&[f64]> {
+        Some(&self.f_now)
+    }
+
+    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
+        self.dense_at(sys, t, out)
     }
 
     fn rejected(&self) -> usize {
