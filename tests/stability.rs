@@ -218,7 +218,7 @@ fn poincare_crossings_of_a_harmonic_mode() {
     let sys = linear_ring();
     let lam = sys.ring().mode_frequencies_squared();
     let w = lam[1].sqrt();
-    let tol = hydroring::stability::flow::Tolerances::default();
+    let tol = hydroring::stability::Tolerances::default();
     let det = poincare::section_run(
         &sys,
         &mode2_at_rest(&sys, 2.0),

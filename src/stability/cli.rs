@@ -3,10 +3,10 @@
 //! study (`--long`). JSON on standard output with `--json` (fields `period`, `residual`,
 //! `multipliers` as `[re, im]`, `growth_rates`, `max_growth_rate`, `lyapunov`, …).
 
-use super::flow::Tolerances;
 use super::long_time::{self, LongTimeOptions};
 use super::lyapunov::{self, LyapunovOptions};
 use super::poincare::{self, Direction, Section};
+use super::Tolerances;
 use super::{floquet, shooting};
 use crate::added_mass::{self, Model, Order};
 use crate::error::{Error, Result};

@@ -18,11 +18,10 @@
 //! true for rotations alone and for the free ring at zero momentum; otherwise only the full set
 //! is reported.)
 
-use super::flow::Tolerances;
 use super::jacobian::{FdJacobian, JacobianCheck};
 use super::shooting::PeriodicOrbit;
 use super::symmetry::{symplectic_dual, Symmetry};
-use super::variational;
+use super::variational::{self, Tolerances};
 use crate::error::{Error, Result};
 use crate::model::System;
 use nalgebra::{Complex, DMatrix};
@@ -138,7 +137,7 @@ pub fn analyse(
     let n = sys.state_len();
     let sym = Symmetry::of(sys);
     let eye = DMatrix::identity(n, n);
-    let (_, w, _) =
+    let (_, w) =
         variational::propagate(sys, jac, &orbit.y0, &eye, orbit.period, tol, |_| Ok(true))?;
     let back: Vec<f64> = orbit.shift.iter().map(|s| -s).collect();
     let dp = sym.linear_part(&back) * w;

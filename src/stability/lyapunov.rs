@@ -10,9 +10,8 @@
 //! `blocks` consecutive blocks of the run. For a Hamiltonian flow the exponents come in pairs
 //! `±λ` and sum to zero (Liouville: `tr J = 0`, the flow preserves volume).
 
-use super::flow::Tolerances;
 use super::jacobian::FdJacobian;
-use super::variational;
+use super::variational::{self, Tolerances};
 use crate::error::{Error, Result};
 use crate::model::System;
 use nalgebra::DMatrix;
@@ -94,7 +93,7 @@ pub fn exponents(sys: &System, y0: &[f64], opts: &LyapunovOptions) -> Result<Lya
     let mut block_logs = vec![vec![0.0; n]; blocks];
     let mut block_time = vec![0.0; blocks];
     for k in 0..steps {
-        let (y1, w1, _) =
+        let (y1, w1) =
             variational::propagate(sys, &opts.jacobian, &y, &w, dt, &opts.tol, |_| Ok(true))
                 .map_err(|e| e.at_time(k as f64 * dt))?;
         let qr = w1.qr();

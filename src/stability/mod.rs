@@ -2,9 +2,9 @@
 //! Poincaré sections and long runs. The paper's time windows can hide an instability (fig. 4b's
 //! bounded rotation holds for t ≤ 2500 and not beyond); these tools measure it.
 //!
-//! - [`flow`]: adaptive Dormand–Prince 5(4) for the fields below, with per-step observers;
 //! - [`jacobian`]: `∂f/∂y` of Hamilton's equations (Richardson central differences, checked);
-//! - [`variational`]: tangent dynamics `Ẇ = J(y) W`;
+//! - [`variational`]: tangent dynamics `Ẇ = J(y) W` as a vector field, and the integration of
+//!   the fields here by the explicit core (DOP853, per-step observers, dense output);
 //! - [`symmetry`]: rotations / Euclidean motions and their momenta;
 //! - [`shooting`]: (relative) periodic orbits by Gauss–Newton, brake-orbit form at rest;
 //! - [`floquet`]: monodromy, multipliers, growth rates and symplectic checks;
@@ -15,7 +15,6 @@
 
 pub mod cli;
 pub mod floquet;
-pub mod flow;
 pub mod jacobian;
 pub mod long_time;
 pub mod lyapunov;
@@ -23,3 +22,5 @@ pub mod poincare;
 pub mod shooting;
 pub mod symmetry;
 pub mod variational;
+
+pub use variational::Tolerances;

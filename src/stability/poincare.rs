@@ -14,7 +14,7 @@
 //! output inside it, so it plugs into any step loop that offers those; the crossing time is
 //! refined by the Illinois variant of regula falsi on the dense output to `10⁻¹³` of the step.
 
-use super::flow::{self, Tolerances};
+use super::variational::{self, Tolerances};
 use crate::error::{Error, Result};
 use crate::harness::scenario::expr::eval_with;
 use crate::model::{RingKind, System};
@@ -242,7 +242,8 @@ impl<'a> SectionDetector<'a> {
     }
 }
 
-/// Integrate from `y0` to `t_end` ([`flow`]) and collect the crossings of `section`.
+/// Integrate from `y0` to `t_end` ([`variational::integrate`]) and collect the crossings of
+/// `section`.
 pub fn section_run<'a>(
     sys: &'a System,
     y0: &[f64],
@@ -251,9 +252,13 @@ pub fn section_run<'a>(
     tol: &Tolerances,
 ) -> Result<SectionDetector<'a>> {
     let mut det = SectionDetector::new(sys, section, y0, "--section")?;
-    let field = |y: &[f64], dy: &mut [f64]| sys.rhs(y, dy);
-    flow::integrate(&field, y0, t_end, tol, |s| {
-        det.on_step(s.t0, s.y0, s.t1, s.y1, &|t| s.dense(t))?;
+    variational::integrate(sys, y0, t_end, tol, |s| {
+        let dense = |t: f64| -> Result<Vec<f64>> {
+            let mut y = vec![0.0; y0.len()];
+            s.interpolate(t, &mut y)?;
+            Ok(y)
+        };
+        det.on_step(s.t_prev(), s.y_prev(), s.t(), s.y(), &dense)?;
         Ok(true)
     })?;
     Ok(det)

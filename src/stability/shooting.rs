@@ -28,10 +28,9 @@
 //! having exceeded half the energy) or the first return to the phase hyperplane in the same
 //! direction.
 
-use super::flow::Tolerances;
 use super::jacobian::FdJacobian;
 use super::symmetry::Symmetry;
-use super::variational;
+use super::variational::{self, Tolerances};
 use crate::error::{Error, Result};
 use crate::model::System;
 use nalgebra::{DMatrix, DVector};
@@ -152,13 +151,12 @@ fn first_brake(sys: &System, y0: &[f64], opts: &ShootingOptions) -> Result<Optio
         let f = rhs(sys, y)?;
         Ok(0.5 * (0..d).map(|i| y[d + i] * f[i]).sum::<f64>())
     };
-    let field = |y: &[f64], dy: &mut [f64]| sys.rhs(y, dy);
     let (mut peak, mut prev, mut falling, mut found) = (0.0f64, 0.0f64, false, None);
-    super::flow::integrate(&field, y0, opts.search_time, &opts.tol, |s| {
-        let k = kinetic(s.y1)?;
+    variational::integrate(sys, y0, opts.search_time, &opts.tol, |s| {
+        let k = kinetic(s.y())?;
         peak = peak.max(k);
         if falling && k > prev && prev < 0.01 * peak {
-            found = Some(s.t0);
+            found = Some(s.t_prev());
             return Ok(false);
         }
         falling = k < prev;
@@ -178,14 +176,13 @@ fn first_return(sys: &System, y0: &[f64], opts: &ShootingOptions) -> Result<Opti
             .map(|((a, b), c)| a * (b - c))
             .sum()
     };
-    let field = |y: &[f64], dy: &mut [f64]| sys.rhs(y, dy);
     let mut found = None;
     let mut left = false;
-    super::flow::integrate(&field, y0, opts.search_time, &opts.tol, |s| {
-        let (a, b) = (g(s.y0), g(s.y1));
+    variational::integrate(sys, y0, opts.search_time, &opts.tol, |s| {
+        let (a, b) = (g(s.y_prev()), g(s.y()));
         left |= a < 0.0;
         if left && a < 0.0 && b >= 0.0 {
-            found = Some(s.t0 + (s.t1 - s.t0) * (-a) / (b - a));
+            found = Some(s.t_prev() + (s.t() - s.t_prev()) * (-a) / (b - a));
             return Ok(false);
         }
         Ok(true)
@@ -226,7 +223,7 @@ fn brake(sys: &System, y_init: &[f64], opts: &ShootingOptions) -> Result<Periodi
     let history = gauss_newton(&mut z, opts, "brake orbit", |z| {
         let (q0, tau) = (&z[..d], z[d]);
         let y0 = [q0.to_vec(), vec![0.0; d]].concat();
-        let (y, w, _) =
+        let (y, w) =
             variational::propagate(sys, &opts.jacobian, &y0, &w0, tau, &opts.tol, |_| Ok(true))?;
         let (f1, f0) = (rhs(sys, &y)?, rhs(sys, &y0)?);
         let rows = d + 1 + g;
@@ -312,7 +309,7 @@ fn general(sys: &System, y_init: &[f64], opts: &ShootingOptions) -> Result<Perio
     let eye = DMatrix::identity(n, n);
     let history = gauss_newton(&mut z, opts, "periodic orbit", |z| {
         let (y0, t, s) = (&z[..n], z[n], &z[n + 1..]);
-        let (y, phi, _) =
+        let (y, phi) =
             variational::propagate(sys, &opts.jacobian, y0, &eye, t, &opts.tol, |_| Ok(true))?;
         let (f1, f0) = (rhs(sys, &y)?, rhs(sys, y0)?);
         let gy = sym.act(s, y0);

@@ -5,28 +5,80 @@
 //! ```
 //!
 //! so that `W(t) = (∂φ_t/∂y)(y0) W0` (φ_t the flow). The augmented state `(y, W)` (W column by
-//! column) is integrated by [`super::flow`] with the error control on every component, so the
-//! tangent vectors are as accurate as the orbit; `J v` comes from [`super::jacobian`].
+//! column) is a [`VectorField`] ([`Tangent`]) integrated by the crate's explicit core with the
+//! DOP853 pair ([`integrate`]), with the error control on every component, so the tangent
+//! vectors are as accurate as the orbit; `J v` comes from [`super::jacobian`].
 
-use super::flow::{self, FlowStats, StepView, Tolerances};
 use super::jacobian::FdJacobian;
+use crate::dynamics::VectorField;
 use crate::error::Result;
+use crate::integrators::explicit::{dop853::DOP853, ExplicitRk, ExplicitSolution, ExplicitStep};
 use crate::model::System;
 use nalgebra::DMatrix;
 
-/// The augmented field `(y, W) ↦ (f(y), J(y) W)` for `k` tangent vectors.
-pub fn field<'a>(
-    sys: &'a System,
-    jac: &'a FdJacobian,
-    k: usize,
-) -> impl Fn(&[f64], &mut [f64]) -> Result<()> + 'a {
-    let n = sys.state_len();
-    move |z: &[f64], dz: &mut [f64]| {
+/// Tolerances of the stability integrations ([`integrate`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance (default 1e-12).
+    pub rtol: f64,
+    /// Absolute tolerance (default 1e-12).
+    pub atol: f64,
+    /// Cap on accepted + rejected steps (default 10⁸): a run that needs more is an error.
+    pub max_steps: usize,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            rtol: 1e-12,
+            atol: 1e-12,
+            max_steps: 100_000_000,
+        }
+    }
+}
+
+/// Integrate `field` from `y0` at `t = 0` to `t_end > 0` with DOP853 (the explicit core's
+/// adaptive 8(5,3) pair, [`ExplicitRk::solve`]) at `tol`; `on_step` sees every accepted step and
+/// stops early by returning `Ok(false)`.
+pub fn integrate(
+    field: &dyn VectorField,
+    y0: &[f64],
+    t_end: f64,
+    tol: &Tolerances,
+    on_step: impl FnMut(&ExplicitStep) -> Result<bool>,
+) -> Result<ExplicitSolution> {
+    let rk = ExplicitRk {
+        tableau: &DOP853,
+        rtol: tol.rtol,
+        atol: tol.atol,
+        dt: None,
+    };
+    rk.solve(field, y0, t_end, tol.max_steps, on_step)
+}
+
+/// The augmented field `(y, W) ↦ (f(y), J(y) W)` of `k` tangent vectors (autonomous: `t` is
+/// not used).
+pub struct Tangent<'a> {
+    /// The system of `f`.
+    pub sys: &'a System,
+    /// How `J v` is computed.
+    pub jac: &'a FdJacobian,
+    /// Number of tangent vectors.
+    pub k: usize,
+}
+
+impl VectorField for Tangent<'_> {
+    fn state_len(&self) -> usize {
+        self.sys.state_len() * (1 + self.k)
+    }
+
+    fn rhs(&self, _t: f64, z: &[f64], dz: &mut [f64]) -> Result<()> {
+        let n = self.sys.state_len();
         let (y, w) = z.split_at(n);
         let (dy, dw) = dz.split_at_mut(n);
-        sys.rhs(y, dy)?;
-        for c in 0..k {
-            jac.jvp(sys, y, &w[c * n..(c + 1) * n], &mut dw[c * n..(c + 1) * n])?;
+        self.sys.rhs(y, dy)?;
+        for (wc, dwc) in w.chunks_exact(n).zip(dw.chunks_exact_mut(n)) {
+            self.jac.jvp(self.sys, y, wc, dwc)?;
         }
         Ok(())
     }
@@ -51,17 +103,19 @@ pub fn propagate(
     w0: &DMatrix<f64>,
     t: f64,
     tol: &Tolerances,
-    on_step: impl FnMut(&StepView) -> Result<bool>,
-) -> Result<(Vec<f64>, DMatrix<f64>, FlowStats)> {
+    on_step: impl FnMut(&ExplicitStep) -> Result<bool>,
+) -> Result<(Vec<f64>, DMatrix<f64>)> {
     let n = sys.state_len();
-    let f = field(sys, jac, w0.ncols());
-    let (_, z, stats) = flow::integrate(&f, &pack(y0, w0), t, tol, on_step)?;
-    let (y, w) = unpack(&z, n);
-    Ok((y, w, stats))
+    let field = Tangent {
+        sys,
+        jac,
+        k: w0.ncols(),
+    };
+    let z = integrate(&field, &pack(y0, w0), t, tol, on_step)?.y;
+    Ok(unpack(&z, n))
 }
 
 /// The state `y(t)` alone.
 pub fn orbit(sys: &System, y0: &[f64], t: f64, tol: &Tolerances) -> Result<Vec<f64>> {
-    let f = |y: &[f64], dy: &mut [f64]| sys.rhs(y, dy);
-    Ok(flow::integrate(&f, y0, t, tol, |_| Ok(true))?.1)
+    Ok(integrate(sys, y0, t, tol, |_| Ok(true))?.y)
 }
