@@ -13,9 +13,11 @@
 //! output without extra stages, so neither pair fits it.)
 
 pub mod dop853;
+mod solve;
 pub mod verner98;
 
 mod hermite;
+pub use solve::{ExplicitSolution, ExplicitStep};
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::dynamics::{Mechanical, VectorField};
@@ -629,8 +631,9 @@ impl Rk<'_> {
     }
 }
 
-impl Stepper for Rk<'_> {
-    fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
+impl Rk<'_> {
+    /// One accepted step of `sys` ([`Stepper::step`] for any vector field).
+    fn advance(&mut self, sys: &dyn VectorField) -> Result<()> {
         let (s, n) = (self.m.tableau.stages, self.y.len());
         let mut k = std::mem::take(self.k.get_mut());
         let mut tmp = std::mem::take(&mut self.ytmp);
@@ -645,19 +648,8 @@ impl Stepper for Rk<'_> {
         r
     }
 
-    fn time(&self) -> f64 {
-        self.t
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.y
-    }
-
-    fn derivative(&self) -> Option<&[f64]> {
-        Some(&self.f_now)
-    }
-
-    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
+    /// The state at `t` inside the last step ([`Stepper::interpolate`] for any vector field).
+    fn dense_at(&self, sys: &dyn VectorField, t: f64, out: &mut [f64]) -> Result<()> {
         let tab = &*self.m.tableau;
         let h = self.t - self.t_prev;
         let mut cont = self.cont.borrow_mut();
@@ -692,6 +684,28 @@ impl Stepper for Rk<'_> {
             }
         }
         Ok(())
+    }
+}
+
+impl Stepper for Rk<'_> {
+    fn step(&mut self, sys: &dyn Mechanical) -> Result<()> {
+        self.advance(sys)
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn derivative(&self) -> Option<&[f64]> {
+        Some(&self.f_now)
+    }
+
+    fn interpolate(&self, sys: &dyn Mechanical, t: f64, out: &mut [f64]) -> Result<()> {
+        self.dense_at(sys, t, out)
     }
 
     fn rejected(&self) -> usize {
