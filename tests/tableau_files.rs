@@ -165,7 +165,8 @@ fn bad_tableau_files_exit_2_naming_file_and_key() {
             "false-embedded",
             read(&example("dopri5")).replace("embedded_order = 4", "embedded_order = 5"),
             "embedded_order",
-            "order-5",
+            // Σ b̂_i c_i⁴ − 1/5 = −71/270000 (exact fractions).
+            "order-5 condition of tree [τ⁴] fails: Σ b_i Φ_i − 1/γ = -2.630e-4",
         ),
     ];
     for (name, body, key, reason) in &cases {
@@ -332,4 +333,96 @@ fn run_json_reports_method_properties() {
     // A method without a tableau: what is known, no tableau keys.
     assert_eq!(props("variational", &[]), (Some(2), t, None, f, None));
     assert_eq!(props("triple-jump", &[]), (Some(4), t, None, f, None));
+}
+
+fn hydroring(args: &[&str]) -> Output {
+    Command::new(common::bin()).args(args).output().unwrap()
+}
+
+/// Standard output and error of a successful command.
+fn ok(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    String::from_utf8_lossy(&o.stdout).into_owned() + &err
+}
+
+/// A tableau file runs where a method file does: a sweep's `[method] file`, a gate's `method`
+/// given as a path (RK4 keeps the linear invariant `p_x` to round-off, as every Runge–Kutta
+/// method), and `report --methods DIR`.
+#[test]
+fn tableau_files_run_through_sweep_gate_and_report() {
+    let d = tmp("harness");
+    let (r, rk4) = (root().display().to_string(), example("rk4"));
+    let sweep = d.join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "title = \"rk4 over dt\"\nscenario = \"{r}/validation/sweeps/fig05-short.toml\"\n\
+             measures = [\"max_energy_error\"]\n[method]\nfile = \"{rk4}\"\n\
+             [axes]\n\"method.dt\" = [0.04, 0.02]\n"
+        ),
+    )
+    .unwrap();
+    let out = d.join("sweep-out");
+    ok(&hydroring(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let csv = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    assert_eq!(
+        csv.lines().filter(|l| l.contains(",ok,")).count(),
+        2,
+        "{csv}"
+    );
+
+    let gates = d.join("gates.toml");
+    std::fs::write(
+        &gates,
+        format!(
+            "[regression]\nfactor = 2.0\nfloor = 1e-13\ncost_factor = 1.25\n[[gate]]\n\
+             id = \"fig07-rk4\"\nscenario = \"{r}/validation/figures/fig07.toml\"\n\
+             method = \"{rk4}\"\nt_end = 2\ntheory = \"p_x linear invariant\"\n\
+             [gate.max]\npx = 1e-12\n"
+        ),
+    )
+    .unwrap();
+    let baselines = d.join("baselines.toml");
+    let gate = |extra: &[&str]| {
+        let mut a = vec!["gate", "--gates", gates.to_str().unwrap(), "--baselines"];
+        a.push(baselines.to_str().unwrap());
+        a.extend(extra);
+        hydroring(&a)
+    };
+    ok(&gate(&["--bless"]));
+    assert!(ok(&gate(&[])).contains("0 violations"));
+
+    let (sc, me) = (d.join("scenarios"), d.join("methods"));
+    std::fs::create_dir_all(&sc).unwrap();
+    std::fs::create_dir_all(&me).unwrap();
+    std::fs::copy(
+        root().join("validation/figures/fig02.toml"),
+        sc.join("fig02.toml"),
+    )
+    .unwrap();
+    std::fs::copy(root().join("methods/rk45.toml"), me.join("rk45.toml")).unwrap();
+    for m in ["rk4", "dopri5", "gauss4-tableau"] {
+        std::fs::copy(example(m), me.join(format!("{m}.toml"))).unwrap();
+    }
+    let rep = d.join("report");
+    let args = [
+        "report",
+        "--quick",
+        "--scenarios",
+        sc.to_str().unwrap(),
+        "--methods",
+    ];
+    let mut args = args.to_vec();
+    args.extend([me.to_str().unwrap(), "--out", rep.to_str().unwrap()]);
+    assert!(ok(&hydroring(&args)).contains("0 failed"));
+    let index = std::fs::read_to_string(rep.join("index.md")).unwrap();
+    for m in ["rk4", "dopri5", "gauss4-tableau"] {
+        assert!(index.contains(m), "report lacks {m}");
+    }
 }

@@ -97,11 +97,6 @@ impl Rows {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
-
-    /// The rows as owned vectors.
-    pub fn to_vecs(&self) -> Vec<Vec<f64>> {
-        (0..self.len()).map(|i| self.row(i).to_vec()).collect()
-    }
 }
 
 /// An explicit Runge–Kutta pair as data. Row `i` of `a` holds `a_i1 … a_i,i−1`; stages
