@@ -150,6 +150,12 @@ fn bad_tableau_files_exit_2_naming_file_and_key() {
             "not finite",
         ),
         (
+            "boolean",
+            format!("{PAIR}dt = 0.1\n").replace("b = [0.5, 0.5]", "b = [true, 0.5]"),
+            "b",
+            "a number or an expression string",
+        ),
+        (
             "b-hat-implicit",
             HEUN_IMPLICIT.to_string() + "order = 2\nb_hat = [1, 0]\n",
             "b_hat",

@@ -21,13 +21,39 @@ use std::sync::Arc;
 
 /// One entry of a tableau file: a number, or an expression string (`"1/2 - sqrt(3)/6"`) that
 /// the harness evaluates to a number ([`evaluate`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Coef {
     /// A number (also what an expression evaluates to).
     Value(f64),
     /// An expression not yet evaluated.
     Expr(String),
+}
+
+/// A number (integers converted to `f64`) or a string; anything else is an error saying so.
+impl<'de> Deserialize<'de> for Coef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Coef, D::Error> {
+        struct Entry;
+        impl serde::de::Visitor<'_> for Entry {
+            type Value = Coef;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an expression string (e.g. \"1/3\")")
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<Coef, E> {
+                Ok(Coef::Value(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<Coef, E> {
+                Ok(Coef::Value(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<Coef, E> {
+                Ok(Coef::Value(v as f64))
+            }
+            fn visit_str<E>(self, v: &str) -> std::result::Result<Coef, E> {
+                Ok(Coef::Expr(v.to_string()))
+            }
+        }
+        d.deserialize_any(Entry)
+    }
 }
 
 /// Replace every expression entry of `c`, `a`, `b`, `b_hat` by its value under `eval`; an
