@@ -2,7 +2,7 @@
 //! failed, 2 bad input or usage.
 
 use clap::{Args, Parser, Subcommand};
-use hydroring::added_mass::{self, Model, Order};
+use hydroring::added_mass::{self, AddedMass, Model, Order};
 use hydroring::console::{stderr, stdout};
 use hydroring::error::{Error, Result};
 use hydroring::harness::run::progress::RunProgress;
@@ -11,6 +11,7 @@ use hydroring::integrators::{composition::Scheme, Kind, MethodConfig, Observer};
 use hydroring::model::{LockedMomentum, Variant};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -238,9 +239,11 @@ fn parse_order(s: &Option<String>) -> Result<Option<Order>> {
     }
 }
 
-fn model_of(sc: &Scenario, m: &ModelArgs) -> Result<(Model, Order)> {
+/// The added-mass model of the flags (default the scenario's), at the truncation order of the
+/// flags (default the scenario's).
+fn model_of(sc: &Scenario, m: &ModelArgs) -> Result<Arc<dyn AddedMass>> {
     let model = m.added_mass.unwrap_or(sc.added_mass);
-    Ok((model, parse_order(&m.order)?.unwrap_or(sc.order)))
+    Ok(model.build(parse_order(&m.order)?.unwrap_or(sc.order)))
 }
 
 /// The method of `run`: the method file (or the default rk45), then the flags. A flag the
@@ -279,10 +282,9 @@ fn method_of(a: &RunArgs) -> Result<MethodConfig> {
 fn run_spec(a: &RunArgs) -> Result<RunSpec> {
     let sc = Scenario::load(&a.scenario)?;
     let method = method_of(a)?;
-    let (model, order) = model_of(&sc, &a.model)?;
+    let model = model_of(&sc, &a.model)?;
     let mut spec = RunSpec::new(sc, method, a.variant);
     spec.added_mass = model;
-    spec.order = order;
     spec.locked_momentum = a.locked_momentum;
     if let Some(t) = a.t_end {
         if !(t.is_finite() && t > 0.0) {
@@ -330,7 +332,7 @@ fn cmd_run(a: &RunArgs) -> Result<()> {
             s.scenario,
             s.variant.name(),
             s.added_mass,
-            s.method.name,
+            result.spec.method.name(),
             s.t_end,
             s.stats.steps,
             s.stats.rhs_evals,
@@ -350,12 +352,12 @@ fn matrix_json(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 
 fn cmd_mass(a: &MassArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?;
-    let (name, order) = model_of(&sc, &a.model)?;
+    let model = model_of(&sc, &a.model)?;
     let harness::run::InitialMatrices {
         centres,
         added_mass: madd,
         mass: m,
-    } = harness::run::initial_matrices(&sc, name, order)?;
+    } = harness::run::initial_matrices(&sc, &model)?;
     if a.json {
         let v = serde_json::json!({
             "centres": centres,
@@ -364,7 +366,7 @@ fn cmd_mass(a: &MassArgs) -> Result<()> {
         });
         stdout(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"))
     } else {
-        let mut t = format!("{} ({} model), centres:\n", sc.name, name);
+        let mut t = format!("{} ({} model), centres:\n", sc.name, model.name());
         for (i, c) in centres.iter().enumerate() {
             t += &format!("  {}: ({:.6}, {:.6})\n", i + 1, c[0], c[1]);
         }

@@ -16,7 +16,7 @@ use std::sync::Arc;
 struct Opaque(Arc<dyn AddedMass>);
 
 impl AddedMass for Opaque {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         self.0.name()
     }
     fn matrix(&self, c: &[[f64; 2]], r: &[f64], m: &mut DMatrix<f64>) -> Result<()> {

@@ -162,7 +162,11 @@ fn load_and_run(path: &Path) {
         Ok(sc) => sc,
         Err(e) => return check_error(&e, &file),
     };
-    let mut spec = RunSpec::new(sc, Default::default(), hydroring::model::Variant::Coupled);
+    let mut spec = RunSpec::new(
+        sc,
+        hydroring::integrators::MethodConfig::default(),
+        hydroring::model::Variant::Coupled,
+    );
     spec.t_end = spec.t_end.min(2.0);
     spec.samples = spec.samples.min(50);
     spec.max_steps = Some(spec.budget().min(2000));
@@ -385,7 +389,11 @@ fn fuzz_generator_makes_valid_scenarios() {
         let f = d.join("v.toml");
         std::fs::write(&f, scenario_text(&edits)).unwrap();
         let sc = Scenario::load(&f).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
-        let mut spec = RunSpec::new(sc, Default::default(), hydroring::model::Variant::Coupled);
+        let mut spec = RunSpec::new(
+            sc,
+            hydroring::integrators::MethodConfig::default(),
+            hydroring::model::Variant::Coupled,
+        );
         spec.max_steps = Some(2000);
         hydroring::harness::execute(&spec).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
     }

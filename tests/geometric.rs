@@ -61,7 +61,9 @@ fn run_with(
     samples: usize,
 ) -> RunResult {
     let mut spec = RunSpec::new(sc.clone(), m.clone(), variant);
-    spec.added_mass = Model::parse(model).expect("registered model");
+    spec.added_mass = Model::parse(model)
+        .expect("registered model")
+        .build(hydroring::added_mass::Order::Auto);
     spec.t_end = t_end;
     spec.samples = samples;
     execute(&spec)

@@ -813,8 +813,7 @@ fn coupled_multipole_run(fig: &str, rtol: f64) -> hydroring::harness::run::Summa
         ..MethodConfig::default()
     };
     let mut spec = RunSpec::new(figure(fig), method, Variant::Coupled);
-    spec.added_mass = Model::Multipole;
-    spec.order = Order::Auto;
+    spec.added_mass = Model::Multipole.build(Order::Auto);
     execute(&spec)
         .unwrap_or_else(|e| panic!("{fig}: {e}"))
         .summary
@@ -874,7 +873,9 @@ fn multipole_runs_conserve_as_tightly_as_far_field() {
     let run = |fig: &str, method: MethodConfig, model: &str, t_end: f64| {
         let sc = Scenario::load(format!("{dir}/{fig}.toml")).unwrap();
         let mut spec = RunSpec::new(sc, method, Variant::Coupled);
-        spec.added_mass = Model::parse(model).expect("registered model");
+        spec.added_mass = Model::parse(model)
+            .expect("registered model")
+            .build(Order::Auto);
         spec.t_end = t_end;
         spec.samples = 11;
         execute(&spec).unwrap().summary

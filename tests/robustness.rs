@@ -326,7 +326,7 @@ fn memory_samples_limits() {
     let sc = hydroring::harness::Scenario::load(repo("validation/figures/fig02.toml")).unwrap();
     let mut spec = hydroring::harness::RunSpec::new(
         sc,
-        Default::default(),
+        hydroring::integrators::MethodConfig::default(),
         hydroring::model::Variant::Coupled,
     );
     spec.samples = hydroring::harness::scenario::MAX_SAMPLES;
@@ -689,10 +689,10 @@ fn hang_multipole_default_budget_follows_the_model() {
             hydroring::harness::Scenario::load(repo("validation/figures/fig04a.toml")).unwrap();
         let mut s = hydroring::harness::RunSpec::new(
             sc,
-            Default::default(),
+            hydroring::integrators::MethodConfig::default(),
             hydroring::model::Variant::Coupled,
         );
-        s.added_mass = model;
+        s.added_mass = Model::build(model, hydroring::added_mass::Order::Auto);
         s
     };
     use hydroring::added_mass::Model;

@@ -136,8 +136,8 @@ fn floquet_rate_of_fig04b_matches_the_long_run_within_10_percent() {
     };
     let s = long_time::study(
         &sc,
-        common::rk45(1e-12, 1e-14),
-        hydroring::added_mass::Model::FarField,
+        std::sync::Arc::new(common::rk45(1e-12, 1e-14)),
+        &hydroring::added_mass::Model::FarField.build(hydroring::added_mass::Order::Auto),
         &lt,
     )
     .unwrap();

@@ -104,7 +104,8 @@ pub fn with_setting(m: &MethodConfig, dt: Option<f64>, rtol: Option<f64>) -> Met
 /// e.g. a Newton solve at a step too large).
 pub fn final_state(sc: &Scenario, m: MethodConfig) -> Option<Vec<f64>> {
     let mut spec = RunSpec::new(sc.clone(), m, Variant::Coupled);
-    spec.added_mass = hydroring::added_mass::Model::FarField;
+    spec.added_mass =
+        hydroring::added_mass::Model::FarField.build(hydroring::added_mass::Order::Auto);
     spec.samples = 2;
     execute(&spec).ok().map(|r| r.output.final_state)
 }

@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 pub struct Decoupled;
 
 impl AddedMass for Decoupled {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "decoupled"
     }
 

@@ -76,7 +76,7 @@ pub(crate) fn pair_gradient(w: (f64, f64), s: f64, ui: (f64, f64), uj: (f64, f64
 }
 
 impl AddedMass for FarField {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "far-field"
     }
 

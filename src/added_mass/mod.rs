@@ -32,8 +32,32 @@ pub enum Order {
 /// An added-mass model. Implementations must be cheap to call repeatedly: the right-hand side
 /// calls [`AddedMass::kinetic_gradient`] once per evaluation.
 pub trait AddedMass: Send + Sync + std::fmt::Debug {
-    /// Registry name (`"far-field"`, `"decoupled"`, …).
-    fn name(&self) -> &'static str;
+    /// Name of the model: what run keys, labels, file names and `summary.json` show
+    /// (`"far-field"`, `"decoupled"`, … for the built-in models). Two models run side by side
+    /// need different names.
+    fn name(&self) -> &str;
+
+    /// Default work budget of a run under this model, in accepted steps (`run.max_steps`).
+    /// Default [`crate::dynamics::DEFAULT_MAX_STEPS`]: the closed forms cost a few µs a step
+    /// (10⁷ steps: 20 s with RK45, about 90 s with the implicit fixed-step methods on the paper's
+    /// three-cylinder rings); costlier models override it ([`Multipole`]).
+    fn default_max_steps(&self) -> usize {
+        crate::dynamics::DEFAULT_MAX_STEPS
+    }
+
+    /// A copy with fresh evaluation state for one run, for models that keep state between
+    /// calls (the multipole series reuses factorisations between nearby configurations, so its
+    /// numbers depend on the sequence of calls made on one instance). `None` (the default): the
+    /// model is stateless and one instance serves every run, on any thread.
+    fn fresh(&self) -> Option<Arc<dyn AddedMass>> {
+        None
+    }
+
+    /// The model truncated at `order`, for series models (a scenario's `[system] order`, the
+    /// command line's `--order`); `None` (the default): the model has no truncation order.
+    fn with_order(&self, _order: Order) -> Option<Arc<dyn AddedMass>> {
+        None
+    }
 
     /// `M_add(X)` into `m` (resized to `2n × 2n`). Symmetric; units ρπa².
     fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()>;
@@ -191,20 +215,6 @@ impl Model {
             Model::FarField => "far-field",
             Model::Decoupled => "decoupled",
             Model::Multipole => "multipole",
-        }
-    }
-
-    /// Default work budget of a run under this model, in accepted steps (`run.max_steps`):
-    /// sized so a run that exhausts it takes about a minute on the paper's three-cylinder rings.
-    /// The closed forms cost a few µs a step (10⁷ steps: 20 s with RK45, about 90 s with the
-    /// implicit fixed-step methods); the multipole series (velocity solve) about 0.1 ms a step
-    /// with RK45 on fig. 7 and up to about 1 ms with the implicit methods on the closest pairs
-    /// (5·10⁵ steps: about a minute with RK45, minutes on fig. 5's implicit runs), above the
-    /// 250 000 steps of the report's longest multipole runs (fig. 4, dt = 0.01 to t = 2500).
-    pub fn default_max_steps(self) -> usize {
-        match self {
-            Model::FarField | Model::Decoupled => crate::integrators::driver::DEFAULT_MAX_STEPS,
-            Model::Multipole => 500_000,
         }
     }
 

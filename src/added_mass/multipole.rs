@@ -119,13 +119,24 @@ pub const AUTO_TOLERANCE: f64 = 1e-12;
 /// [`super::by_name`] returns a new instance per call (one per run).
 ///
 /// Reference: docs/model.md §3; `docs/added_mass.md`.
-#[derive(Debug, Default)]
+#[derive(Default)]
 pub struct Multipole {
     /// Truncation order; default [`Order::Auto`] (error below [`AUTO_TOLERANCE`]).
     pub order: Order,
     /// Reuse of factorisations between evaluations; default [`Reuse::default`].
     pub reuse: Reuse,
     state: Mutex<Workspace>,
+}
+
+/// The parameters only (order, reuse), not the evaluation state: what identifies the model's
+/// numbers (the harness deduplicates runs by it).
+impl std::fmt::Debug for Multipole {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Multipole")
+            .field("order", &self.order)
+            .field("reuse", &self.reuse)
+            .finish()
+    }
 }
 
 impl Clone for Multipole {
@@ -2235,8 +2246,27 @@ impl Multipole {
 }
 
 impl AddedMass for Multipole {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "multipole"
+    }
+
+    /// 5·10⁵ steps: the series (velocity solve) costs about 0.1 ms a step with RK45 on fig. 7
+    /// and up to about 1 ms with the implicit methods on the closest pairs (about a minute with
+    /// RK45, minutes on fig. 5's implicit runs), above the 250 000 steps of the report's longest
+    /// multipole runs (fig. 4, dt = 0.01 to t = 2500).
+    fn default_max_steps(&self) -> usize {
+        500_000
+    }
+
+    /// A copy with the same order and reuse and fresh evaluation state ([`Clone`]).
+    fn fresh(&self) -> Option<std::sync::Arc<dyn AddedMass>> {
+        Some(std::sync::Arc::new(self.clone()))
+    }
+
+    fn with_order(&self, order: Order) -> Option<std::sync::Arc<dyn AddedMass>> {
+        Some(std::sync::Arc::new(Multipole::with_reuse(
+            order, self.reuse,
+        )))
     }
 
     fn matrix(&self, centres: &[[f64; 2]], radii: &[f64], m: &mut DMatrix<f64>) -> Result<()> {

@@ -9,6 +9,8 @@
 //!   displacement and the turning angle of a path smoothed over windows of a tenth of the run.
 
 use super::run::RunResult;
+#[cfg(doc)]
+use super::run::RunSpec;
 use crate::error::Result;
 use crate::model::System;
 use nalgebra::DVector;
@@ -57,12 +59,12 @@ pub fn mean_theta(r: &RunResult) -> Vec<f64> {
 
 /// The fig. 3 angular momenta of a fixed ring at every sample: `(h_Γ, h_rot)` with
 /// `h_Γ = (Vᵀ p_Θ)₁ = ∂L/∂Γ̇1` and `h_rot = (VᵀMV)₁₁ Γ̇1`. `M` is the coupled mass matrix of the
-/// run's added-mass model (the decoupled model for the decoupled variant).
+/// run's own added-mass model (a fresh copy of [`RunSpec::model_used`]: the decoupled model for
+/// the decoupled variant), never one rebuilt from its name.
 pub fn angular_momentum_split(r: &RunResult) -> Result<(Vec<f64>, Vec<f64>)> {
     let ring = &r.spec.scenario.ring;
     let (n, o) = (ring.n, ring.offset());
-    let model = r.summary.added_mass.build(r.spec.order);
-    let sys = System::new(ring.clone(), model);
+    let sys = System::new(ring.clone(), super::run::fresh(&r.spec.model_used()));
     let v = ring.modes();
     let v1 = v.column(0).into_owned();
     let (mut hg, mut hr) = (Vec::new(), Vec::new());

@@ -12,8 +12,7 @@
 
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
-use crate::added_mass::Model;
-use crate::integrators::MethodConfig;
+use crate::integrators::StepControl;
 use crate::model::Variant;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -24,24 +23,20 @@ use std::sync::Arc;
 pub fn fingerprint(spec: &RunSpec) -> String {
     let sc = &spec.scenario;
     let model = spec.model_used();
-    let method = MethodConfig {
-        name: String::new(),
-        ..spec.method.clone()
-    };
     let energy_from = sc
         .energy_from
         .as_ref()
         .map(|s| std::fs::canonicalize(&s.path).unwrap_or_else(|_| s.path.clone()));
     let locked = (spec.variant == Variant::Locked).then_some(spec.locked_momentum);
     format!(
-        "{:?}|{:?}|{:?}|{}|{}|{:?}|{:?}|{:?}|{:?}|{:016x}|{}",
+        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}",
         sc.ring,
         sc.initial,
         energy_from,
         sc.zero_momentum,
+        model.name(),
         model,
-        spec.order,
-        method,
+        spec.method.fingerprint(),
         spec.variant,
         locked,
         spec.t_end.to_bits(),
@@ -77,18 +72,18 @@ pub fn distinct_runs(tasks: &[Task]) -> usize {
 }
 
 /// The expected cost of a run (arbitrary units, for ordering and the progress ETA): `t_end` ×
-/// the model's cost per evaluation (multipole ≈ 30 × the closed forms) × the steps per unit time
-/// (`1/dt`, or `rtol^(-1/5)` for adaptive methods).
+/// the model's cost per evaluation (a model with its own velocity solve, the multipole series,
+/// ≈ 30 × the closed forms) × the steps per unit time (`1/dt`, or `rtol^(-1/5)` for adaptive
+/// methods).
 pub fn cost_estimate(spec: &RunSpec) -> f64 {
-    // The multipole series costs far more per evaluation than the closed-form models.
-    let model = if spec.model_used() != Model::Multipole {
-        1.0
-    } else {
+    let model = if spec.model_used().solves_velocity() {
         30.0
+    } else {
+        1.0
     };
-    let tol = match spec.method.dt {
-        Some(dt) => 1.0 / dt,
-        None => spec.method.rtol.unwrap_or(1e-10).powf(-0.2),
+    let tol = match spec.method.control() {
+        StepControl::Fixed { dt } => 1.0 / dt,
+        StepControl::Adaptive { rtol, .. } => rtol.powf(-0.2),
     };
     spec.t_end * model * tol
 }

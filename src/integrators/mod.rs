@@ -2,8 +2,9 @@
 //!
 //! A method implements [`Stepper`] (advance one step, dense output inside the last step, its own
 //! counters); the driver owns the loop, the output grid, the invariant monitoring and the
-//! statistics. [`Integrator`] is the configured method (a [`MethodConfig`]) that builds a stepper
-//! for a run. The registry [`Kind`] / [`MethodConfig::integrator`] is what the CLI and the harness use.
+//! statistics. [`Integrator`] is a configured method that builds a stepper for a run; [`Method`]
+//! is a method as the harness runs it (a named factory of integrators, [`method`]). The registry
+//! [`Kind`] / [`MethodConfig`] parses method files and command-line flags into methods.
 
 pub mod composition;
 pub mod discrete_gradient;
@@ -11,6 +12,7 @@ pub mod driver;
 pub mod explicit;
 pub mod fixed_step;
 pub mod implicit_rk;
+pub mod method;
 pub mod newton;
 pub mod rk45;
 pub mod variational;
@@ -19,6 +21,8 @@ pub use driver::{
     drive, Drift, DriftMonitor, Observer, RunConfig, RunOutput, Sample, Sampler, Stats, StepView,
     DEFAULT_MAX_STEPS,
 };
+
+pub use method::{Method, MethodRecord, StepControl};
 
 use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};

@@ -8,7 +8,7 @@ use super::long_time::{self, LongTimeOptions};
 use super::lyapunov::{self, LyapunovOptions};
 use super::poincare::{self, Direction, Section};
 use super::{floquet, shooting};
-use crate::added_mass::{self, Model, Order};
+use crate::added_mass::{self, AddedMass, Model, Order};
 use crate::error::{Error, Result};
 use crate::harness::method::find_method;
 use crate::harness::publish::Staging;
@@ -16,6 +16,7 @@ use crate::harness::Scenario;
 use crate::model::{LockedMomentum, System, Variant};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Command-line arguments of `hydroring stability`.
@@ -105,16 +106,15 @@ fn order_of(s: &Option<String>, default: Order) -> Result<Order> {
     }
 }
 
-/// The system of `variant` with the added-mass model `name` truncated at `order`, and the
+/// The system of `variant` with (a fresh copy of) the added-mass model `model`, and the
 /// scenario's initial state in its coordinates (shared with the report's Floquet predictions).
 pub fn scenario_system(
     sc: &Scenario,
     variant: Variant,
-    name: Model,
-    order: Order,
+    model: &Arc<dyn AddedMass>,
     mapping: LockedMomentum,
 ) -> Result<(System, Vec<f64>)> {
-    let model = name.build(order);
+    let model = crate::harness::run::fresh(model);
     let sys = variant.system(&sc.ring, &model);
     let deformable = System::new(sc.ring.clone(), model.clone());
     let y0 = sc
@@ -125,11 +125,11 @@ pub fn scenario_system(
 }
 
 /// The system and its initial state for the arguments.
-fn setup(a: &StabilityArgs, sc: &Scenario) -> Result<(System, Vec<f64>, Model)> {
+fn setup(a: &StabilityArgs, sc: &Scenario) -> Result<(System, Vec<f64>, Arc<dyn AddedMass>)> {
     let name = a.added_mass.unwrap_or(sc.added_mass);
-    let order = order_of(&a.order, sc.order)?;
-    let (sys, y0) = scenario_system(sc, a.variant, name, order, a.locked_momentum)?;
-    Ok((sys, y0, name))
+    let model = name.build(order_of(&a.order, sc.order)?);
+    let (sys, y0) = scenario_system(sc, a.variant, &model, a.locked_momentum)?;
+    Ok((sys, y0, model))
 }
 
 fn complex_list(v: &[nalgebra::Complex<f64>]) -> Value {
@@ -204,7 +204,7 @@ fn section_json(
 fn long_json(
     a: &StabilityArgs,
     sc: &Scenario,
-    model: Model,
+    model: &Arc<dyn AddedMass>,
     rate: Option<f64>,
     out: Option<&(Staging, PathBuf)>,
 ) -> Result<Value> {
@@ -224,7 +224,7 @@ fn long_json(
         .filter(|s| !s.is_empty())
     {
         let m = find_method(&a.methods, name)?;
-        runs.push(long_time::study(sc, m, model, &opts)?);
+        runs.push(long_time::study(sc, Arc::new(m), model, &opts)?);
     }
     long_time::write(staging, sc, &runs, rate)?;
     Ok(json!({
@@ -277,7 +277,7 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
         None
     };
     v["section"] = section_json(a, &sc, &sys, &y0, files.as_ref())?;
-    v["long_time"] = long_json(a, &sc, model, rate, files.as_ref())?;
+    v["long_time"] = long_json(a, &sc, &model, rate, files.as_ref())?;
     if let Some((staging, _)) = files {
         staging.publish(&|p| {
             p.file_name()

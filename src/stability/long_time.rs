@@ -15,16 +15,17 @@
 //! samples (trapezoidal rule). [`saturation`] finds where the growth stops; [`charts`] draws
 //! the means on linear and log axes (`hydroring stability --long` and `hydroring report`).
 
-use crate::added_mass::Model;
+use crate::added_mass::AddedMass;
 use crate::error::{Error, Result};
 use crate::harness::analysis;
 use crate::harness::plots::{palette, render, Chart, Series};
 use crate::harness::publish::Staging;
 use crate::harness::run::{execute, RunResult, RunSpec};
 use crate::harness::Scenario;
-use crate::integrators::MethodConfig;
+use crate::integrators::Method;
 use crate::model::Variant;
 use serde::Serialize;
+use std::sync::Arc;
 
 /// Settings of [`study`].
 #[derive(Debug, Clone, PartialEq)]
@@ -163,7 +164,7 @@ pub fn series_of(r: &RunResult, window: f64) -> LongTimeSeries {
     let (t, m) = window_means(r, window);
     let fit = fit_growth(&t, &m);
     LongTimeSeries {
-        method: r.spec.method.name.clone(),
+        method: r.spec.method.name().to_string(),
         added_mass: r.spec.model_used().name().into(),
         saturation: fit.as_ref().and_then(|f| saturation(&t, &m, f)),
         fit,
@@ -176,12 +177,12 @@ pub fn series_of(r: &RunResult, window: f64) -> LongTimeSeries {
 /// Run `scenario` (coupled) to `opts.t_end` with `method` and `added_mass`; window means and fit.
 pub fn study(
     sc: &Scenario,
-    method: MethodConfig,
-    added_mass: Model,
+    method: Arc<dyn Method>,
+    added_mass: &Arc<dyn AddedMass>,
     opts: &LongTimeOptions,
 ) -> Result<LongTimeSeries> {
     let mut spec = RunSpec::new(sc.clone(), method, Variant::Coupled);
-    spec.added_mass = added_mass;
+    spec.added_mass = added_mass.clone();
     spec.t_end = opts.t_end;
     spec.samples = (opts.t_end * opts.samples_per_unit).ceil() as usize + 1;
     Ok(series_of(&execute(&spec)?, opts.window))

@@ -36,14 +36,16 @@ pub fn run(
 ) -> RunResult {
     let mut spec = RunSpec::new(sc.clone(), method, variant);
     spec.locked_momentum = mapping;
-    spec.added_mass = Model::parse(model).expect("registered model");
+    spec.added_mass = Model::parse(model)
+        .expect("registered model")
+        .build(Order::Auto);
     execute(&spec).unwrap_or_else(|e| panic!("{} {:?}: {e}", sc.name, variant))
 }
 
 /// Every sampled configuration of a run has a symmetric positive-definite mass matrix.
 pub fn assert_mass_spd_along(r: &RunResult) {
     let sc = &r.spec.scenario;
-    let model = r.spec.added_mass.build(Order::Auto);
+    let model = hydroring::harness::run::fresh(&r.spec.added_mass);
     let sys = hydroring::model::System::new(sc.ring.clone(), model);
     for s in &r.output.samples {
         let m = sys.mass_matrix(&s.obs.q).unwrap();

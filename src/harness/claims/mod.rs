@@ -11,7 +11,6 @@ pub mod measures;
 use super::report::matrix::{variant_label, Results};
 use super::run::RunResult;
 use super::scenario::Scenario;
-use crate::added_mass::Model;
 use crate::model::{LockedMomentum, Variant};
 use checks::{Bound, Check, Condition, Selector};
 use serde::Serialize;
@@ -77,8 +76,8 @@ pub struct Assessment {
     pub scenario: String,
     /// Method name.
     pub method: String,
-    /// Coupled added-mass model.
-    pub added_mass: Model,
+    /// Coupled added-mass model's name.
+    pub added_mass: String,
     /// The locked mapping, for claims that read the locked variant.
     pub locked: Option<LockedMomentum>,
     /// The verdict.
@@ -138,22 +137,7 @@ fn unsigned_zero(s: String) -> String {
     }
 }
 
-/// A parameter in exponent form with at most 12 significant digits, so that float noise does
-/// not show: `1e-14` (not `1.0000000000000002e-14`), `2.5e-3`.
-pub fn short_e(x: f64) -> String {
-    let s = format!("{x:.11e}");
-    match s.split_once('e') {
-        Some((m, e)) => {
-            let m = if m.contains('.') {
-                m.trim_end_matches('0').trim_end_matches('.')
-            } else {
-                m
-            };
-            format!("{m}e{e}")
-        }
-        None => s,
-    }
-}
+pub use crate::integrators::method::short_e;
 
 /// A relative change in per cent with one decimal and a sign (`+14.2%`), `0.0%` when it rounds
 /// to zero.
@@ -177,8 +161,8 @@ pub struct ClaimRuns<'a> {
     pub scenario: &'a Scenario,
     /// The method.
     pub method: &'a str,
-    /// The added-mass model.
-    pub added_mass: Model,
+    /// The added-mass model's name.
+    pub added_mass: &'a str,
     /// Locked mapping of the locked runs.
     pub mapping: LockedMomentum,
     /// Angular-momentum splits already computed, by run.
@@ -191,7 +175,7 @@ impl<'a> ClaimRuns<'a> {
         results: &'a Results<'a>,
         scenario: &'a Scenario,
         method: &'a str,
-        added_mass: Model,
+        added_mass: &'a str,
         mapping: LockedMomentum,
     ) -> ClaimRuns<'a> {
         ClaimRuns {
@@ -325,7 +309,7 @@ pub fn assess(runs: &ClaimRuns) -> Assessment {
     Assessment {
         scenario: sc.name.clone(),
         method: runs.method.into(),
-        added_mass: runs.added_mass,
+        added_mass: runs.added_mass.to_string(),
         locked,
         verdict,
         checks,
@@ -351,7 +335,7 @@ pub fn assess_scenario(
     results: &Results,
     scenario: &Scenario,
     methods: &[String],
-    models: &[Model],
+    models: &[&str],
 ) -> Vec<Assessment> {
     if scenario.checks.is_empty() {
         return Vec::new();
@@ -362,7 +346,7 @@ pub fn assess_scenario(
         vec![LockedMomentum::Total]
     };
     let mut out = Vec::new();
-    for &model in models {
+    for model in models {
         for &mapping in &mappings {
             for method in methods {
                 out.push(assess(&ClaimRuns::new(

@@ -94,7 +94,8 @@ fn spec_of(
     let sc = Scenario::load(dir.join(&g.scenario)).map_err(|e| err("scenario", e.to_string()))?;
     let method = find_method(methods_dir, &g.method).map_err(|e| err("method", e.to_string()))?;
     let mut spec = RunSpec::new(sc, method, g.variant.unwrap_or(Variant::Coupled));
-    spec.added_mass = g.added_mass.unwrap_or(Model::FarField);
+    let model = g.added_mass.unwrap_or(Model::FarField);
+    spec.added_mass = model.build(spec.scenario.order);
     spec.locked_momentum = g.locked_momentum.unwrap_or_default();
     if let Some(t) = g.t_end {
         if !(t.is_finite() && t > 0.0) {

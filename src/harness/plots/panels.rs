@@ -16,7 +16,6 @@
 //! Without `panels`, a fixed ring gets every `gammaK`, a free ring `snapshots` and `path-com`.
 
 use super::chart::{decimate, palette, variant_color, Chart, PlotSink, Series, MAX_POINTS};
-use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::analysis::{self, PathPoint};
 use crate::harness::report::matrix::{variant_label, Results};
@@ -125,7 +124,7 @@ pub fn variant_runs<'a>(
     results: &Results<'a>,
     sc: &Scenario,
     method: &str,
-    model: Model,
+    model: &str,
 ) -> Vec<VariantRun<'a>> {
     let mut out = Vec::new();
     for &v in &sc.variants {
@@ -511,7 +510,7 @@ pub fn figure_panels(
     results: &Results,
     sc: &Scenario,
     method: &str,
-    model: Model,
+    model: &str,
 ) -> Result<Vec<String>> {
     let runs = variant_runs(results, sc, method, model);
     if runs.is_empty() {
@@ -562,7 +561,7 @@ pub fn conservation_panels(
     results: &Results,
     sc: &Scenario,
     methods: &[String],
-    model: Model,
+    model: &str,
 ) -> Result<Vec<String>> {
     let mut files = Vec::new();
     for (slug, title, ylabel) in [

@@ -6,12 +6,11 @@ use super::long_time::LongTimeResults;
 use super::settings::ReportSettings;
 use super::workprec::PointResult;
 use super::ReportData;
-use crate::added_mass::Model;
 use crate::error::Result;
 use crate::harness::claims::Assessment;
 use crate::harness::files::io_error;
 use crate::harness::run::Summary;
-use crate::integrators::MethodConfig;
+use crate::integrators::MethodRecord;
 use crate::model::{LockedMomentum, Variant};
 use serde::Serialize;
 use std::path::Path;
@@ -20,7 +19,7 @@ use std::path::Path;
 struct JsonRun<'a> {
     scenario: &'a str,
     method: &'a str,
-    added_mass: Model,
+    added_mass: &'a str,
     variant: Variant,
     locked_momentum: Option<LockedMomentum>,
     t_end: f64,
@@ -36,8 +35,8 @@ struct JsonReport<'a> {
     quick: bool,
     settings: &'a ReportSettings,
     settings_source: &'a str,
-    methods: &'a [MethodConfig],
-    added_mass_models: &'a [Model],
+    methods: Vec<MethodRecord>,
+    added_mass_models: Vec<&'a str>,
     runs: Vec<JsonRun<'a>>,
     assessments: &'a [Assessment],
     work_precision: &'a [PointResult],
@@ -56,7 +55,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         .map(|o| JsonRun {
             scenario: &o.key.scenario,
             method: &o.key.method,
-            added_mass: o.key.added_mass,
+            added_mass: &o.key.added_mass,
             variant: o.key.variant,
             locked_momentum: o.key.locked,
             t_end: o.spec.t_end,
@@ -71,8 +70,8 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         quick: d.opts.quick,
         settings: &d.settings,
         settings_source: &d.settings_source,
-        methods: &d.methods,
-        added_mass_models: &d.models,
+        methods: d.methods.iter().map(|m| m.record()).collect(),
+        added_mass_models: d.models.iter().map(|m| m.name()).collect(),
         runs,
         assessments: &d.assessments,
         work_precision: &d.wp,

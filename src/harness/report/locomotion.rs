@@ -5,7 +5,6 @@
 //! measure the sweeps record), under every coupled added-mass model; with a paragraph that says
 //! what the numbers mean for the figure's claim.
 
-use crate::added_mass::Model;
 use crate::harness::analysis;
 use crate::harness::claims::num;
 use crate::harness::report::matrix::Results;
@@ -29,8 +28,8 @@ const SWIMMING_SHARE: f64 = 0.5;
 pub struct Locomotion {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled added-mass model.
-    pub added_mass: Model,
+    /// Coupled added-mass model's name.
+    pub added_mass: String,
     /// Final time of the runs.
     pub t_end: f64,
     /// `|X_com,coupled(t_end) − X_com,coupled(0)|`.
@@ -45,12 +44,7 @@ pub struct Locomotion {
 
 /// The [`Locomotion`] of `sc` under each model (reference method), when it is a free ring with
 /// coupled and locked (`total`) runs that finished.
-pub fn compute(
-    results: &Results,
-    sc: &Scenario,
-    method: &str,
-    models: &[Model],
-) -> Vec<Locomotion> {
+pub fn compute(results: &Results, sc: &Scenario, method: &str, models: &[&str]) -> Vec<Locomotion> {
     let needs = sc.variants.contains(&Variant::Coupled)
         && sc.variants.contains(&Variant::Locked)
         && sc.locked_momentum.contains(&LockedMomentum::Total)
@@ -58,7 +52,7 @@ pub fn compute(
     if !needs {
         return Vec::new();
     }
-    let run = |model, v| {
+    let run = |model: &str, v| {
         results
             .get(&sc.name, method, model, v, LockedMomentum::Total)
             .and_then(|o| o.result.as_ref().ok())
@@ -71,7 +65,7 @@ pub fn compute(
             let p = &c.output.initial.total;
             Some(Locomotion {
                 scenario: sc.name.clone(),
-                added_mass: model,
+                added_mass: model.to_string(),
                 t_end: c.spec.t_end,
                 coupled_displacement: analysis::end_to_end_displacement(c),
                 coasting_displacement: analysis::end_to_end_displacement(l),

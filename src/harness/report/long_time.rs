@@ -11,20 +11,21 @@
 //!   reference-method assessment) and, beyond it, the measured growth next to the Floquet
 //!   prediction (multiplier, growth rate, doubling time, fitted rate, saturation).
 
-use super::matrix::{quick_method, QuickSettings};
-use crate::added_mass::Model;
+use super::matrix::{quick_value, QuickSettings};
+use crate::added_mass::{AddedMass, Model};
 use crate::error::{Error, Result};
 use crate::harness::claims::{Assessment, Verdict};
 use crate::harness::execute::{fingerprint, Task, TaskResult};
 use crate::harness::plots::PlotSink;
 use crate::harness::run::RunSpec;
 use crate::harness::scenario::Scenario;
-use crate::integrators::{Kind, MethodConfig};
+use crate::integrators::{Kind, Method, MethodConfig, MethodRecord};
 use crate::model::{LockedMomentum, Variant};
 use crate::stability::long_time::{charts, series_of, LongTimeSeries};
 use crate::stability::{cli::scenario_system, floquet, shooting};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The `[long_time]` table of the report settings.
@@ -188,8 +189,8 @@ impl Default for LongTimeSettings {
 pub struct LongJob {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled model.
-    pub added_mass: Model,
+    /// Coupled model's name.
+    pub added_mass: String,
     /// The run.
     pub spec: RunSpec,
     /// Why the horizon is shorter than the scenario's `long_t_end`, or quick mode.
@@ -201,12 +202,12 @@ pub struct LongJob {
 pub struct LongRun {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled model.
-    pub added_mass: Model,
+    /// Coupled model's name.
+    pub added_mass: String,
     /// Method name.
     pub method: String,
     /// The method as run.
-    pub method_config: MethodConfig,
+    pub method_config: MethodRecord,
     /// Horizon.
     pub t_end: f64,
     /// Output samples.
@@ -228,8 +229,8 @@ pub struct LongRun {
 pub struct Prediction {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled model.
-    pub added_mass: Model,
+    /// Coupled model's name.
+    pub added_mass: String,
     /// Period T.
     pub period: Option<f64>,
     /// Distance of the orbit from the initial data (`‖y0 − y_init‖∞`).
@@ -279,28 +280,52 @@ fn studied<'a>(
     out
 }
 
-/// The method named `name`: `[[long_time.method]]`, else a method file.
-fn resolve(name: &str, s: &LongTimeSettings, files: &[MethodConfig]) -> Option<MethodConfig> {
-    s.method
-        .iter()
-        .chain(files)
-        .find(|m| m.name == name)
-        .cloned()
+/// The method named `name`: `[[long_time.method]]`, else one of the report's methods.
+fn resolve(
+    name: &str,
+    s: &LongTimeSettings,
+    methods: &[Arc<dyn Method>],
+) -> Option<Arc<dyn Method>> {
+    match s.method.iter().find(|m| m.name == name) {
+        Some(m) => Some(Arc::new(m.clone())),
+        None => methods.iter().find(|m| m.name() == name).cloned(),
+    }
 }
 
-/// The long runs of the study.
+/// The model of the report's list named `name`.
+pub fn model_named<'a>(
+    models: &'a [Arc<dyn AddedMass>],
+    name: &str,
+) -> Option<&'a Arc<dyn AddedMass>> {
+    models.iter().find(|m| m.name() == name)
+}
+
+/// The long runs of the study, under the report's models (`models`; a `[[long_time.runs]]`
+/// entry naming another model gets a note).
 pub fn plan(
     scenarios: &[Scenario],
-    methods: &[MethodConfig],
+    methods: &[Arc<dyn Method>],
+    models: &[Arc<dyn AddedMass>],
     s: &LongTimeSettings,
     quick: Option<&QuickSettings>,
     notes: &mut Vec<String>,
 ) -> Vec<LongJob> {
     let mut jobs = Vec::new();
     let mut missing = Vec::new();
+    for entry in &s.runs {
+        if model_named(models, entry.added_mass.name()).is_none() {
+            notes.push(format!(
+                "long-time study: added-mass model {} is not among the report's models (skipped)",
+                entry.added_mass
+            ));
+        }
+    }
     for sc in studied(scenarios, s, notes) {
         let long = sc.long_t_end.unwrap_or(sc.t_end);
         for entry in &s.runs {
+            let Some(model) = model_named(models, entry.added_mass.name()) else {
+                continue;
+            };
             for name in &entry.methods {
                 let Some(m) = resolve(name, s, methods) else {
                     if !missing.contains(name) {
@@ -309,7 +334,7 @@ pub fn plan(
                     continue;
                 };
                 let mut spec = RunSpec::new(sc.clone(), m, Variant::Coupled);
-                spec.added_mass = entry.added_mass;
+                spec.added_mass = sc.model_for(model);
                 spec.t_end = entry.t_end.unwrap_or(long).min(long);
                 let mut note = (spec.t_end < long).then(|| {
                     let why = entry
@@ -319,14 +344,14 @@ pub fn plan(
                     format!("to t = {} of {long} ({why})", spec.t_end)
                 });
                 if let Some(q) = quick {
-                    spec.method = quick_method(&spec.method, q);
+                    spec.method = quick_value(&spec.method, q);
                     spec.t_end = spec.t_end.min(s.quick.t_end);
                     note = Some("quick".into());
                 }
                 spec.samples = (spec.t_end * s.samples_per_unit).round() as usize + 1;
                 jobs.push(LongJob {
                     scenario: sc.name.clone(),
-                    added_mass: entry.added_mass,
+                    added_mass: model.name().to_string(),
                     spec,
                     note,
                 });
@@ -347,7 +372,9 @@ pub fn tasks(jobs: &[LongJob]) -> Vec<Task> {
         .map(|j| Task {
             label: format!(
                 "long {} / {} / {}",
-                j.scenario, j.spec.method.name, j.added_mass
+                j.scenario,
+                j.spec.method.name(),
+                j.added_mass
             ),
             spec: j.spec.clone(),
         })
@@ -362,9 +389,9 @@ pub fn collect(jobs: &[LongJob], results: &[TaskResult], window: f64) -> Vec<Lon
         .zip(results)
         .map(|(j, (r, from))| LongRun {
             scenario: j.scenario.clone(),
-            added_mass: j.added_mass,
-            method: j.spec.method.name.clone(),
-            method_config: j.spec.method.clone(),
+            added_mass: j.added_mass.clone(),
+            method: j.spec.method.name().to_string(),
+            method_config: j.spec.method.record(),
             t_end: j.spec.t_end,
             samples: j.spec.samples,
             note: j.note.clone(),
@@ -393,11 +420,11 @@ pub fn collect(jobs: &[LongJob], results: &[TaskResult], window: f64) -> Vec<Lon
 }
 
 /// Orbit and Floquet multipliers from the initial data of `sc` under `model`.
-fn predict(sc: &Scenario, model: Model) -> Prediction {
+fn predict(sc: &Scenario, model: &Arc<dyn AddedMass>) -> Prediction {
     let clock = Instant::now();
     let r = (|| {
         let mapping = LockedMomentum::Total;
-        let (sys, y0) = scenario_system(sc, Variant::Coupled, model, sc.order, mapping)?;
+        let (sys, y0) = scenario_system(sc, Variant::Coupled, model, mapping)?;
         let opts = shooting::ShootingOptions::default();
         let o = shooting::find(&sys, &y0, &opts)?;
         let f = floquet::analyse(&sys, &o, &opts.jacobian, &opts.tol)?;
@@ -406,7 +433,7 @@ fn predict(sc: &Scenario, model: Model) -> Prediction {
     })();
     let mut p = Prediction {
         scenario: sc.name.clone(),
-        added_mass: model,
+        added_mass: model.name().to_string(),
         period: None,
         distance: None,
         multiplier: None,
@@ -430,18 +457,24 @@ fn predict(sc: &Scenario, model: Model) -> Prediction {
     p
 }
 
-/// The Floquet predictions of the studied scenarios, in parallel; scenarios with the same
-/// initial data (e.g. a `base` scenario and its extension) share one computation.
-pub fn predictions(scenarios: &[Scenario], s: &LongTimeSettings, quick: bool) -> Vec<Prediction> {
-    let models = if quick { &s.quick.floquet } else { &s.floquet };
+/// The Floquet predictions of the studied scenarios under the models of `s` that are among the
+/// report's `models`, in parallel; scenarios with the same initial data (e.g. a `base` scenario
+/// and its extension) share one computation.
+pub fn predictions(
+    scenarios: &[Scenario],
+    models: &[Arc<dyn AddedMass>],
+    s: &LongTimeSettings,
+    quick: bool,
+) -> Vec<Prediction> {
+    let names = if quick { &s.quick.floquet } else { &s.floquet };
     let mut notes = Vec::new();
-    let mut pairs: Vec<(&Scenario, Model, String)> = Vec::new();
+    let mut pairs: Vec<(&Scenario, Arc<dyn AddedMass>, String)> = Vec::new();
     for sc in studied(scenarios, s, &mut notes) {
-        for &m in models {
+        for m in names.iter().filter_map(|n| model_named(models, n.name())) {
             let mut spec = RunSpec::new(sc.clone(), MethodConfig::default(), Variant::Coupled);
-            spec.added_mass = m;
+            spec.added_mass = sc.model_for(m);
             (spec.t_end, spec.samples) = (0.0, 0);
-            pairs.push((sc, m, fingerprint(&spec)));
+            pairs.push((sc, spec.added_mass.clone(), fingerprint(&spec)));
         }
     }
     let distinct: Vec<usize> = (0..pairs.len())
@@ -450,7 +483,7 @@ pub fn predictions(scenarios: &[Scenario], s: &LongTimeSettings, quick: bool) ->
     let computed: Vec<Prediction> = distinct
         .par_iter()
         .with_max_len(1)
-        .map(|&i| predict(pairs[i].0, pairs[i].1))
+        .map(|&i| predict(pairs[i].0, &pairs[i].1))
         .collect();
     pairs
         .iter()
@@ -484,8 +517,8 @@ pub enum Beyond {
 pub struct LongVerdict {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled model.
-    pub added_mass: Model,
+    /// Coupled model's name.
+    pub added_mass: String,
     /// The paper's window `t ≤ paper_t_end` (the scenario's `t_end`).
     pub paper_t_end: f64,
     /// The claim's verdict there (reference method).
@@ -508,23 +541,25 @@ pub struct LongVerdict {
     pub text: String,
 }
 
-/// One verdict per scenario × model that has a long run, from its primary (first finished) run.
+/// One verdict per scenario × model that has a long run, from its primary (first finished) run;
+/// models in the order of `order` (the report's model names).
 pub fn verdicts(
     d: &LongTimeResults,
     scenarios: &[Scenario],
     assessments: &[Assessment],
     reference: &str,
+    order: &[&str],
 ) -> Vec<LongVerdict> {
     let mut out = Vec::new();
     for sc in scenarios {
-        let mut models: Vec<Model> = d
-            .runs
-            .iter()
-            .filter(|r| r.scenario == sc.name)
-            .map(|r| r.added_mass)
-            .collect();
-        models.sort();
-        models.dedup();
+        let mut models: Vec<&str> = Vec::new();
+        for r in d.runs.iter().filter(|r| r.scenario == sc.name) {
+            if !models.contains(&r.added_mass.as_str()) {
+                models.push(&r.added_mass);
+            }
+        }
+        // In the order of the report's model list.
+        models.sort_by_key(|m| order.iter().position(|o| o == m));
         for m in models {
             let paper = assessments
                 .iter()
@@ -549,7 +584,7 @@ pub fn verdicts(
 
 fn verdict(
     sc: &Scenario,
-    m: Model,
+    m: &str,
     paper: Option<Verdict>,
     run: Option<&LongRun>,
     pred: Option<&Prediction>,
@@ -564,7 +599,7 @@ fn verdict(
     };
     let mut v = LongVerdict {
         scenario: sc.name.clone(),
-        added_mass: m,
+        added_mass: m.to_string(),
         paper_t_end: sc.t_end,
         paper_window: paper,
         beyond,
@@ -689,7 +724,7 @@ pub fn draw(sink: &mut PlotSink, d: &mut LongTimeResults, scenarios: &[Scenario]
         let rate = |model: &str| {
             preds
                 .iter()
-                .find(|p| p.scenario == sc.name && p.added_mass.name() == model)
+                .find(|p| p.scenario == sc.name && p.added_mass == model)
                 .and_then(|p| p.rate)
         };
         let (lin, log) = charts(&sc.name, sc.t_end, &runs, &rate);

@@ -2,18 +2,20 @@
 //! the scenario's variants (× both locked mappings where the scenario lists them), executed by
 //! [`crate::harness::execute`] and looked up by [`Results`].
 //!
-//! - Models: every [`Model`] except `decoupled`, which is a variant: a decoupled run does not
-//!   depend on the coupled model and is run once per scenario × method.
+//! - Models: the coupled added-mass models given (the command line: every [`Model`] except
+//!   `decoupled`, which is a variant: a decoupled run does not depend on the coupled model and is
+//!   run once per scenario × method). Methods and models are values ([`Method`],
+//!   [`AddedMass`]), keyed by their names.
 //! - Budget: `--quick` cuts every run at `quick.t_end` and coarsens adaptive tolerances; `[[cap]]`
 //!   entries of the settings file shorten named slow combinations. Both are recorded per run and
 //!   listed in the report.
 
-use crate::added_mass::Model;
+use crate::added_mass::{AddedMass, Model};
 use crate::harness::execute::{run_tasks, Task, TaskResult};
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::{RunResult, RunSpec};
 use crate::harness::scenario::Scenario;
-use crate::integrators::MethodConfig;
+use crate::integrators::{Method, MethodConfig, StepControl};
 use crate::model::{LockedMomentum, Variant};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -107,15 +109,18 @@ fn any_or<T: PartialEq>(list: &[T], v: &T) -> bool {
 }
 
 impl Cap {
-    fn matches(&self, key: &RunKey, method: &MethodConfig) -> bool {
+    fn matches(&self, key: &RunKey, method: &dyn Method) -> bool {
+        let fixed = matches!(method.control(), StepControl::Fixed { .. });
         let step = match self.step {
             None => true,
-            Some(Step::Fixed) => method.dt.is_some(),
-            Some(Step::Adaptive) => method.dt.is_none(),
+            Some(Step::Fixed) => fixed,
+            Some(Step::Adaptive) => !fixed,
         };
+        let model = self.added_mass.is_empty()
+            || self.added_mass.iter().any(|m| m.name() == key.added_mass);
         any_or(&self.scenarios, &key.scenario)
             && any_or(&self.methods, &key.method)
-            && any_or(&self.added_mass, &key.added_mass)
+            && model
             && any_or(&self.variants, &key.variant)
             && step
     }
@@ -151,16 +156,16 @@ impl Cap {
     }
 }
 
-/// What identifies a run of the matrix. `added_mass` is the coupled model; decoupled runs carry
-/// `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
+/// What identifies a run of the matrix. `added_mass` is the coupled model's name; decoupled runs
+/// carry `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct RunKey {
     /// Scenario name.
     pub scenario: String,
     /// Method name.
     pub method: String,
-    /// Coupled model (`decoupled` for decoupled runs).
-    pub added_mass: Model,
+    /// Coupled model's name (`decoupled` for decoupled runs).
+    pub added_mass: String,
     /// Variant.
     pub variant: Variant,
     /// Locked mapping (locked runs only).
@@ -173,7 +178,7 @@ impl RunKey {
     pub fn new(
         scenario: &str,
         method: &str,
-        model: Model,
+        model: &str,
         variant: Variant,
         mapping: LockedMomentum,
     ) -> RunKey {
@@ -181,9 +186,9 @@ impl RunKey {
             scenario: scenario.into(),
             method: method.into(),
             added_mass: if variant == Variant::Decoupled {
-                Model::Decoupled
+                Model::Decoupled.name().to_string()
             } else {
-                model
+                model.to_string()
             },
             variant,
             locked: (variant == Variant::Locked).then_some(mapping),
@@ -242,11 +247,13 @@ pub struct Outcome {
     pub reused_from: Option<RunKey>,
 }
 
-/// Added-mass models the report sweeps: the registry minus `decoupled` (a variant).
-pub fn coupled_models() -> Vec<Model> {
+/// Added-mass models the command line's report sweeps: the registry minus `decoupled` (a
+/// variant), built at the default truncation order.
+pub fn coupled_models() -> Vec<Arc<dyn AddedMass>> {
     Model::ALL
         .into_iter()
         .filter(|m| *m != Model::Decoupled)
+        .map(|m| m.build(crate::added_mass::Order::Auto))
         .collect()
 }
 
@@ -260,7 +267,7 @@ pub fn scaled_samples(samples: usize, t_end: f64, t_new: f64) -> usize {
     n.max(11)
 }
 
-/// Coarsen a method for quick mode (adaptive tolerances only).
+/// Coarsen a method file for quick mode, as [`quick_value`] does.
 pub fn quick_method(m: &MethodConfig, q: &QuickSettings) -> MethodConfig {
     let mut m = m.clone();
     if m.dt.is_none() {
@@ -270,18 +277,34 @@ pub fn quick_method(m: &MethodConfig, q: &QuickSettings) -> MethodConfig {
     m
 }
 
-/// The run matrix for `scenarios` × `methods` × `models`.
+/// Coarsen a method for quick mode (adaptive tolerances only: `rtol = max(rtol, rtol_min)`,
+/// `atol = max(atol, atol_min)`; a method that cannot change them runs as it is).
+pub fn quick_value(m: &Arc<dyn Method>, q: &QuickSettings) -> Arc<dyn Method> {
+    match m.control() {
+        StepControl::Adaptive { rtol, atol } => {
+            let coarse = StepControl::Adaptive {
+                rtol: rtol.max(q.rtol_min),
+                atol: atol.max(q.atol_min),
+            };
+            m.with_control(m.name(), coarse)
+                .unwrap_or_else(|| m.clone())
+        }
+        StepControl::Fixed { .. } => m.clone(),
+    }
+}
+
+/// The run matrix for `scenarios` × `methods` × `models` (coupled models).
 pub fn plan(
     scenarios: &[Scenario],
-    methods: &[MethodConfig],
-    models: &[Model],
+    methods: &[Arc<dyn Method>],
+    models: &[Arc<dyn AddedMass>],
     caps: &[Cap],
     quick: Option<&QuickSettings>,
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
     for sc in scenarios {
         for m in methods {
-            for (k, &model) in models.iter().enumerate() {
+            for (k, model) in models.iter().enumerate() {
                 for &v in &sc.variants {
                     let mappings: Vec<Option<LockedMomentum>> = match v {
                         Variant::Locked => sc.locked_momentum.iter().map(|m| Some(*m)).collect(),
@@ -291,8 +314,14 @@ pub fn plan(
                         continue; // independent of the coupled model: once per method
                     }
                     for lm in mappings {
-                        let key = RunKey::new(&sc.name, &m.name, model, v, lm.unwrap_or_default());
-                        jobs.push(make_job(sc, m, key, caps, quick));
+                        let key = RunKey::new(
+                            &sc.name,
+                            m.name(),
+                            model.name(),
+                            v,
+                            lm.unwrap_or_default(),
+                        );
+                        jobs.push(make_job(sc, m, model, key, caps, quick));
                     }
                 }
             }
@@ -303,21 +332,26 @@ pub fn plan(
 
 fn make_job(
     sc: &Scenario,
-    m: &MethodConfig,
+    m: &Arc<dyn Method>,
+    model: &Arc<dyn AddedMass>,
     key: RunKey,
     caps: &[Cap],
     quick: Option<&QuickSettings>,
 ) -> Job {
     let method = match quick {
-        Some(q) => quick_method(m, q),
+        Some(q) => quick_value(m, q),
         None => m.clone(),
     };
     let mut spec = RunSpec::new(sc.clone(), method, key.variant);
-    spec.added_mass = key.added_mass;
+    // A decoupled run does not depend on the coupled model: it carries the decoupled one.
+    spec.added_mass = match key.variant {
+        Variant::Decoupled => Arc::new(crate::added_mass::Decoupled),
+        _ => sc.model_for(model),
+    };
     spec.locked_momentum = key.locked.unwrap_or_default();
     let mut notes = Vec::new();
     let mut capped = None;
-    if let Some(cap) = caps.iter().find(|c| c.matches(&key, m)) {
+    if let Some(cap) = caps.iter().find(|c| c.matches(&key, m.as_ref())) {
         if cap.t_end < spec.t_end {
             capped = Some(cap.t_end);
             notes.push(format!(
@@ -390,7 +424,7 @@ impl<'a> Results<'a> {
         &self,
         scenario: &str,
         method: &str,
-        model: Model,
+        model: &str,
         variant: Variant,
         mapping: LockedMomentum,
     ) -> Option<&'a Outcome> {

@@ -19,7 +19,7 @@ pub mod sections;
 pub mod settings;
 pub mod workprec;
 
-use crate::added_mass::Model;
+use crate::added_mass::AddedMass;
 use crate::error::Result;
 use crate::harness::claims::{self, Assessment, Verdict};
 use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
@@ -29,11 +29,12 @@ use crate::harness::plots::{panels, PlotSink};
 use crate::harness::publish::Staging;
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::scenario::Scenario;
-use crate::integrators::MethodConfig;
+use crate::integrators::{Method, MethodConfig};
 use crate::model::LockedMomentum;
 use matrix::{Outcome, Results};
 use settings::ReportSettings;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 use workprec::PointResult;
 
@@ -70,11 +71,11 @@ pub struct ReportSummary {
     /// Wall time of the whole report.
     pub wall_seconds: f64,
     /// `(scenario, model, mapping, verdict)` under the reference method.
-    pub verdicts: Vec<(String, Model, Option<LockedMomentum>, Verdict)>,
+    pub verdicts: Vec<(String, String, Option<LockedMomentum>, Verdict)>,
     /// Per coupled model: scenarios with a rule, and of them `[reproduced, partly, not
     /// reproduced, not testable]` by their best verdict over the locked mappings (what the
     /// report's summary and the README count).
-    pub scenario_counts: Vec<(Model, usize, [usize; 4])>,
+    pub scenario_counts: Vec<(String, usize, [usize; 4])>,
 }
 
 /// Every scenario file of `dir`, by file name.
@@ -97,10 +98,10 @@ pub struct ReportData<'a> {
     pub settings_source: String,
     /// Scenario files.
     pub scenarios: Vec<Scenario>,
-    /// Method files.
-    pub methods: Vec<MethodConfig>,
+    /// The methods (method files, or methods of their own).
+    pub methods: Vec<Arc<dyn Method>>,
     /// Coupled added-mass models swept.
-    pub models: Vec<Model>,
+    pub models: Vec<Arc<dyn AddedMass>>,
     /// The reference method.
     pub reference: String,
     /// Every run of the matrix.
@@ -108,13 +109,13 @@ pub struct ReportData<'a> {
     /// Every verdict (every method).
     pub assessments: Vec<Assessment>,
     /// `(scenario, model, files)` of the figure panels.
-    pub panels: Vec<(String, Model, Vec<String>)>,
+    pub panels: Vec<(String, String, Vec<String>)>,
     /// The conservation plots.
     pub conservation_files: Vec<String>,
     /// The work–precision points.
     pub wp: Vec<PointResult>,
     /// `(scenario, model, files)` of the work–precision charts.
-    pub wp_files: Vec<(String, Model, Vec<String>)>,
+    pub wp_files: Vec<(String, String, Vec<String>)>,
     /// Coasting against swimming, per free-ring scenario and model ([`locomotion`]).
     pub locomotion: Vec<locomotion::Locomotion>,
     /// Notes shown in the setup list.
@@ -126,6 +127,11 @@ pub struct ReportData<'a> {
 }
 
 impl ReportData<'_> {
+    /// The names of the coupled models, in the report's order.
+    pub fn model_names(&self) -> Vec<&str> {
+        self.models.iter().map(|m| m.name()).collect()
+    }
+
     /// Reference-method assessments of a scenario.
     pub fn headline(&self, scenario: &str) -> Vec<&Assessment> {
         self.assessments
@@ -138,19 +144,19 @@ impl ReportData<'_> {
 /// The reference method (the settings', else the first method file, with a note).
 fn reference_method(
     settings: &ReportSettings,
-    methods: &[MethodConfig],
+    methods: &[Arc<dyn Method>],
     dir: &Path,
     notes: &mut Vec<String>,
 ) -> String {
-    let names: Vec<&String> = methods.iter().map(|m| &m.name).collect();
+    let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
     for c in &settings.cap {
-        for m in c.methods.iter().filter(|m| !names.contains(m)) {
+        for m in c.methods.iter().filter(|m| !names.contains(&m.as_str())) {
             notes.push(format!(
                 "cap for method {m:?}: no such method file (cap unused)"
             ));
         }
     }
-    if names.contains(&&settings.reference_method) {
+    if names.contains(&settings.reference_method.as_str()) {
         return settings.reference_method.clone();
     }
     notes.push(format!(
@@ -159,14 +165,17 @@ fn reference_method(
         dir.display(),
         names[0]
     ));
-    names[0].clone()
+    names[0].to_string()
 }
 
 /// Load the inputs and run the matrix and the work–precision study.
 fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
     let (settings, settings_source) = ReportSettings::resolve(opts.settings.as_deref())?;
     let scenarios = load_scenarios(&opts.scenarios_dir)?;
-    let methods = load_methods(&opts.methods_dir)?;
+    let methods: Vec<Arc<dyn Method>> = load_methods(&opts.methods_dir)?
+        .into_iter()
+        .map(Arc::from)
+        .collect();
     let models = matrix::coupled_models();
     let mut notes: Vec<String> = Vec::new();
     let reference = reference_method(&settings, &methods, &opts.methods_dir, &mut notes);
@@ -175,12 +184,13 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
     let wp_points = workprec::plan(
         &scenarios,
         &methods,
+        &models,
         &settings.work_precision,
         quick.map(|q| q.t_end),
         &mut notes,
     );
     let lt = &settings.long_time;
-    let long_jobs = long_time::plan(&scenarios, &methods, lt, quick, &mut notes);
+    let long_jobs = long_time::plan(&scenarios, &methods, &models, lt, quick, &mut notes);
     let mut tasks: Vec<Task> = jobs
         .iter()
         .map(|j| Task {
@@ -202,7 +212,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
     }));
     let (mut results, predictions) = rayon::join(
         || run_tasks_first(&tasks, long_from..tasks.len(), &progress),
-        || long_time::predictions(&scenarios, lt, opts.quick),
+        || long_time::predictions(&scenarios, &models, lt, opts.quick),
     );
     progress.finish();
     let long_results = results.split_off(long_from);
@@ -237,15 +247,17 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
 /// Judge every scenario (every method) and draw its panels (reference method).
 fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     let lookup = Results::new(&d.outcomes);
-    let names: Vec<String> = d.methods.iter().map(|m| m.name.clone()).collect();
+    let names: Vec<String> = d.methods.iter().map(|m| m.name().to_string()).collect();
+    let models: Vec<String> = d.model_names().into_iter().map(String::from).collect();
+    let models: Vec<&str> = models.iter().map(String::as_str).collect();
     for sc in &d.scenarios {
         d.assessments
-            .extend(claims::assess_scenario(&lookup, sc, &names, &d.models));
+            .extend(claims::assess_scenario(&lookup, sc, &names, &models));
         d.locomotion
-            .extend(locomotion::compute(&lookup, sc, &d.reference, &d.models));
-        for &model in &d.models {
+            .extend(locomotion::compute(&lookup, sc, &d.reference, &models));
+        for &model in &models {
             let files = panels::figure_panels(sink, &lookup, sc, &d.reference, model)?;
-            d.panels.push((sc.name.clone(), model, files));
+            d.panels.push((sc.name.clone(), model.to_string(), files));
         }
     }
     for name in &d.settings.conservation_plots {
@@ -254,15 +266,20 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
                 .push(format!("conservation plots: no scenario named {name:?}"));
             continue;
         };
-        for &model in &d.models {
+        for &model in &models {
             d.conservation_files.extend(panels::conservation_panels(
                 sink, &lookup, sc, &names, model,
             )?);
         }
     }
     d.wp_files = workprec::charts(sink, &d.wp)?;
-    d.long_time.verdicts =
-        long_time::verdicts(&d.long_time, &d.scenarios, &d.assessments, &d.reference);
+    d.long_time.verdicts = long_time::verdicts(
+        &d.long_time,
+        &d.scenarios,
+        &d.assessments,
+        &d.reference,
+        &models,
+    );
     long_time::draw(sink, &mut d.long_time, &d.scenarios)?;
     Ok(())
 }
@@ -328,7 +345,14 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
             .assessments
             .iter()
             .filter(|a| a.method == d.reference)
-            .map(|a| (a.scenario.clone(), a.added_mass, a.locked, a.verdict))
+            .map(|a| {
+                (
+                    a.scenario.clone(),
+                    a.added_mass.clone(),
+                    a.locked,
+                    a.verdict,
+                )
+            })
             .collect(),
     })
 }

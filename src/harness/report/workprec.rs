@@ -1,10 +1,12 @@
 //! Work–precision study of the report: accuracy at `t_end` against a tight reference run, versus
 //! cost (RHS evaluations, wall time), for the coupled variant of the listed scenarios.
 //!
-//! - Adaptive methods (method files without `dt`): one curve per integrator kind, the first method
-//!   file of that kind with `rtol` swept over the settings' list and `atol = atol_per_rtol · rtol`.
-//! - Fixed-step methods (method files with `dt`): one curve per method file, `dt` multiplied by
+//! - Adaptive methods (method files without `dt`): one curve per family (integrator kind,
+//!   [`MethodRecord::family`]), the first method of that family with `rtol` swept over the
+//!   settings' list and `atol = atol_per_rtol · rtol` ([`Method::with_control`]).
+//! - Fixed-step methods (method files with `dt`): one curve per method, `dt` multiplied by
 //!   each of the settings' `dt_factors`.
+//! - Models: those of the settings' `added_mass` list among the report's models.
 //! - Accuracy: `‖q(t_end) − q_ref(t_end)‖∞` over the full coordinates (units a), and the maximum
 //!   relative energy error `max |E − E₀|/E₀` over every step (needs no reference).
 //! - The reference is checked against a run at ten times its tolerances; their difference is an
@@ -13,14 +15,14 @@
 //! Wall times are measured while the report runs other runs in parallel; they rank methods only
 //! roughly.
 
-use crate::added_mass::Model;
+use crate::added_mass::{AddedMass, Model};
 use crate::error::Result;
 use crate::harness::claims::short_e;
 use crate::harness::execute::{Task, TaskResult};
 use crate::harness::plots::{palette, Chart, PlotSink, Series};
 use crate::harness::run::{RunResult, RunSpec};
 use crate::harness::scenario::Scenario;
-use crate::integrators::{Kind, MethodConfig};
+use crate::integrators::{Kind, Method, MethodConfig, MethodRecord, StepControl};
 use crate::model::Variant;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -140,8 +142,8 @@ pub enum Role {
 pub struct WorkPoint {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled added-mass model.
-    pub added_mass: Model,
+    /// Coupled added-mass model's name.
+    pub added_mass: String,
     /// What the point is.
     pub role: Role,
     /// `rtol = 1e-6` or `dt = 0.05`.
@@ -155,14 +157,14 @@ pub struct WorkPoint {
 pub struct PointResult {
     /// Scenario name.
     pub scenario: String,
-    /// Coupled added-mass model.
-    pub added_mass: Model,
+    /// Coupled added-mass model's name.
+    pub added_mass: String,
     /// What the point is.
     pub role: Role,
     /// `rtol = 1e-6` or `dt = 0.05`.
     pub parameter: String,
     /// The method as run.
-    pub method: MethodConfig,
+    pub method: MethodRecord,
     /// Accepted steps.
     pub steps: Option<usize>,
     /// Right-hand side evaluations.
@@ -179,57 +181,63 @@ pub struct PointResult {
     pub failure: Option<String>,
 }
 
-/// The curves of one scenario and model: an rtol sweep per adaptive kind (its first method
-/// file), a dt sweep per fixed-step method file.
+type PointOf<'a> = dyn Fn(Role, String, Arc<dyn Method>) -> WorkPoint + 'a;
+
+/// The curves of one scenario and model: an rtol sweep per adaptive family (its first method),
+/// a dt sweep per fixed-step method (methods that cannot change their step draw none).
 fn curves(
-    methods: &[MethodConfig],
+    methods: &[Arc<dyn Method>],
     settings: &WorkPrecisionSettings,
     rtols: &[f64],
     factors: &[f64],
-    point: &dyn Fn(Role, String, &MethodConfig) -> WorkPoint,
+    point: &PointOf,
 ) -> Vec<WorkPoint> {
     let mut out = Vec::new();
-    let mut kinds: Vec<Kind> = Vec::new();
-    for m in methods.iter().filter(|m| m.dt.is_none()) {
-        if kinds.contains(&m.integrator) {
+    let mut families: Vec<String> = Vec::new();
+    let fixed = |m: &Arc<dyn Method>| match m.control() {
+        StepControl::Fixed { dt } => Some(dt),
+        StepControl::Adaptive { .. } => None,
+    };
+    for m in methods.iter().filter(|m| fixed(m).is_none()) {
+        let family = m.record().family();
+        if families.contains(&family) {
             continue;
         }
-        kinds.push(m.integrator);
-        let label = format!("{} (rtol sweep)", m.integrator);
+        families.push(family.clone());
+        let label = format!("{family} (rtol sweep)");
         for &rt in rtols {
-            let mc = MethodConfig {
-                name: format!("{}-rtol{rt:e}", m.integrator),
-                rtol: Some(rt),
-                atol: Some(rt * settings.atol_per_rtol),
-                ..m.clone()
+            let control = StepControl::Adaptive {
+                rtol: rt,
+                atol: rt * settings.atol_per_rtol,
             };
-            out.push(point(
-                Role::Curve(label.clone()),
-                format!("rtol = {}", short_e(rt)),
-                &mc,
-            ));
+            let Some(mc) = m.with_control(&format!("{family}-rtol{rt:e}"), control) else {
+                continue;
+            };
+            let parameter = format!("rtol = {}", short_e(rt));
+            out.push(point(Role::Curve(label.clone()), parameter, mc));
         }
     }
-    for m in methods.iter().filter(|m| m.dt.is_some()) {
-        let dt0 = m.dt.unwrap_or(1.0);
-        let label = format!("{} (dt = {} × factor)", m.name, dt0);
+    for m in methods {
+        let Some(dt0) = fixed(m) else { continue };
+        let label = format!("{} (dt = {} × factor)", m.name(), dt0);
         for &f in factors {
             let dt = dt0 * f;
-            let mc = MethodConfig {
-                name: format!("{}-dt{dt}", m.name),
-                dt: Some(dt),
-                ..m.clone()
+            let name = format!("{}-dt{dt}", m.name());
+            let Some(mc) = m.with_control(&name, StepControl::Fixed { dt }) else {
+                continue;
             };
-            out.push(point(Role::Curve(label.clone()), format!("dt = {dt}"), &mc));
+            out.push(point(Role::Curve(label.clone()), format!("dt = {dt}"), mc));
         }
     }
     out
 }
 
-/// The planned runs: for every scenario and model, the reference, its check, and the curves.
+/// The planned runs: for every scenario and model (of the settings, among the report's
+/// `models`), the reference, its check, and the curves.
 pub fn plan(
     scenarios: &[Scenario],
-    methods: &[MethodConfig],
+    methods: &[Arc<dyn Method>],
+    models: &[Arc<dyn AddedMass>],
     settings: &WorkPrecisionSettings,
     quick: Option<f64>,
     notes: &mut Vec<String>,
@@ -253,30 +261,40 @@ pub fn plan(
                 ));
                 continue;
             }
-            let point = |role: Role, parameter: String, m: &MethodConfig| {
-                let mut spec = RunSpec::new(sc.clone(), m.clone(), Variant::Coupled);
-                spec.added_mass = model;
+            let Some(am) = models.iter().find(|m| m.name() == model.name()) else {
+                notes.push(format!(
+                    "work–precision: added-mass model {model} is not among the report's models; skipped"
+                ));
+                continue;
+            };
+            let point = |role: Role, parameter: String, m: Arc<dyn Method>| {
+                let mut spec = RunSpec::new(sc.clone(), m, Variant::Coupled);
+                spec.added_mass = sc.model_for(am);
                 spec.samples = 2;
                 if let Some(t) = quick {
                     spec.t_end = spec.t_end.min(t);
                 }
                 WorkPoint {
                     scenario: sc.name.clone(),
-                    added_mass: model,
+                    added_mass: am.name().to_string(),
                     role,
                     parameter,
                     spec,
                 }
             };
             let r = &settings.reference;
-            out.push(point(Role::Reference, format_tol(r), r));
+            out.push(point(Role::Reference, format_tol(r), Arc::new(r.clone())));
             let check = MethodConfig {
                 name: "reference-check".into(),
                 rtol: r.rtol.map(|x| x * 10.0),
                 atol: r.atol.map(|x| x * 10.0),
                 ..r.clone()
             };
-            out.push(point(Role::ReferenceCheck, format_tol(&check), &check));
+            out.push(point(
+                Role::ReferenceCheck,
+                format_tol(&check),
+                Arc::new(check.clone()),
+            ));
             out.extend(curves(methods, settings, rtols, factors, &point));
         }
     }
@@ -314,7 +332,7 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 
 /// Combine the planned points with their results (same order).
 pub fn collect(points: &[WorkPoint], results: &[TaskResult]) -> Vec<PointResult> {
-    let reference = |sc: &str, model: Model| -> Option<Arc<RunResult>> {
+    let reference = |sc: &str, model: &str| -> Option<Arc<RunResult>> {
         points
             .iter()
             .zip(results)
@@ -325,13 +343,13 @@ pub fn collect(points: &[WorkPoint], results: &[TaskResult]) -> Vec<PointResult>
         .iter()
         .zip(results)
         .map(|(p, (r, _))| {
-            let refr = reference(&p.scenario, p.added_mass);
+            let refr = reference(&p.scenario, &p.added_mass);
             let mut pr = PointResult {
                 scenario: p.scenario.clone(),
-                added_mass: p.added_mass,
+                added_mass: p.added_mass.clone(),
                 role: p.role.clone(),
                 parameter: p.parameter.clone(),
-                method: p.spec.method.clone(),
+                method: p.spec.method.record(),
                 steps: None,
                 rhs_evals: None,
                 newton_iterations: None,
@@ -364,10 +382,10 @@ pub fn collect(points: &[WorkPoint], results: &[TaskResult]) -> Vec<PointResult>
 pub fn charts(
     sink: &mut PlotSink,
     results: &[PointResult],
-) -> Result<Vec<(String, Model, Vec<String>)>> {
-    let mut groups: Vec<(String, Model)> = Vec::new();
+) -> Result<Vec<(String, String, Vec<String>)>> {
+    let mut groups: Vec<(String, String)> = Vec::new();
     for r in results {
-        let g = (r.scenario.clone(), r.added_mass);
+        let g = (r.scenario.clone(), r.added_mass.clone());
         if !groups.contains(&g) {
             groups.push(g);
         }

@@ -6,11 +6,14 @@ pub mod output;
 pub mod progress;
 
 use super::scenario::{Scenario, MAX_SAMPLES, MAX_SAMPLE_VALUES};
-use crate::added_mass::{Model, Order};
+use crate::added_mass::{AddedMass, Decoupled};
 use crate::error::{Error, Result};
-use crate::integrators::{Drift, MethodConfig, Observer, RunConfig, RunOutput, Stats};
+use crate::integrators::{
+    Drift, Method, MethodRecord, Observer, RunConfig, RunOutput, Stats, StepControl,
+};
 use crate::model::{Invariants, LockedMomentum, Variant};
 use serde::Serialize;
+use std::sync::Arc;
 
 pub use output::{csv_columns, observation_row, trajectory_csv, write_outputs};
 
@@ -19,12 +22,11 @@ pub use output::{csv_columns, observation_row, trajectory_csv, write_outputs};
 pub struct RunSpec {
     /// The scenario (ring, initial state, defaults).
     pub scenario: Scenario,
-    /// The time integrator and its parameters.
-    pub method: MethodConfig,
-    /// Added-mass model of the coupled and locked variants.
-    pub added_mass: Model,
-    /// Truncation order of series models.
-    pub order: Order,
+    /// The time-integration method (a method file or a method of its own).
+    pub method: Arc<dyn Method>,
+    /// Added-mass model of the coupled and locked variants (any [`AddedMass`], named by
+    /// [`AddedMass::name`]); each run evaluates a fresh copy of it ([`AddedMass::fresh`]).
+    pub added_mass: Arc<dyn AddedMass>,
     /// Which variant to run.
     pub variant: Variant,
     /// Initial velocity mapping of the locked variant.
@@ -39,34 +41,44 @@ pub struct RunSpec {
 }
 
 impl RunSpec {
-    /// The scenario's defaults with the given method.
-    pub fn new(scenario: Scenario, method: MethodConfig, variant: Variant) -> RunSpec {
+    /// The scenario's defaults (its added-mass model at its truncation order) with the given
+    /// method.
+    pub fn new(
+        scenario: Scenario,
+        method: impl Into<Arc<dyn Method>>,
+        variant: Variant,
+    ) -> RunSpec {
         RunSpec {
-            added_mass: scenario.added_mass,
-            order: scenario.order,
+            added_mass: scenario.default_model(),
+            method: method.into(),
             t_end: scenario.t_end,
             samples: scenario.samples,
             max_steps: scenario.max_steps,
             scenario,
-            method,
             variant,
             locked_momentum: LockedMomentum::Total,
         }
     }
 
     /// The work budget in accepted steps: the explicit one, else the default of the model the
-    /// variant uses ([`Model::default_max_steps`]).
+    /// variant uses ([`AddedMass::default_max_steps`]).
     pub fn budget(&self) -> usize {
         self.max_steps
             .unwrap_or_else(|| self.model_used().default_max_steps())
     }
 
-    /// The model the variant actually uses (`decoupled` for the decoupled variant).
-    pub fn model_used(&self) -> Model {
+    /// The model the variant actually uses ([`Decoupled`] for the decoupled variant).
+    pub fn model_used(&self) -> Arc<dyn AddedMass> {
         match self.variant {
-            Variant::Decoupled => Model::Decoupled,
-            _ => self.added_mass,
+            Variant::Decoupled => Arc::new(Decoupled),
+            _ => self.added_mass.clone(),
         }
+    }
+
+    /// A fresh copy of [`RunSpec::model_used`] for one evaluation sequence (a run, an analysis
+    /// of its samples): [`AddedMass::fresh`], else the model itself.
+    pub fn fresh_model(&self) -> Arc<dyn AddedMass> {
+        fresh(&self.added_mass)
     }
 }
 
@@ -77,16 +89,16 @@ pub struct Summary {
     pub scenario: String,
     /// The variant run.
     pub variant: Variant,
-    /// The model actually used (`decoupled` for the decoupled variant).
-    pub added_mass: Model,
+    /// The name of the model actually used (`decoupled` for the decoupled variant).
+    pub added_mass: String,
     /// Truncation order used at t = 0 (series models).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub order: Option<usize>,
     /// Locked mapping (locked variant only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub locked_momentum: Option<LockedMomentum>,
-    /// The method as run.
-    pub method: MethodConfig,
+    /// The method as run (its method file's fields, or name and description).
+    pub method: MethodRecord,
     /// Final time.
     pub t_end: f64,
     /// State at `t_end`.
@@ -185,7 +197,7 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
             ),
         ));
     }
-    if let Some(dt) = spec.method.dt {
+    if let StepControl::Fixed { dt } = spec.method.control() {
         let steps = (spec.t_end / dt).ceil();
         if steps.is_nan() || steps > spec.budget() as f64 {
             return Err(Error::input(
@@ -207,7 +219,7 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
     check_budget(spec)?;
     let sc = &spec.scenario;
-    let model = spec.added_mass.build(spec.order);
+    let model = spec.fresh_model();
     let sys = spec.variant.system(&sc.ring, &model);
     let deformable = crate::model::System::new(sc.ring.clone(), model.clone());
     let init = sc.initial_for(spec.variant, &model)?;
@@ -242,9 +254,9 @@ pub struct InitialMatrices {
     pub mass: nalgebra::DMatrix<f64>,
 }
 
-/// [`InitialMatrices`] of `sc` under the added-mass model `model` truncated at `order`.
-pub fn initial_matrices(sc: &Scenario, model: Model, order: Order) -> Result<InitialMatrices> {
-    let sys = crate::model::System::new(sc.ring.clone(), model.build(order));
+/// [`InitialMatrices`] of `sc` under the added-mass model `model`.
+pub fn initial_matrices(sc: &Scenario, model: &Arc<dyn AddedMass>) -> Result<InitialMatrices> {
+    let sys = crate::model::System::new(sc.ring.clone(), fresh(model));
     let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
     let q = &init.q;
     Ok(InitialMatrices {
@@ -254,14 +266,21 @@ pub fn initial_matrices(sc: &Scenario, model: Model, order: Order) -> Result<Ini
     })
 }
 
-fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summary {
+/// A fresh copy of `model` ([`AddedMass::fresh`]), else `model` itself (stateless models).
+pub fn fresh(model: &Arc<dyn AddedMass>) -> Arc<dyn AddedMass> {
+    model.fresh().unwrap_or_else(|| model.clone())
+}
+
+/// `summary.json` of a finished run of `spec` (`order`: the truncation order used at t = 0, for
+/// series models).
+pub fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summary {
     Summary {
         scenario: spec.scenario.name.clone(),
         variant: spec.variant,
-        added_mass: spec.model_used(),
+        added_mass: spec.model_used().name().to_string(),
         order,
         locked_momentum: (spec.variant == Variant::Locked).then_some(spec.locked_momentum),
-        method: spec.method.clone(),
+        method: spec.method.record(),
         t_end: spec.t_end,
         final_state: FinalState {
             t: spec.t_end,

@@ -82,7 +82,7 @@ pub struct Scenario {
     /// Output samples, 0 and `t_end` included.
     pub samples: usize,
     /// `[run] max_steps`: the work budget of a run in accepted steps (default: the added-mass
-    /// model's, [`Model::default_max_steps`]).
+    /// model's, [`AddedMass::default_max_steps`]).
     pub max_steps: Option<usize>,
     /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]),
     /// beyond `t_end`.
@@ -405,6 +405,20 @@ impl Scenario {
             init.qdot[..2].copy_from_slice(&vc);
         }
         Ok(init)
+    }
+
+    /// The scenario's default added-mass model (`[system] added_mass`, at its `order`).
+    pub fn default_model(&self) -> Arc<dyn AddedMass> {
+        self.added_mass.build(self.order)
+    }
+
+    /// `model` as this scenario runs it: at the scenario's truncation order when the file fixes
+    /// one (`[system] order = k`, series models: [`AddedMass::with_order`]), else unchanged.
+    pub fn model_for(&self, model: &Arc<dyn AddedMass>) -> Arc<dyn AddedMass> {
+        match self.order {
+            Order::Auto => model.clone(),
+            order => model.with_order(order).unwrap_or_else(|| model.clone()),
+        }
     }
 
     /// [`Scenario::initial_for`] before the `zero_momentum` correction.

@@ -135,10 +135,11 @@ fn comparison_rows(
     sc: &Scenario,
     head: &[&Assessment],
 ) -> (Vec<Vec<Cell>>, Vec<String>) {
-    let base_model = c.models[0];
+    let models = c.model_names();
+    let base_model = models[0];
     let (mut rows, mut changes) = (Vec::new(), Vec::new());
     for a in head.iter().filter(|a| a.added_mass == base_model) {
-        for &other in c.models.iter().skip(1) {
+        for &other in models.iter().skip(1) {
             let Some(b) = head
                 .iter()
                 .find(|x| x.added_mass == other && x.locked == a.locked)
@@ -190,18 +191,14 @@ fn model_comparison(d: &mut Doc, c: &ReportData, sc: &Scenario, head: &[&Assessm
     if c.models.len() < 2 {
         return;
     }
-    let base_model = c.models[0];
+    let models = c.model_names();
+    let base_model = models[0];
     let (rows, changes) = comparison_rows(c, sc, head);
     if rows.is_empty() {
-        let missing: Vec<&str> = c
-            .models
+        let missing: Vec<&str> = models
             .iter()
-            .filter(|m| {
-                !head
-                    .iter()
-                    .any(|a| &a.added_mass == *m && a.error.is_none())
-            })
-            .map(|m| m.name())
+            .copied()
+            .filter(|m| !head.iter().any(|a| a.added_mass == *m && a.error.is_none()))
             .collect();
         if !missing.is_empty() {
             d.para(format!(
@@ -211,8 +208,7 @@ fn model_comparison(d: &mut Doc, c: &ReportData, sc: &Scenario, head: &[&Assessm
         }
         return;
     }
-    let other: Vec<&str> = c.models[1..].iter().map(|m| m.name()).collect();
-    let other = other.join(", ");
+    let other = models[1..].join(", ");
     d.labelled(
         "Exact added mass.",
         if changes.is_empty() {
@@ -309,8 +305,8 @@ fn verdict_by_method(d: &mut Doc, c: &ReportData, sc: &Scenario) {
         .collect();
     let mut cols = Vec::new();
     for a in &mine {
-        if !cols.contains(&(a.added_mass, a.locked)) {
-            cols.push((a.added_mass, a.locked));
+        if !cols.contains(&(a.added_mass.as_str(), a.locked)) {
+            cols.push((a.added_mass.as_str(), a.locked));
         }
     }
     let mut header = vec!["method".to_string()];
@@ -318,18 +314,18 @@ fn verdict_by_method(d: &mut Doc, c: &ReportData, sc: &Scenario) {
         Some(l) => format!("{m}, locked {}", l.name()),
         None => m.to_string(),
     }));
-    let find = |model, l: Option<LockedMomentum>, method: &str| {
+    let find = |model: &str, l: Option<LockedMomentum>, method: &str| {
         mine.iter()
             .find(|a| a.added_mass == model && a.locked == l && a.method == method)
     };
     let (mut rows, mut disagree, mut untestable) =
         (Vec::new(), Vec::<String>::new(), Vec::<String>::new());
     for m in &c.methods {
-        let mut row: Vec<Cell> = vec![m.name.clone().into()];
+        let mut row: Vec<Cell> = vec![m.name().to_string().into()];
         for &(model, l) in &cols {
-            let a = find(model, l, &m.name);
+            let a = find(model, l, m.name());
             if let (Some(a), Some(r)) = (a, find(model, l, &c.reference)) {
-                let who = format!("{} ({model})", m.name);
+                let who = format!("{} ({model})", m.name());
                 if a.verdict == Verdict::NotTestable {
                     if !untestable.contains(&who) {
                         untestable.push(who);

@@ -12,7 +12,6 @@ mod work_precision;
 use super::document::{Block, Cell, Doc};
 use super::ReportData;
 use crate::harness::claims::short_e;
-use crate::integrators::MethodConfig;
 use crate::model::LockedMomentum;
 
 /// `1.23e-4`, or `—` for none.
@@ -38,20 +37,6 @@ pub(super) fn mapping_label(m: Option<LockedMomentum>) -> String {
         .unwrap_or_else(|| "—".into())
 }
 
-fn method_desc(m: &MethodConfig) -> String {
-    let mut p = vec![format!("integrator {}", m.integrator)];
-    if let Some(r) = m.rtol {
-        p.push(format!("rtol {}", short_e(r)));
-    }
-    if let Some(a) = m.atol {
-        p.push(format!("atol {}", short_e(a)));
-    }
-    if let Some(d) = m.dt {
-        p.push(format!("dt {d}"));
-    }
-    format!("{}: {}", m.name, p.join(", "))
-}
-
 fn setup_items(c: &ReportData) -> Vec<String> {
     let models: Vec<&str> = c.models.iter().map(|m| m.name()).collect();
     let mut setup = vec![
@@ -59,7 +44,7 @@ fn setup_items(c: &ReportData) -> Vec<String> {
         format!(
             "methods ({}): {}",
             c.opts.methods_dir.display(),
-            c.methods.iter().map(method_desc).collect::<Vec<_>>().join("; ")
+            c.methods.iter().map(|m| m.description()).collect::<Vec<_>>().join("; ")
         ),
         format!(
             "coupled added-mass models: {} (the decoupled model is the `decoupled` variant, run once per scenario × method)",

@@ -3,7 +3,6 @@
 //! the definition of every measure they use.
 
 use super::figures;
-use crate::added_mass::Model;
 use crate::harness::claims::measures::Measure;
 use crate::harness::claims::{rule_text, Assessment, Verdict};
 use crate::harness::report::document::{Block, Cell, Doc};
@@ -37,23 +36,23 @@ fn rank(v: Verdict) -> usize {
 /// partly reproduced, not reproduced, not testable (each scenario counted once, by its best
 /// verdict over the locked mappings). The summary and the command line's last line both print
 /// these.
-pub fn scenario_counts(c: &ReportData) -> Vec<(Model, usize, [usize; 4])> {
-    c.models
-        .iter()
+pub fn scenario_counts(c: &ReportData) -> Vec<(String, usize, [usize; 4])> {
+    c.model_names()
+        .into_iter()
         .map(|m| {
             let mut n = [0usize; 5];
             for sc in &c.scenarios {
                 let best = c
                     .headline(&sc.name)
                     .iter()
-                    .filter(|a| &a.added_mass == m)
+                    .filter(|a| a.added_mass == m)
                     .map(|a| rank(a.verdict))
                     .min();
                 if let Some(b) = best {
                     n[b] += 1;
                 }
             }
-            (*m, n[..4].iter().sum(), [n[0], n[1], n[2], n[3]])
+            (m.to_string(), n[..4].iter().sum(), [n[0], n[1], n[2], n[3]])
         })
         .collect()
 }
@@ -80,13 +79,13 @@ pub fn summary_section(d: &mut Doc, c: &ReportData) {
         c.reference
     ));
     let mut header: Vec<String> = vec!["scenario".into(), "claim".into()];
-    header.extend(c.models.iter().map(|m| m.to_string()));
+    header.extend(c.model_names().iter().map(|m| m.to_string()));
     let mut rows = Vec::new();
     for sc in &c.scenarios {
         let h = c.headline(&sc.name);
         let mut row: Vec<Cell> = vec![sc.name.clone().into(), sc.claim.clone().into()];
-        for m in &c.models {
-            let list: Vec<&Assessment> = h.iter().copied().filter(|a| &a.added_mass == m).collect();
+        for m in c.model_names() {
+            let list: Vec<&Assessment> = h.iter().copied().filter(|a| a.added_mass == m).collect();
             row.push(Cell::verdict(if sc.checks.is_empty() {
                 "no rule".to_string()
             } else {

@@ -6,6 +6,8 @@ use crate::harness::claims::short_e;
 use crate::harness::report::document::{Block, Cell, Doc, WALL_HEADER};
 use crate::harness::report::workprec::{PointResult, Role};
 use crate::harness::report::ReportData;
+use crate::integrators::{Method, StepControl};
+use std::sync::Arc;
 
 fn count(x: Option<usize>) -> Cell {
     x.map(|x| x.to_string()).unwrap_or("—".into()).into()
@@ -63,7 +65,7 @@ pub fn workprec_section(d: &mut Doc, c: &ReportData) {
         let mut v: Vec<String> =
             c.wp.iter()
                 .filter(|p| p.rhs_evals == Some(0))
-                .map(|p| p.method.integrator.to_string())
+                .map(|p| p.method.family())
                 .collect();
         v.dedup();
         v
@@ -74,7 +76,8 @@ pub fn workprec_section(d: &mut Doc, c: &ReportData) {
             uncounted.join(", ")
         ));
     }
-    if !c.methods.iter().any(|m| m.dt.is_some()) {
+    let fixed = |m: &&Arc<dyn Method>| matches!(m.control(), StepControl::Fixed { .. });
+    if !c.methods.iter().any(|m| fixed(&m)) {
         d.para("No method file sets `dt`: there is no fixed-step method to sweep yet.");
     }
     for (sc, model, files) in &c.wp_files {
