@@ -16,6 +16,7 @@ fn compare(c: &mut Criterion) {
         .expect("benches/compare/settings.toml (run the calibration)");
     let file: CompareFile = toml::from_str(&text).expect("benches/compare/settings.toml");
     let methods = methods();
+    let model = far_field();
     for name in SCENARIOS {
         let sc = scenario(name);
         for level in LEVELS {
@@ -26,7 +27,7 @@ fn compare(c: &mut Criterion) {
                 .iter()
                 .filter(|e| e.scenario == name && e.level == level)
             {
-                let Some(m) = methods.iter().find(|m| m.name == e.method) else {
+                let Some(m) = methods.iter().find(|m| m.name() == e.method) else {
                     eprintln!("{}: no such method file (rerun the calibration)", e.method);
                     continue;
                 };
@@ -43,7 +44,7 @@ fn compare(c: &mut Criterion) {
                 let id = BenchmarkId::new(&e.method, setting.unwrap_or_default());
                 let m = with_setting(m, e.dt, e.rtol);
                 g.bench_function(id, |b| {
-                    b.iter(|| final_state(&sc, m.clone()).expect("calibrated run"))
+                    b.iter(|| final_state(&sc, m.clone(), &model).expect("calibrated run"))
                 });
             }
             g.finish();

@@ -408,16 +408,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         quick: a.quick,
         progress: true,
     })?;
-    let counts: Vec<String> = s
-        .scenario_counts
-        .iter()
-        .map(|(m, judged, n)| {
-            format!(
-                "{m}: {} reproduced, {} partly, {} not reproduced, {} not testable of {judged}",
-                n[0], n[1], n[2], n[3]
-            )
-        })
-        .collect();
+    let counts = s.lines();
     stderr(&format!(
         "report: {} ({} runs, {} distinct, {} failed; {} SVGs) in {:.1} s; scenarios by best verdict \
          (reference method): {}",

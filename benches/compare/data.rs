@@ -2,46 +2,19 @@
 //! bench and by the program that computes them (`examples/calibrate_compare.rs`).
 
 use hydroring::harness::method::load_method;
-use hydroring::harness::{execute, RunSpec, Scenario};
-use hydroring::integrators::MethodConfig;
-use hydroring::model::Variant;
-use serde::{Deserialize, Serialize};
+use hydroring::harness::Scenario;
+use hydroring::integrators::{Method, MethodConfig};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+// Shared by the bench and the calibration; each uses part of it.
+#[allow(unused_imports)]
+pub use hydroring::harness::compare::{
+    final_state, with_setting, CompareFile, Entry, DT_MIN, LEVELS,
+};
 
 /// Scenarios of the comparison (coupled, far-field, to their `run.t_end`).
 pub const SCENARIOS: [&str; 2] = ["fig05", "fig07"];
-/// Accuracy levels: max-norm error of the final coordinates `q` against the reference.
-pub const LEVELS: [f64; 3] = [1e-6, 1e-8, 1e-10];
-/// Smallest step tried (below it a run of t = 100 costs more than 10⁵ steps).
-pub const DT_MIN: f64 = 1e-3;
-
-/// The whole file.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct CompareFile {
-    /// How the reference solutions were computed.
-    pub reference: String,
-    /// One line per scenario, method and level.
-    pub entry: Vec<Entry>,
-}
-
-/// The loosest setting of one method that reaches one accuracy level on one scenario.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Entry {
-    pub scenario: String,
-    /// Method file stem in `methods/`.
-    pub method: String,
-    pub level: f64,
-    /// The chosen step (fixed-step methods) ...
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt: Option<f64>,
-    /// ... or relative tolerance (adaptive; `atol = rtol / 100`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rtol: Option<f64>,
-    /// Final-position error of that setting against the reference; absent when the level was
-    /// not reached within the search range (then neither `dt` nor `rtol` is given).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub error: Option<f64>,
-}
 
 /// Crate root.
 pub fn root() -> PathBuf {
@@ -61,7 +34,7 @@ pub fn scenario(name: &str) -> Scenario {
 
 /// The method files, one per distinct integrator (rk45-loose and rk45-tight are rk45 at other
 /// tolerances: the comparison chooses the tolerance itself).
-pub fn methods() -> Vec<MethodConfig> {
+pub fn methods() -> Vec<Arc<dyn Method>> {
     let dir = root().join("methods");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .expect("methods/")
@@ -85,27 +58,10 @@ pub fn methods() -> Vec<MethodConfig> {
         }
     }
     out.sort_by(|a, b| a.name.cmp(&b.name));
-    out
+    out.into_iter().map(Arc::from).collect()
 }
 
-/// `m` with step `dt` or tolerance `rtol` (the one that applies).
-pub fn with_setting(m: &MethodConfig, dt: Option<f64>, rtol: Option<f64>) -> MethodConfig {
-    let mut m = m.clone();
-    if m.dt.is_some() {
-        m.dt = dt;
-    } else {
-        m.rtol = rtol;
-        m.atol = rtol.map(|r| r * 1e-2);
-    }
-    m
-}
-
-/// Final state of a coupled far-field run of `sc` to its `t_end` (`None` if the run failed,
-/// e.g. a Newton solve at a step too large).
-pub fn final_state(sc: &Scenario, m: MethodConfig) -> Option<Vec<f64>> {
-    let mut spec = RunSpec::new(sc.clone(), m, Variant::Coupled);
-    spec.added_mass =
-        hydroring::added_mass::Model::FarField.build(hydroring::added_mass::Order::Auto);
-    spec.samples = 2;
-    execute(&spec).ok().map(|r| r.output.final_state)
+/// The far-field model of the comparison.
+pub fn far_field() -> Arc<dyn hydroring::added_mass::AddedMass> {
+    Arc::new(hydroring::added_mass::FarField)
 }

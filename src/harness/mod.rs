@@ -7,16 +7,20 @@
 //! 4. [`analysis`]: derived quantities of a run; [`claims`]: measures and checks, verdicts;
 //! 5. [`plots`]: the chart engine and the figure panels;
 //! 6. [`report`]: settings, run matrix, work–precision study, document sections, JSON;
-//! 7. [`gate`]: the regression gate (configuration, metrics, comparison).
+//! 7. [`gate`]: the regression gate (configuration, metrics, comparison);
+//! 8. [`library`]: the [`Harness`] of scenarios, methods and models as values, the one entry of
+//!    the report, the gate and the comparison ([`compare`]).
 //!
 //! [`files`] holds the shared file input and output.
 
 pub mod analysis;
 pub mod claims;
+pub mod compare;
 pub mod execute;
 pub mod files;
 pub mod gate;
 pub mod layout;
+pub mod library;
 pub mod method;
 pub mod parameter_sweep;
 pub mod plots;
@@ -25,6 +29,7 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 
+pub use library::{GateRun, Harness};
 pub use method::load_method;
 pub use run::{execute, execute_observed, RunResult, RunSpec, Summary};
 pub use scenario::Scenario;

@@ -3,17 +3,19 @@
 //! metrics are bad input naming the file and the gate.
 
 use super::metrics::Metric;
-use crate::added_mass::Model;
+use crate::added_mass::{AddedMass, Model};
 use crate::error::{Error, Result};
 use crate::harness::files::read_toml;
 use crate::harness::method::find_method;
 use crate::harness::report::matrix::scaled_samples;
 use crate::harness::run::RunSpec;
 use crate::harness::scenario::Scenario;
+use crate::integrators::Method;
 use crate::model::{LockedMomentum, RingKind, Variant};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -42,7 +44,7 @@ struct RawGate {
     scenario: String,
     method: String,
     #[serde(default)]
-    added_mass: Option<Model>,
+    added_mass: Option<String>,
     #[serde(default)]
     variant: Option<Variant>,
     #[serde(default)]
@@ -85,17 +87,65 @@ pub struct Gates {
     pub gates: Vec<Gate>,
 }
 
+/// Where the names of a gates file resolve: methods and models given as values first, then
+/// the method files of `methods_dir` and the built-in models.
+#[derive(Debug, Clone, Copy)]
+pub struct Resolver<'a> {
+    /// Methods as values.
+    pub methods: &'a [Arc<dyn Method>],
+    /// Directory of method files.
+    pub methods_dir: &'a Path,
+    /// Added-mass models as values.
+    pub models: &'a [Arc<dyn AddedMass>],
+}
+
+impl Resolver<'_> {
+    fn method(&self, name: &str) -> Result<Arc<dyn Method>> {
+        match self.methods.iter().find(|m| m.name() == name) {
+            Some(m) => Ok(m.clone()),
+            None => Ok(Arc::new(find_method(self.methods_dir, name)?)),
+        }
+    }
+
+    /// The model named `name` (default `far-field`) for `sc`.
+    fn model(
+        &self,
+        name: Option<&str>,
+        sc: &Scenario,
+    ) -> std::result::Result<Arc<dyn AddedMass>, String> {
+        let name = name.unwrap_or(Model::FarField.name());
+        if let Some(m) = self.models.iter().find(|m| m.name() == name) {
+            return Ok(sc.model_for(m));
+        }
+        match Model::parse(name) {
+            Some(m) => Ok(m.build(sc.order)),
+            None => {
+                let mut known: Vec<&str> = self.models.iter().map(|m| m.name()).collect();
+                known.extend(Model::ALL.map(Model::name));
+                Err(format!(
+                    "unknown added-mass model {name:?} (known: {})",
+                    known.join(", ")
+                ))
+            }
+        }
+    }
+}
+
 fn spec_of(
     g: &RawGate,
     dir: &Path,
-    methods_dir: &Path,
+    names: &Resolver,
     err: &dyn Fn(&str, String) -> Error,
 ) -> Result<RunSpec> {
     let sc = Scenario::load(dir.join(&g.scenario)).map_err(|e| err("scenario", e.to_string()))?;
-    let method = find_method(methods_dir, &g.method).map_err(|e| err("method", e.to_string()))?;
+    let method = names
+        .method(&g.method)
+        .map_err(|e| err("method", e.to_string()))?;
+    let model = names
+        .model(g.added_mass.as_deref(), &sc)
+        .map_err(|e| err("added_mass", e))?;
     let mut spec = RunSpec::new(sc, method, g.variant.unwrap_or(Variant::Coupled));
-    let model = g.added_mass.unwrap_or(Model::FarField);
-    spec.added_mass = model.build(spec.scenario.order);
+    spec.added_mass = model;
     spec.locked_momentum = g.locked_momentum.unwrap_or_default();
     if let Some(t) = g.t_end {
         if !(t.is_finite() && t > 0.0) {
@@ -156,6 +206,16 @@ fn metrics_of(
 impl Gates {
     /// Read and validate a gates file; methods are looked up in `methods_dir`.
     pub fn load(path: &Path, methods_dir: &Path) -> Result<Gates> {
+        let names = Resolver {
+            methods: &[],
+            methods_dir,
+            models: &[],
+        };
+        Gates::load_with(path, &names)
+    }
+
+    /// Read and validate a gates file; method and model names resolve through `names`.
+    pub fn load_with(path: &Path, names: &Resolver) -> Result<Gates> {
         let file = path.display().to_string();
         let raw: RawGates = read_toml(path)?;
         let r = raw.regression;
@@ -176,7 +236,7 @@ impl Gates {
             if gates.iter().any(|x| x.id == g.id) {
                 return Err(err("id", "duplicate gate id".into()));
             }
-            let spec = spec_of(&g, dir, methods_dir, &err)?;
+            let spec = spec_of(&g, dir, names, &err)?;
             let metrics = metrics_of(&g, &spec, &err)?;
             gates.push(Gate {
                 id: g.id,

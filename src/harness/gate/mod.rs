@@ -15,6 +15,7 @@ pub mod metrics;
 
 use crate::error::Result;
 use crate::harness::execute::{distinct_runs, run_tasks, Task};
+use crate::harness::library::{GateRun, Harness};
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::RunResult;
 pub use compare::table;
@@ -97,11 +98,30 @@ fn failed_row(g: &Gate, e: &str) -> Row {
     }
 }
 
-/// Run the gates.
+/// Run the gates of the command line: [`run_with`] of a [`Harness`] without methods or models
+/// of its own (every name resolves to a method file or a built-in model).
 pub fn run(opts: &GateOptions) -> Result<GateOutcome> {
-    let gates = Gates::load(&opts.gates, &opts.methods_dir)?;
+    let run = GateRun {
+        baselines: opts.baselines.clone(),
+        methods_dir: Some(opts.methods_dir.clone()),
+        bless: opts.bless,
+    };
+    Harness::new()
+        .progress(opts.progress)
+        .gate(&opts.gates, &run)
+}
+
+/// Run the gates of the file `gates_file` with the methods and models of `h` ([`Harness::gate`]).
+pub fn run_with(h: &Harness, gates_file: &Path, opts: &GateRun) -> Result<GateOutcome> {
+    let methods_dir = opts.methods_dir.clone().unwrap_or_else(|| "methods".into());
+    let names = config::Resolver {
+        methods: &h.methods,
+        methods_dir: &methods_dir,
+        models: &h.models,
+    };
+    let gates = Gates::load_with(gates_file, &names)?;
     let baseline_path = opts.baselines.clone().unwrap_or_else(|| {
-        opts.gates
+        gates_file
             .parent()
             .unwrap_or(Path::new("."))
             .join("baselines.toml")
@@ -115,7 +135,7 @@ pub fn run(opts: &GateOptions) -> Result<GateOutcome> {
             spec: g.spec.clone(),
         })
         .collect();
-    let progress = BatchProgress::new(distinct_runs(&tasks) as u64, opts.progress);
+    let progress = BatchProgress::new(distinct_runs(&tasks) as u64, h.progress);
     let results = run_tasks(&tasks, &progress);
     progress.finish();
     let (mut rows, mut notes, mut blessed) = (Vec::new(), Vec::new(), Baselines::new());

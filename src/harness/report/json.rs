@@ -67,7 +67,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         })
         .collect();
     let json = JsonReport {
-        quick: d.opts.quick,
+        quick: d.inputs.quick,
         settings: &d.settings,
         settings_source: &d.settings_source,
         methods: d.methods.iter().map(|m| m.record()).collect(),

@@ -20,10 +20,11 @@ pub mod settings;
 pub mod workprec;
 
 use crate::added_mass::AddedMass;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::harness::claims::{self, Assessment, Verdict};
 use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
 use crate::harness::files::{io_error, toml_files};
+use crate::harness::library::Harness;
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
 use crate::harness::publish::Staging;
@@ -38,7 +39,8 @@ use std::sync::Arc;
 use std::time::Instant;
 use workprec::PointResult;
 
-/// What `hydroring report` was asked to do.
+/// What `hydroring report` was asked to do (directories and flags; [`generate`] builds the
+/// [`Harness`] of them).
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
     /// Directory of scenario files.
@@ -78,6 +80,23 @@ pub struct ReportSummary {
     pub scenario_counts: Vec<(String, usize, [usize; 4])>,
 }
 
+impl ReportSummary {
+    /// Per coupled model, the scenarios by best verdict under the reference method
+    /// (`far-field: 9 reproduced, 1 partly, 0 not reproduced, 0 not testable of 10`): the
+    /// command line's closing lines.
+    pub fn lines(&self) -> Vec<String> {
+        self.scenario_counts
+            .iter()
+            .map(|(m, judged, n)| {
+                format!(
+                    "{m}: {} reproduced, {} partly, {} not reproduced, {} not testable of {judged}",
+                    n[0], n[1], n[2], n[3]
+                )
+            })
+            .collect()
+    }
+}
+
 /// Every scenario file of `dir`, by file name.
 pub fn load_scenarios(dir: &Path) -> Result<Vec<Scenario>> {
     toml_files(dir)?.iter().map(Scenario::load).collect()
@@ -91,7 +110,7 @@ pub fn load_methods(dir: &Path) -> Result<Vec<MethodConfig>> {
 /// Everything the document and the JSON are written from.
 pub struct ReportData<'a> {
     /// What was asked.
-    pub opts: &'a ReportOptions,
+    pub inputs: &'a Harness,
     /// The settings.
     pub settings: ReportSettings,
     /// Where the settings came from.
@@ -145,7 +164,7 @@ impl ReportData<'_> {
 fn reference_method(
     settings: &ReportSettings,
     methods: &[Arc<dyn Method>],
-    dir: &Path,
+    dir: &str,
     notes: &mut Vec<String>,
 ) -> String {
     let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
@@ -161,24 +180,49 @@ fn reference_method(
     }
     notes.push(format!(
         "reference method {:?} has no method file in {}; using {:?}",
-        settings.reference_method,
-        dir.display(),
-        names[0]
+        settings.reference_method, dir, names[0]
     ));
     names[0].to_string()
 }
 
-/// Load the inputs and run the matrix and the work–precision study.
-fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
-    let (settings, settings_source) = ReportSettings::resolve(opts.settings.as_deref())?;
-    let scenarios = load_scenarios(&opts.scenarios_dir)?;
-    let methods: Vec<Arc<dyn Method>> = load_methods(&opts.methods_dir)?
-        .into_iter()
-        .map(Arc::from)
-        .collect();
-    let models = matrix::coupled_models();
+/// Methods and models need distinct names (they key the runs), and there must be a method.
+fn check_names(h: &Harness, models: &[Arc<dyn AddedMass>]) -> Result<()> {
+    let dup = |names: Vec<&str>| {
+        (0..names.len()).find_map(|i| names[..i].contains(&names[i]).then(|| names[i].to_string()))
+    };
+    if h.methods.is_empty() {
+        return Err(Error::input("harness", "methods", "no method given"));
+    }
+    if let Some(n) = dup(h.methods.iter().map(|m| m.name()).collect()) {
+        return Err(Error::input(
+            "harness",
+            "methods",
+            format!("two methods named {n:?}"),
+        ));
+    }
+    if let Some(n) = dup(models.iter().map(|m| m.name()).collect()) {
+        return Err(Error::input(
+            "harness",
+            "models",
+            format!("two models named {n:?}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Run the matrix and the work–precision and long-time studies of the inputs.
+fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
+    let (settings, settings_source) = match &opts.settings {
+        Some(s) => s.clone(),
+        None => ReportSettings::resolve(None)?,
+    };
+    let scenarios = opts.scenarios.clone();
+    let methods = opts.methods.clone();
+    let models = opts.coupled_models();
+    check_names(opts, &models)?;
     let mut notes: Vec<String> = Vec::new();
-    let reference = reference_method(&settings, &methods, &opts.methods_dir, &mut notes);
+    let sources = opts.methods_source.join(", ");
+    let reference = reference_method(&settings, &methods, &sources, &mut notes);
     let quick = opts.quick.then_some(&settings.quick);
     let jobs = matrix::plan(&scenarios, &methods, &models, &settings.cap, quick);
     let wp_points = workprec::plan(
@@ -224,7 +268,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         ..Default::default()
     };
     Ok(ReportData {
-        opts,
+        inputs: opts,
         settings,
         settings_source,
         outcomes: matrix::outcomes(&jobs, results),
@@ -303,11 +347,22 @@ fn stale_chart_dir(p: &Path) -> bool {
     p.is_dir() && only_svgs(p, 0)
 }
 
-/// Run everything and write the report.
+/// Run everything and write the report: the [`Harness`] of the directories and flags.
 pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
+    Harness::new()
+        .settings_file(opts.settings.as_deref())?
+        .scenarios(&opts.scenarios_dir)?
+        .methods(&opts.methods_dir)?
+        .builtin_models()
+        .quick(opts.quick)
+        .progress(opts.progress)
+        .report(&opts.out_dir)
+}
+
+/// Run everything of `inputs` and write the report into `out` ([`Harness::report`]).
+pub fn generate_from(inputs: &Harness, out: &Path) -> Result<ReportSummary> {
     let wall0 = Instant::now();
-    let mut data = run_everything(opts)?;
-    let out = &opts.out_dir;
+    let mut data = run_everything(inputs)?;
     // Everything is written into a staging directory beside `out`, then published at once.
     let staging = Staging::new(out)?;
     let dir = staging.path().to_path_buf();

@@ -49,13 +49,13 @@ pub fn workprec_section(d: &mut Doc, c: &ReportData) {
         s.reference.integrator,
         s.reference.rtol.map(short_e).unwrap_or_default(),
         s.reference.atol.map(short_e).unwrap_or_default(),
-        if c.opts.quick { &s.quick.rtol } else { &s.rtol }
+        if c.inputs.quick { &s.quick.rtol } else { &s.rtol }
             .iter()
             .map(|x| short_e(*x))
             .collect::<Vec<_>>()
             .join(", "),
         s.atol_per_rtol,
-        if c.opts.quick { &s.quick.dt_factors } else { &s.dt_factors }
+        if c.inputs.quick { &s.quick.dt_factors } else { &s.dt_factors }
             .iter()
             .map(|x| x.to_string())
             .collect::<Vec<_>>()

@@ -1,0 +1,198 @@
+//! The harness as a library: scenarios, methods and added-mass models as values, run through the
+//! report, the gate and the matched-accuracy comparison exactly as the command line runs its
+//! files (the command line builds a [`Harness`] from its directories and flags and calls the same
+//! entries). docs/interface.md, "Extending".
+//!
+//! ```no_run
+//! # fn main() -> hydroring::error::Result<()> {
+//! use hydroring::harness::Harness;
+//! let summary = Harness::new()
+//!     .scenarios("validation/figures")?
+//!     .methods("methods")?
+//!     .builtin_models()
+//!     .report("my-report")?;
+//! for line in summary.lines() {
+//!     println!("{line}");
+//! }
+//! # Ok(())
+//! # }
+//! ```
+
+use super::compare::{self, CompareFile};
+use super::gate::{self, GateOutcome};
+use super::report::matrix::coupled_models;
+use super::report::settings::ReportSettings;
+use super::report::{self, load_methods, load_scenarios, ReportSummary};
+use super::scenario::Scenario;
+use crate::added_mass::{AddedMass, FarField};
+use crate::error::Result;
+use crate::integrators::Method;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The inputs of the report, the gate and the comparison, as values.
+#[derive(Debug, Clone, Default)]
+pub struct Harness {
+    /// The scenarios, in the order given.
+    pub scenarios: Vec<Scenario>,
+    /// Where the scenarios came from (the report's setup list).
+    pub scenarios_source: Vec<String>,
+    /// The methods (method files or methods of their own), in the order given; names unique.
+    pub methods: Vec<Arc<dyn Method>>,
+    /// Where the methods came from.
+    pub methods_source: Vec<String>,
+    /// The coupled added-mass models (empty: the built-in far field and multipole series).
+    pub models: Vec<Arc<dyn AddedMass>>,
+    /// Report settings and where they came from (`None`: `validation/report.toml` if it exists,
+    /// else the defaults).
+    pub settings: Option<(ReportSettings, String)>,
+    /// `--quick`: short runs, coarse tolerances.
+    pub quick: bool,
+    /// Show the progress bar (only drawn when standard error is a terminal).
+    pub progress: bool,
+}
+
+impl Harness {
+    /// No scenarios, methods or models yet; no progress bar.
+    pub fn new() -> Harness {
+        Harness::default()
+    }
+
+    /// Add every scenario file of `dir` (by file name).
+    pub fn scenarios(mut self, dir: impl AsRef<Path>) -> Result<Harness> {
+        self.scenarios.extend(load_scenarios(dir.as_ref())?);
+        self.scenarios_source
+            .push(dir.as_ref().display().to_string());
+        Ok(self)
+    }
+
+    /// Add one scenario.
+    pub fn scenario(mut self, sc: Scenario) -> Harness {
+        self.scenarios_source.push(sc.path.display().to_string());
+        self.scenarios.push(sc);
+        self
+    }
+
+    /// Add every method file of `dir` (by file name).
+    pub fn methods(mut self, dir: impl AsRef<Path>) -> Result<Harness> {
+        let files = load_methods(dir.as_ref())?;
+        self.methods.extend(files.into_iter().map(Arc::from));
+        self.methods_source.push(dir.as_ref().display().to_string());
+        Ok(self)
+    }
+
+    /// Add one method (a [`crate::integrators::MethodConfig`] or a method of one's own).
+    pub fn method(mut self, m: impl Into<Arc<dyn Method>>) -> Harness {
+        let m = m.into();
+        self.methods_source.push(format!("{} (Rust)", m.name()));
+        self.methods.push(m);
+        self
+    }
+
+    /// Add one coupled added-mass model (named by [`AddedMass::name`]).
+    pub fn model(mut self, m: Arc<dyn AddedMass>) -> Harness {
+        self.models.push(m);
+        self
+    }
+
+    /// Add the built-in coupled models: the far field and the multipole series.
+    pub fn builtin_models(mut self) -> Harness {
+        self.models.extend(coupled_models());
+        self
+    }
+
+    /// The report settings of `path` (`None`: `validation/report.toml` if it exists, else the
+    /// defaults).
+    pub fn settings_file(mut self, path: Option<&Path>) -> Result<Harness> {
+        self.settings = Some(ReportSettings::resolve(path)?);
+        Ok(self)
+    }
+
+    /// Report settings as a value; `source` names them in the report.
+    pub fn settings(mut self, settings: ReportSettings, source: &str) -> Harness {
+        self.settings = Some((settings, source.to_string()));
+        self
+    }
+
+    /// Short runs and coarse tolerances (`--quick`, the settings' `[quick]` table).
+    pub fn quick(mut self, quick: bool) -> Harness {
+        self.quick = quick;
+        self
+    }
+
+    /// Show the progress bar.
+    pub fn progress(mut self, progress: bool) -> Harness {
+        self.progress = progress;
+        self
+    }
+
+    /// The coupled models run: the given ones, else the built-in far field and multipole.
+    pub fn coupled_models(&self) -> Vec<Arc<dyn AddedMass>> {
+        if self.models.is_empty() {
+            coupled_models()
+        } else {
+            self.models.clone()
+        }
+    }
+
+    /// Run the whole report (matrix, verdicts, panels, work–precision and long-time studies)
+    /// and write it into `out` (`index.md`, `index.html`, `report.json`, `plots.json`, SVGs).
+    pub fn report(&self, out: impl AsRef<Path>) -> Result<ReportSummary> {
+        report::generate_from(self, out.as_ref())
+    }
+
+    /// Run the regression gate of `gates` (a `gates.toml`): method names resolve to this
+    /// harness' methods first, then to the files of `methods_dir`; model names to its models
+    /// first, then to the built-in ones.
+    pub fn gate(&self, gates: &Path, opts: &GateRun) -> Result<GateOutcome> {
+        gate::run_with(self, gates, opts)
+    }
+}
+
+impl Harness {
+    /// The models the comparison runs: the given ones, else the far field.
+    fn compare_models(&self) -> Vec<Arc<dyn AddedMass>> {
+        if self.models.is_empty() {
+            vec![Arc::new(FarField)]
+        } else {
+            self.models.clone()
+        }
+    }
+
+    /// The matched-accuracy settings of every scenario × model (default far field) × method ×
+    /// level ([`compare::calibrate`]); `reference(dt)` is the reference method at step `dt`.
+    /// `None` when a reference run fails.
+    pub fn compare(
+        &self,
+        levels: &[f64],
+        reference: &dyn Fn(f64) -> Arc<dyn Method>,
+        dt: f64,
+    ) -> Option<CompareFile> {
+        let models = self.compare_models();
+        compare::calibrate(
+            &self.scenarios,
+            &self.methods,
+            &models,
+            levels,
+            reference,
+            dt,
+        )
+    }
+
+    /// Median wall time of `repeats` runs of each reached entry of `file` ([`compare::time`]).
+    pub fn bench(&self, file: &CompareFile, repeats: usize) -> Vec<(compare::Entry, f64)> {
+        let models = self.compare_models();
+        compare::time(file, &self.scenarios, &self.methods, &models, repeats)
+    }
+}
+
+/// How the gate runs besides its gates file.
+#[derive(Debug, Clone, Default)]
+pub struct GateRun {
+    /// Default: `baselines.toml` beside the gates file.
+    pub baselines: Option<PathBuf>,
+    /// Directory of method files for names the harness has no method for (default `methods`).
+    pub methods_dir: Option<PathBuf>,
+    /// Rewrite the baselines.
+    pub bless: bool,
+}
