@@ -141,3 +141,71 @@ fn a_scaled_far_field_is_judged_with_its_own_mass_matrix() {
         "the scaled coupling must change ⟨h̄_rot⟩: {want} vs {other}"
     );
 }
+
+/// The harness as a library: a model of one's own beside the built-in far field through the
+/// report (at scale 1 every verdict equals the built-in one's) and through the gate (a gates
+/// file naming the harness' method and model, resolved from the values, not from files).
+#[test]
+fn the_harness_runs_values_through_the_report_and_the_gate() {
+    use hydroring::harness::report::settings::ReportSettings;
+    use hydroring::harness::{GateRun, Harness};
+    let dir = std::env::temp_dir().join(format!("hydroring-own-model-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut settings = ReportSettings {
+        reference_method: "rk45".into(),
+        conservation_plots: Vec::new(),
+        ..ReportSettings::default()
+    };
+    settings.work_precision.scenarios.clear();
+    settings.long_time.scenarios.clear();
+    let h = Harness::new()
+        .scenario(common::figure("fig03"))
+        .scenario(common::figure("fig07"))
+        .method(common::rk45(1e-10, 1e-12))
+        .model(Arc::new(FarField))
+        .model(Arc::new(ScaledFarField { scale: 1.0 }))
+        .settings(settings, "test")
+        .quick(true);
+    let s = h.report(dir.join("out")).unwrap();
+    let of = |m: &str| -> Vec<_> {
+        let mut v: Vec<_> = s
+            .verdicts
+            .iter()
+            .filter(|x| x.1 == m)
+            .map(|x| (x.0.clone(), x.2, x.3))
+            .collect();
+        v.sort_by(|a, b| format!("{a:?}").cmp(&format!("{b:?}")));
+        v
+    };
+    // fig03 once, fig07 per locked mapping (total, bodies).
+    assert_eq!(of("far-field").len(), 3, "{:?}", s.verdicts);
+    assert_eq!(of("far-field"), of("scaled-far-field"));
+    assert!(dir.join("out/index.md").exists());
+
+    let fig07 = common::figure("fig07").path;
+    let gates = dir.join("gates.toml");
+    let gate = |model: &str| {
+        format!(
+            "[regression]\nfactor = 2.0\nfloor = 1e-13\ncost_factor = 1.25\n\n[[gate]]\nid = \"g\"\n\
+             scenario = {:?}\nmethod = \"rk45\"\nadded_mass = \"{model}\"\nt_end = 1\n\
+             [gate.max]\nenergy_rel = 1e-6\n",
+            fig07.to_str().unwrap()
+        )
+    };
+    let run = GateRun {
+        baselines: Some(dir.join("baselines.toml")),
+        methods_dir: Some(dir.join("no-method-files")),
+        bless: true,
+    };
+    std::fs::write(&gates, gate("scaled-far-field")).unwrap();
+    let o = h.gate(&gates, &run).unwrap();
+    assert_eq!(o.violations, 0, "{:?}", o.rows);
+    std::fs::write(&gates, gate("half-far-field")).unwrap();
+    let e = h.gate(&gates, &run).unwrap_err().to_string();
+    assert!(
+        e.contains("added_mass") && e.contains("half-far-field"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
