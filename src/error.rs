@@ -212,6 +212,14 @@ impl Error {
         }
     }
 
+    /// An [`Error::Io`] naming `path`.
+    pub fn io(path: &std::path::Path, e: std::io::Error) -> Self {
+        Error::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        }
+    }
+
     /// Shorthand for an [`Error::Input`].
     pub fn input(
         file: impl Into<String>,

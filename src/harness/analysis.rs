@@ -9,6 +9,7 @@
 //!   displacement and the turning angle of a path smoothed over windows of a tenth of the run.
 
 use super::run::RunResult;
+pub use super::scenario::measures::PathPoint;
 use crate::error::Result;
 use crate::model::System;
 use nalgebra::DVector;
@@ -137,35 +138,6 @@ pub fn linear_fit(t: &[f64], y: &[f64]) -> (f64, f64, f64) {
         0.0
     };
     (b, my - b * mt, r2)
-}
-
-/// Which point of the ring a path follows (`"com"` or `"ring"` in scenario files).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
-pub enum PathPoint {
-    /// Centre of mass of the cylinders.
-    #[serde(rename = "com")]
-    CentreOfMass,
-    /// Geometric ring centre `r0`.
-    #[serde(rename = "ring")]
-    RingCentre,
-}
-
-impl PathPoint {
-    /// `centre of mass`, `ring centre`.
-    pub fn label(self) -> &'static str {
-        match self {
-            PathPoint::CentreOfMass => "centre of mass",
-            PathPoint::RingCentre => "ring centre",
-        }
-    }
-
-    /// `com`, `ring` (file names and scenario files).
-    pub fn slug(self) -> &'static str {
-        match self {
-            PathPoint::CentreOfMass => "com",
-            PathPoint::RingCentre => "ring",
-        }
-    }
 }
 
 /// The path `(x, y)` of `point` at every sample.

@@ -7,6 +7,8 @@
 //!   runs instead of recomputing them.
 //! - Failures: a run that fails (collision, loss of positive definiteness, a failed Newton solve,
 //!   even a panic inside an integrator) becomes an `Err(message)` result; it never aborts a batch.
+//! - Results: a batch's runs are keyed by [`RunKey`] (scenario, method, model, variant, mapping);
+//!   each finished run is an [`Outcome`], looked up by key in [`Results`].
 //! - Order: the longest runs (by an estimate, or named by the caller) start first, taken from one
 //!   shared queue; the output is in the order of the tasks.
 
@@ -14,7 +16,7 @@ use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
 use crate::added_mass::Model;
 use crate::integrators::MethodConfig;
-use crate::model::Variant;
+use crate::model::{LockedMomentum, Variant};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -174,5 +176,111 @@ fn run_one(spec: &RunSpec) -> std::result::Result<Arc<RunResult>, String> {
                 .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "unknown".into())
         )),
+    }
+}
+
+/// What identifies a run of the matrix. `added_mass` is the coupled model; decoupled runs carry
+/// `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunKey {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method name.
+    pub method: String,
+    /// Coupled model (`decoupled` for decoupled runs).
+    pub added_mass: Model,
+    /// Variant.
+    pub variant: Variant,
+    /// Locked mapping (locked runs only).
+    pub locked: Option<LockedMomentum>,
+}
+
+impl RunKey {
+    /// The key of `scenario / method / model / variant (mapping)`; `model` is the coupled model
+    /// (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
+    pub fn new(
+        scenario: &str,
+        method: &str,
+        model: Model,
+        variant: Variant,
+        mapping: LockedMomentum,
+    ) -> RunKey {
+        RunKey {
+            scenario: scenario.into(),
+            method: method.into(),
+            added_mass: if variant == Variant::Decoupled {
+                Model::Decoupled
+            } else {
+                model
+            },
+            variant,
+            locked: (variant == Variant::Locked).then_some(mapping),
+        }
+    }
+}
+
+impl RunKey {
+    /// `fig05 / rk45 / far-field / locked (bodies)`.
+    pub fn label(&self) -> String {
+        format!(
+            "{} / {} / {} / {}",
+            self.scenario,
+            self.method,
+            self.added_mass,
+            variant_label(self.variant, self.locked)
+        )
+    }
+}
+
+/// `coupled`, `decoupled`, `locked (total)`, `locked (bodies)`.
+pub fn variant_label(v: Variant, locked: Option<LockedMomentum>) -> String {
+    match (v, locked) {
+        (Variant::Locked, Some(m)) => format!("locked ({})", m.name()),
+        (v, _) => v.name().to_string(),
+    }
+}
+
+/// A finished run of the matrix: the result or the error message.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// What identifies the run.
+    pub key: RunKey,
+    /// The run as executed (after budget and quick mode).
+    pub spec: RunSpec,
+    /// Set when the run was shortened or coarsened.
+    pub note: Option<String>,
+    /// The budget cap's `t_end`, when a cap shortened the run.
+    pub capped: Option<f64>,
+    /// The shared result or the error message.
+    pub result: std::result::Result<Arc<RunResult>, String>,
+    /// The first run of the batch with the same fingerprint, when this one reused it.
+    pub reused_from: Option<RunKey>,
+}
+
+/// Look-up of outcomes by key.
+pub struct Results<'a> {
+    map: HashMap<&'a RunKey, &'a Outcome>,
+}
+
+impl<'a> Results<'a> {
+    /// Look-up over `outcomes`.
+    pub fn new(outcomes: &'a [Outcome]) -> Results<'a> {
+        Results {
+            map: outcomes.iter().map(|o| (&o.key, o)).collect(),
+        }
+    }
+
+    /// The outcome of `scenario / method / model / variant (mapping)`; `model` is the coupled
+    /// model (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
+    pub fn get(
+        &self,
+        scenario: &str,
+        method: &str,
+        model: Model,
+        variant: Variant,
+        mapping: LockedMomentum,
+    ) -> Option<&'a Outcome> {
+        let key = RunKey::new(scenario, method, model, variant, mapping);
+        self.map.get(&key).copied()
     }
 }

@@ -6,14 +6,6 @@ use serde::de::DeserializeOwned;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// An I/O error naming `path`.
-pub fn io_error(path: &Path, e: std::io::Error) -> Error {
-    Error::Io {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    }
-}
-
 /// The TOML error of `file` as an input error under key `toml`.
 pub fn toml_error(file: &str, e: impl std::fmt::Display) -> Error {
     Error::input(file, "toml", e.to_string().trim_end().to_string())
@@ -31,7 +23,7 @@ pub fn read_text(path: &Path) -> Result<String> {
         path: path.display().to_string(),
         reason,
     };
-    let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if !meta.is_file() {
         return Err(refuse("not a regular file".into()));
     }
@@ -41,12 +33,12 @@ pub fn read_text(path: &Path) -> Result<String> {
             meta.len()
         )));
     }
-    let f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut bytes = Vec::new();
     // The file may grow between the check and the read: never take more than the limit.
     f.take(MAX_FILE_BYTES + 1)
         .read_to_end(&mut bytes)
-        .map_err(|e| io_error(path, e))?;
+        .map_err(|e| Error::io(path, e))?;
     if bytes.len() as u64 > MAX_FILE_BYTES {
         return Err(refuse(format!(
             "file exceeds the limit of {MAX_FILE_BYTES} bytes"
@@ -126,7 +118,7 @@ pub fn check_name(file: &str, key: &str, name: &str) -> Result<()> {
 /// The `.toml` files of `dir`, sorted by name; an empty directory is an input error.
 pub fn toml_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| io_error(dir, e))?
+        .map_err(|e| Error::io(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
@@ -150,7 +142,7 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
 /// `sync`; removed again on error, and on SIGINT/SIGTERM while it exists) and return it, for
 /// the caller to rename into place.
 pub fn stage(path: &Path, contents: &[u8], sync: bool) -> Result<super::publish::Temp> {
-    let io = |e| io_error(path, e);
+    let io = |e| Error::io(path, e);
     let tmp = super::publish::Temp::sibling(path, "tmp");
     let mut f = std::fs::File::create_new(tmp.path()).map_err(io)?;
     f.write_all(contents).map_err(io)?;

@@ -17,7 +17,6 @@
 //!   filesystem operation of publishing (counted from 0), as a crash would.
 
 use crate::error::{Error, Result};
-use crate::harness::files::io_error;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -120,7 +119,7 @@ impl Temp {
     /// Rename it to `dest` (atomic on one filesystem).
     pub fn rename_to(self, dest: &Path) -> Result<()> {
         fault_point();
-        std::fs::rename(self.path(), dest).map_err(|e| io_error(dest, e))?;
+        std::fs::rename(self.path(), dest).map_err(|e| Error::io(dest, e))?;
         self.keep();
         Ok(())
     }
@@ -137,13 +136,13 @@ impl Drop for Temp {
 
 /// Lock `path` (a file or a directory) for this process, or [`Error::Busy`].
 pub fn lock(path: &Path) -> Result<File> {
-    let f = File::open(path).map_err(|e| io_error(path, e))?;
+    let f = File::open(path).map_err(|e| Error::io(path, e))?;
     match f.try_lock() {
         Ok(()) => Ok(f),
         Err(std::fs::TryLockError::WouldBlock) => Err(Error::Busy {
             path: path.display().to_string(),
         }),
-        Err(std::fs::TryLockError::Error(e)) => Err(io_error(path, e)),
+        Err(std::fs::TryLockError::Error(e)) => Err(Error::io(path, e)),
     }
 }
 
@@ -165,12 +164,12 @@ impl Staging {
         }
         let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
         if let Some(p) = parent {
-            std::fs::create_dir_all(p).map_err(|e| io_error(p, e))?;
+            std::fs::create_dir_all(p).map_err(|e| Error::io(p, e))?;
         }
         remove_abandoned(out);
         let dir = Temp::sibling(out, "staging");
         fault_point();
-        std::fs::create_dir(dir.path()).map_err(|e| io_error(dir.path(), e))?;
+        std::fs::create_dir(dir.path()).map_err(|e| Error::io(dir.path(), e))?;
         Ok(Staging {
             out: out.to_path_buf(),
             dir,
@@ -186,9 +185,9 @@ impl Staging {
     pub fn write(&self, rel: &str, bytes: &[u8], sync: bool) -> Result<()> {
         use std::io::Write;
         let path = self.path().join(rel);
-        let io = |e| io_error(&path, e);
+        let io = |e| Error::io(&path, e);
         if let Some(d) = path.parent() {
-            std::fs::create_dir_all(d).map_err(|e| io_error(d, e))?;
+            std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
         }
         fault_point();
         let mut f = File::create_new(&path).map_err(io)?;
@@ -228,9 +227,9 @@ impl Staging {
     }
 
     fn check_foreign(&self, stale: &dyn Fn(&Path) -> bool) -> Result<()> {
-        let rd = std::fs::read_dir(&self.out).map_err(|e| io_error(&self.out, e))?;
+        let rd = std::fs::read_dir(&self.out).map_err(|e| Error::io(&self.out, e))?;
         for e in rd {
-            let e = e.map_err(|e| io_error(&self.out, e))?;
+            let e = e.map_err(|e| Error::io(&self.out, e))?;
             let name = e.file_name();
             if self.path().join(&name).exists() || stale(&e.path()) {
                 continue;
@@ -326,13 +325,13 @@ fn exchange(a: &Path, b: &Path) -> Result<()> {
         }
     }
     let aside = Temp::sibling(b, "old");
-    std::fs::rename(b, aside.path()).map_err(|e| io_error(b, e))?;
+    std::fs::rename(b, aside.path()).map_err(|e| Error::io(b, e))?;
     if let Err(e) = std::fs::rename(a, b) {
         let _ = std::fs::rename(aside.path(), b);
         aside.keep();
-        return Err(io_error(b, e));
+        return Err(Error::io(b, e));
     }
-    let r = std::fs::rename(aside.path(), a).map_err(|e| io_error(a, e));
+    let r = std::fs::rename(aside.path(), a).map_err(|e| Error::io(a, e));
     aside.keep();
     r
 }

@@ -1,19 +1,23 @@
 //! Verdicts on the scenarios' claims. A claim is the scenario's list of checks
-//! ([`checks::Check`], data in the scenario file); each check compares measures of the runs
+//! ([`checks::Check`], declared with the scenario); each check compares measures of the runs
 //! ([`measures::Measure`]) with stated bounds, and the verdict is `reproduced` (every check
 //! passes), `partly reproduced` (some do), `not reproduced` (none do) or `not testable` (a run it
 //! needs failed, was capped or is missing). A scenario without checks is reported as "no rule",
 //! never as reproduced. The text of every rule is generated from the checks that evaluate it.
 
-pub mod checks;
 pub mod measures;
 
-use super::report::matrix::{variant_label, Results};
+/// The checks are declared with the scenario ([`crate::harness::scenario::checks`]); kept here
+/// under their former path.
+pub use super::scenario::checks;
+pub use super::scenario::checks::num;
+
+use super::execute::{variant_label, Results};
 use super::run::RunResult;
+use super::scenario::checks::{Bound, Check, Condition, Selector};
 use super::scenario::Scenario;
 use crate::added_mass::Model;
 use crate::model::{LockedMomentum, Variant};
-use checks::{Bound, Check, Condition, Selector};
 use serde::Serialize;
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -110,31 +114,6 @@ impl Assessment {
             })
             .collect();
         format!("{} → {}", parts.join("; "), self.verdict.label())
-    }
-}
-
-/// Format a number for a verdict line: 4 significant digits, exponent when small or large;
-/// `undefined` for NaN.
-pub fn num(x: f64) -> String {
-    if x == 0.0 {
-        "0".into()
-    } else if x.is_nan() {
-        "undefined".into()
-    } else if !x.is_finite() {
-        format!("{x}")
-    } else if x.abs() >= 1e-3 && x.abs() < 1e5 {
-        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
-        unsigned_zero(format!("{x:.digits$}"))
-    } else {
-        format!("{x:.3e}")
-    }
-}
-
-/// `-0`, `-0.000` → without the sign (a negative number that rounds to zero).
-fn unsigned_zero(s: String) -> String {
-    match s.strip_prefix('-') {
-        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
-        _ => s,
     }
 }
 

@@ -6,9 +6,9 @@
 //! round-trip scientific form (`4.5612e0`), empty for a failed point. `wall_seconds` is the only
 //! column that differs between two runs of the same sweep.
 
-use super::super::analysis::PathPoint;
 use super::super::claims::measures::{self, MeasureArgs, Quantity};
 use super::super::run::RunResult;
+use super::super::scenario::measures::PathPoint;
 use crate::error::Error;
 use serde::{Deserialize, Serialize};
 

@@ -7,9 +7,8 @@ use super::settings::ReportSettings;
 use super::workprec::PointResult;
 use super::ReportData;
 use crate::added_mass::Model;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::harness::claims::Assessment;
-use crate::harness::files::io_error;
 use crate::harness::run::Summary;
 use crate::integrators::MethodConfig;
 use crate::model::{LockedMomentum, Variant};
@@ -82,5 +81,5 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         wall_seconds_total: wall_total,
     };
     let text = serde_json::to_string_pretty(&json).expect("report serialises") + "\n";
-    std::fs::write(path, text.as_bytes()).map_err(|e| io_error(path, e))
+    std::fs::write(path, text.as_bytes()).map_err(|e| Error::io(path, e))
 }

@@ -8,7 +8,7 @@
 use crate::added_mass::Model;
 use crate::harness::analysis;
 use crate::harness::claims::num;
-use crate::harness::report::matrix::Results;
+use crate::harness::execute::Results;
 use crate::harness::scenario::Scenario;
 use crate::model::{LockedMomentum, RingKind, Variant};
 use serde::Serialize;

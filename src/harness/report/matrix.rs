@@ -1,6 +1,6 @@
 //! The run matrix of `hydroring report`: every scenario × method file × added-mass model ×
 //! the scenario's variants (× both locked mappings where the scenario lists them), executed by
-//! [`crate::harness::execute`] and looked up by [`Results`].
+//! [`crate::harness::execute`] and looked up by its [`Results`].
 //!
 //! - Models: every [`Model`] except `decoupled`, which is a variant: a decoupled run does not
 //!   depend on the coupled model and is run once per scenario × method.
@@ -10,14 +10,13 @@
 
 use crate::added_mass::Model;
 use crate::harness::execute::{run_tasks, Task, TaskResult};
+pub use crate::harness::execute::{variant_label, Outcome, Results, RunKey};
 use crate::harness::run::progress::BatchProgress;
-use crate::harness::run::{RunResult, RunSpec};
+use crate::harness::run::RunSpec;
 use crate::harness::scenario::Scenario;
 use crate::integrators::MethodConfig;
 use crate::model::{LockedMomentum, Variant};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
-use std::sync::Arc;
 
 /// `--quick`: short runs, coarse tolerances.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -151,67 +150,6 @@ impl Cap {
     }
 }
 
-/// What identifies a run of the matrix. `added_mass` is the coupled model; decoupled runs carry
-/// `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct RunKey {
-    /// Scenario name.
-    pub scenario: String,
-    /// Method name.
-    pub method: String,
-    /// Coupled model (`decoupled` for decoupled runs).
-    pub added_mass: Model,
-    /// Variant.
-    pub variant: Variant,
-    /// Locked mapping (locked runs only).
-    pub locked: Option<LockedMomentum>,
-}
-
-impl RunKey {
-    /// The key of `scenario / method / model / variant (mapping)`; `model` is the coupled model
-    /// (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
-    pub fn new(
-        scenario: &str,
-        method: &str,
-        model: Model,
-        variant: Variant,
-        mapping: LockedMomentum,
-    ) -> RunKey {
-        RunKey {
-            scenario: scenario.into(),
-            method: method.into(),
-            added_mass: if variant == Variant::Decoupled {
-                Model::Decoupled
-            } else {
-                model
-            },
-            variant,
-            locked: (variant == Variant::Locked).then_some(mapping),
-        }
-    }
-}
-
-impl RunKey {
-    /// `fig05 / rk45 / far-field / locked (bodies)`.
-    pub fn label(&self) -> String {
-        format!(
-            "{} / {} / {} / {}",
-            self.scenario,
-            self.method,
-            self.added_mass,
-            variant_label(self.variant, self.locked)
-        )
-    }
-}
-
-/// `coupled`, `decoupled`, `locked (total)`, `locked (bodies)`.
-pub fn variant_label(v: Variant, locked: Option<LockedMomentum>) -> String {
-    match (v, locked) {
-        (Variant::Locked, Some(m)) => format!("locked ({})", m.name()),
-        (v, _) => v.name().to_string(),
-    }
-}
-
 /// One run of the matrix, with any budget note (quick mode, cap).
 #[derive(Debug, Clone)]
 pub struct Job {
@@ -223,23 +161,6 @@ pub struct Job {
     pub note: Option<String>,
     /// The budget cap's `t_end`, when a cap shortened the run.
     pub capped: Option<f64>,
-}
-
-/// A finished run of the matrix: the result or the error message.
-#[derive(Debug, Clone)]
-pub struct Outcome {
-    /// What identifies the run.
-    pub key: RunKey,
-    /// The run as executed (after budget and quick mode).
-    pub spec: RunSpec,
-    /// Set when the run was shortened or coarsened.
-    pub note: Option<String>,
-    /// The budget cap's `t_end`, when a cap shortened the run.
-    pub capped: Option<f64>,
-    /// The shared result or the error message.
-    pub result: std::result::Result<Arc<RunResult>, String>,
-    /// The first run of the batch with the same fingerprint, when this one reused it.
-    pub reused_from: Option<RunKey>,
 }
 
 /// Added-mass models the report sweeps: the registry minus `decoupled` (a variant).
@@ -369,32 +290,4 @@ pub fn outcomes(jobs: &[Job], results: Vec<TaskResult>) -> Vec<Outcome> {
             reused_from: from.map(|k| jobs[k].key.clone()),
         })
         .collect()
-}
-
-/// Look-up of outcomes by key.
-pub struct Results<'a> {
-    map: HashMap<&'a RunKey, &'a Outcome>,
-}
-
-impl<'a> Results<'a> {
-    /// Look-up over `outcomes`.
-    pub fn new(outcomes: &'a [Outcome]) -> Results<'a> {
-        Results {
-            map: outcomes.iter().map(|o| (&o.key, o)).collect(),
-        }
-    }
-
-    /// The outcome of `scenario / method / model / variant (mapping)`; `model` is the coupled
-    /// model (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
-    pub fn get(
-        &self,
-        scenario: &str,
-        method: &str,
-        model: Model,
-        variant: Variant,
-        mapping: LockedMomentum,
-    ) -> Option<&'a Outcome> {
-        let key = RunKey::new(scenario, method, model, variant, mapping);
-        self.map.get(&key).copied()
-    }
 }

@@ -20,10 +20,11 @@ pub mod settings;
 pub mod workprec;
 
 use crate::added_mass::Model;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::harness::claims::{self, Assessment, Verdict};
 use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
-use crate::harness::files::{io_error, toml_files};
+use crate::harness::execute::{Outcome, Results};
+use crate::harness::files::toml_files;
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
 use crate::harness::publish::Staging;
@@ -31,7 +32,6 @@ use crate::harness::run::progress::BatchProgress;
 use crate::harness::scenario::Scenario;
 use crate::integrators::MethodConfig;
 use crate::model::LockedMomentum;
-use matrix::{Outcome, Results};
 use settings::ReportSettings;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -306,7 +306,8 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
         false,
     )?;
     json::write(&dir.join("report.json"), &data, wall_total)?;
-    let plots = serde_json::to_string_pretty(&sink.written).map_err(|e| io_error(out, e.into()))?;
+    let plots =
+        serde_json::to_string_pretty(&sink.written).map_err(|e| Error::io(out, e.into()))?;
     staging.write("plots.json", (plots + "\n").as_bytes(), true)?;
     staging.publish(&stale_chart_dir)?;
     let d = &data;

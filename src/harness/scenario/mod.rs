@@ -15,11 +15,14 @@
 //!   ([`zero_momentum_velocity`]);
 //! - `[system] added_mass`, `order`: the scenario's default added-mass model;
 //! - `[compare] locked_momentum = ["total", "bodies"]`: which locked mappings the report shows;
-//! - `[[check]]`: the claim ([`crate::harness::claims::checks`]); `panels = [...]`: the figure's
-//!   panels ([`crate::harness::plots::panels::Panel`]).
+//! - `[[check]]`: the claim ([`checks`], with [`measures`]); `panels = [...]`: the figure's panels
+//!   ([`panels::Panel`]); the claims and the plots evaluate and draw these declarations.
 
+pub mod checks;
 pub mod expr;
 mod file;
+pub mod measures;
+pub mod panels;
 pub mod values;
 
 pub use file::read_raw;
@@ -32,10 +35,10 @@ pub fn read_resolved(path: &Path) -> Result<toml::Table> {
 
 use crate::added_mass::{AddedMass, Model, Order};
 use crate::error::{Error, Result};
-use crate::harness::claims::checks::{parse_check, Check, Place};
-use crate::harness::plots::panels::Panel;
 use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
+use checks::{parse_check, Check, Place};
 use file::{RawInitial, RawScenario, RawSystem};
+use panels::Panel;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -3,8 +3,8 @@
 
 use super::{sci, wall};
 use crate::harness::claims::num;
+use crate::harness::execute::variant_label;
 use crate::harness::report::document::{Block, Cell, Doc, WALL_HEADER};
-use crate::harness::report::matrix::variant_label;
 use crate::harness::report::ReportData;
 
 /// `## Conservation and cost`.

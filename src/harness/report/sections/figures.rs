@@ -4,9 +4,9 @@
 
 use super::mapping_label;
 use crate::harness::claims::{change_percent, num, rule_text, Assessment, Verdict};
+use crate::harness::execute::{variant_label, Outcome};
 use crate::harness::report::document::{Block, Cell, Doc};
 use crate::harness::report::locomotion::{self, Locomotion};
-use crate::harness::report::matrix::{variant_label, Outcome};
 use crate::harness::report::ReportData;
 use crate::harness::scenario::Scenario;
 use crate::model::LockedMomentum;

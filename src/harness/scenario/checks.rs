@@ -21,10 +21,8 @@
 //! `of` may name another scenario (`scenario = "fig04a"`): its run under the same method, model
 //! and mapping.
 
-use super::super::analysis::PathPoint;
-use super::super::scenario::Num;
-use super::measures::{Measure, MeasureArgs, Param, Quantity};
-use super::num;
+use super::measures::{Measure, MeasureArgs, Param, PathPoint, Quantity};
+use super::Num;
 use crate::error::{Error, Result};
 use crate::model::{LockedMomentum, Variant};
 use serde::Deserialize;
@@ -430,5 +428,30 @@ impl Check {
     pub fn describe(&self) -> String {
         let c: Vec<String> = self.conditions.iter().map(|c| c.describe(None)).collect();
         format!("{}: {}", self.says, c.join(" and "))
+    }
+}
+
+/// Format a number for a verdict line: 4 significant digits, exponent when small or large;
+/// `undefined` for NaN.
+pub fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if x.is_nan() {
+        "undefined".into()
+    } else if !x.is_finite() {
+        format!("{x}")
+    } else if x.abs() >= 1e-3 && x.abs() < 1e5 {
+        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+        unsigned_zero(format!("{x:.digits$}"))
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// `-0`, `-0.000` → without the sign (a negative number that rounds to zero).
+fn unsigned_zero(s: String) -> String {
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
     }
 }
