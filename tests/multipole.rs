@@ -1,4 +1,4 @@
-//! The multipole added-mass model (`src/added_mass/multipole.rs`, docs/model.md §3) against
+//! The multipole added-mass model (`src/added_mass/multipole/`, docs/model.md §3) against
 //! independent expectations: the isolated cylinder, the closed-form two-cylinder series and the
 //! docs/model.md table, the far-field asymptotics (fitted exponents), a much higher truncation order,
 //! symmetry / positive definiteness / invariance identities, central finite differences, the
