@@ -6,11 +6,14 @@
 //! Long time series are reduced to at most [`MAX_POINTS`] points by keeping the minimum and the
 //! maximum of each bucket ([`decimate`]), which keeps the envelope of fast oscillations.
 
+use super::svg::{dash_of, si, sp, tagged_width, unscale, SCALE};
 use crate::error::{Error, Result};
 use crate::harness::analysis;
 use crate::harness::files::write_atomic;
 use crate::model::{LockedMomentum, Variant};
 use plotters::coord::combinators::IntoLogRange;
+use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -194,21 +197,6 @@ pub fn log_tick(v: f64) -> String {
     }
 }
 
-/// Drawing scale: plotters' SVG backend writes whole units, so a chart is drawn `SCALE` times
-/// larger and written back at its logical size with two decimals ([`unscale`]): sub-pixel
-/// coordinates, so a slowly curving path keeps its curvature.
-const SCALE: u32 = 100;
-
-/// `v` logical pixels in drawing units.
-fn sp(v: u32) -> u32 {
-    v * SCALE
-}
-
-/// `v` logical pixels in drawing units (signed).
-fn si(v: i32) -> i32 {
-    v * SCALE as i32
-}
-
 /// Font sizes as given to plotters (logical px; the SVG backend writes text at 1/1.24 of them,
 /// so 14 → 11.3 px: every text is at least 11 px when the chart is shown at its size).
 const LABEL_FONT: f64 = 15.0;
@@ -227,16 +215,7 @@ const Y_AREA: u32 = 90;
 const CAPTION: u32 = 34;
 
 /// Dash patterns (SVG `stroke-dasharray`, logical px) of the series of a chart, in order.
-pub const DASHES: [&str; 8] = [
-    "",
-    "9 4",
-    "2 3",
-    "12 4 2 4",
-    "5 5",
-    "16 4",
-    "10 3 2 3 2 3",
-    "1 6",
-];
+pub use super::svg::DASHES;
 
 /// Marker shapes of the series of a chart.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -272,10 +251,7 @@ const MARKERS: [Marker; 8] = [
 
 /// The style of the k-th series of a chart: its dash pattern and marker (distinct for k < 64).
 pub fn style_of(k: usize) -> (&'static str, Marker) {
-    (
-        DASHES[k % DASHES.len()],
-        MARKERS[(k + k / DASHES.len()) % MARKERS.len()],
-    )
+    (dash_of(k), MARKERS[(k + k / DASHES.len()) % MARKERS.len()])
 }
 
 /// `dash 9 4, marker triangle` (what `plots.json` records).
@@ -302,49 +278,43 @@ fn legend_width(labels: &[String]) -> u32 {
     }
 }
 
-/// The stroke width that tags the k-th series: [`unscale`] reads `k` back to add its dashes.
-fn tagged_width(width: u32, k: usize) -> u32 {
-    sp(width) + (k as u32 % (SCALE - 1)) + 1
-}
-
-macro_rules! draw_markers {
-    (@emit series $area:expr, $e:expr) => {
-        $area
-            .draw_series(std::iter::once($e))
-            .map(|_| ())
-            .map_err(plot_err)?
-    };
-    (@emit area $area:expr, $e:expr) => {
-        $area.draw(&$e).map_err(plot_err)?
-    };
-    ($how:ident $area:expr, $pts:expr, $kind:expr, $r:expr, $color:expr) => {{
-        let r: i32 = $r;
-        let line = ShapeStyle::from(&$color).stroke_width(sp(2));
-        let fill = ShapeStyle::from(&$color).filled();
-        let w = (r / 3).max(1);
-        for p in $pts {
-            let at = EmptyElement::at(p);
-            match $kind {
-                Marker::Circle => draw_markers!(@emit $how $area, at + Circle::new((0, 0), r, fill)),
-                Marker::CircleOpen => {
-                    draw_markers!(@emit $how $area, at + Circle::new((0, 0), r, line))
-                }
-                Marker::Square => draw_markers!(@emit $how $area,
-                    at + Rectangle::new([(-r, -r), (r, r)], fill)),
-                Marker::SquareOpen => draw_markers!(@emit $how $area,
-                    at + Rectangle::new([(-r, -r), (r, r)], line)),
-                Marker::Triangle => draw_markers!(@emit $how $area,
-                    at + Polygon::new(vec![(0, -r), (r, r), (-r, r)], fill)),
-                Marker::TriangleDown => draw_markers!(@emit $how $area,
-                    at + Polygon::new(vec![(0, r), (r, -r), (-r, -r)], fill)),
-                Marker::Diamond => draw_markers!(@emit $how $area,
-                    at + Polygon::new(vec![(0, -r), (r, 0), (0, r), (-r, 0)], fill)),
-                Marker::Plus => draw_markers!(@emit $how $area,
-                    at + Rectangle::new([(-r, -w), (r, w)], fill)
-                        + Rectangle::new([(-w, -r), (w, r)], fill)),
+/// Markers of one kind and radius `r` (drawing units) at `points` of `area`: the chart's plotting
+/// area (data coordinates) or the legend column (pixels).
+fn draw_markers<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    points: impl IntoIterator<Item = CT::From>,
+    kind: Marker,
+    r: i32,
+    color: RGBColor,
+) -> Result<()> {
+    let line = ShapeStyle::from(&color).stroke_width(sp(2));
+    let fill = ShapeStyle::from(&color).filled();
+    let w = (r / 3).max(1);
+    for p in points {
+        let at = EmptyElement::at(p);
+        match kind {
+            Marker::Circle => area.draw(&(at + Circle::new((0, 0), r, fill))),
+            Marker::CircleOpen => area.draw(&(at + Circle::new((0, 0), r, line))),
+            Marker::Square => area.draw(&(at + Rectangle::new([(-r, -r), (r, r)], fill))),
+            Marker::SquareOpen => area.draw(&(at + Rectangle::new([(-r, -r), (r, r)], line))),
+            Marker::Triangle => {
+                area.draw(&(at + Polygon::new(vec![(0, -r), (r, r), (-r, r)], fill)))
             }
+            Marker::TriangleDown => {
+                area.draw(&(at + Polygon::new(vec![(0, r), (r, -r), (-r, -r)], fill)))
+            }
+            Marker::Diamond => {
+                let corners = vec![(0, -r), (r, 0), (0, r), (-r, 0)];
+                area.draw(&(at + Polygon::new(corners, fill)))
+            }
+            Marker::Plus => area.draw(
+                &(at + Rectangle::new([(-r, -w), (r, w)], fill)
+                    + Rectangle::new([(-w, -r), (w, r)], fill)),
+            ),
         }
-    }};
+        .map_err(plot_err)?;
+    }
+    Ok(())
 }
 
 /// The legend, drawn in its own column right of the chart so it never hides data: entries in
@@ -374,13 +344,7 @@ fn draw_legend<DB: DrawingBackend>(
         let style = ShapeStyle::from(&s.color).stroke_width(tagged_width(s.width.max(2), k));
         area.draw(&PathElement::new(vec![(si(8), y), (si(40), y)], style))
             .map_err(plot_err)?;
-        draw_markers!(
-            area area,
-            std::iter::once((si(24), y)),
-            style_of(k).1,
-            si(MARKER_R),
-            s.color
-        );
+        draw_markers(area, [(si(24), y)], style_of(k).1, si(MARKER_R), s.color)?;
         area.draw(&Text::new(
             labels[k].clone(),
             (si(46), y - si(8)),
@@ -392,13 +356,7 @@ fn draw_legend<DB: DrawingBackend>(
     if chart.equal_aspect {
         y += si(8);
         let grey = RGBColor(90, 90, 90);
-        draw_markers!(
-            area area,
-            std::iter::once((si(16), y)),
-            Marker::CircleOpen,
-            si(6),
-            grey
-        );
+        draw_markers(area, [(si(16), y)], Marker::CircleOpen, si(6), grey)?;
         area.draw(&Text::new(
             "start of each path;".to_string(),
             (si(30), y - si(8)),
@@ -473,82 +431,129 @@ fn stays_in_place(s: &Series, span: f64) -> bool {
     s.points.len() > 1 && analysis::range(&x).max(analysis::range(&y)) < IN_PLACE * span
 }
 
-macro_rules! draw_chart {
-    ($root:expr, $chart:expr, $xr:expr, $yr:expr, $spans:expr, $in_place:expr) => {{
-        let chart: &Chart = $chart;
-        let in_place: &[bool] = $in_place;
-        let mut cc = ChartBuilder::on($root)
-            .caption(&chart.title, font(TITLE_FONT))
-            .margin(sp(MARGIN))
-            .x_label_area_size(sp(X_AREA))
-            .y_label_area_size(sp(Y_AREA))
-            .build_cartesian_2d($xr, $yr)
-            .map_err(plot_err)?;
-        let (xspan, yspan) = $spans;
-        let xf = |v: &f64| {
-            if chart.x_log {
-                log_tick(*v)
-            } else {
-                tick_in(*v, xspan)
-            }
-        };
-        let yf = |v: &f64| {
-            if chart.y_log {
-                log_tick(*v)
-            } else {
-                tick_in(*v, yspan)
-            }
-        };
-        cc.configure_mesh()
-            .x_desc(chart.x_label.as_str())
-            .y_desc(chart.y_label.as_str())
-            .x_label_formatter(&xf)
-            .y_label_formatter(&yf)
-            .label_style(font(LABEL_FONT))
-            .axis_desc_style(font(DESC_FONT))
-            .set_all_tick_mark_size(sp(5))
-            .axis_style(ShapeStyle::from(&BLACK).stroke_width(sp(1)))
-            .light_line_style(ShapeStyle::from(&RGBColor(238, 238, 238)).stroke_width(sp(1)))
-            .max_light_lines(4)
-            .bold_line_style(ShapeStyle::from(&RGBColor(210, 210, 210)).stroke_width(sp(1)))
-            .draw()
-            .map_err(plot_err)?;
-        let clamp = |p: &(f64, f64)| -> (f64, f64) {
-            (
-                if chart.x_log { p.0.max(LOG_FLOOR) } else { p.0 },
-                if chart.y_log { p.1.max(LOG_FLOOR) } else { p.1 },
-            )
-        };
-        for s in &chart.shapes {
-            let style = ShapeStyle::from(&s.color).stroke_width(sp(s.width));
-            cc.draw_series(std::iter::once(PathElement::new(
-                s.points.iter().map(clamp).collect::<Vec<_>>(),
-                style,
-            )))
-            .map_err(plot_err)?;
+/// Draw `chart` into `root` on the axes `x`, `y` (each a linear `Range<f64>` or its
+/// `log_scale()`): the mesh, then the shapes, then the series with their markers.
+fn draw_chart<DB, X, Y>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    (x, y): (X, Y),
+    spans: (f64, f64),
+    in_place: &[bool],
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let mut cc = ChartBuilder::on(root)
+        .caption(&chart.title, font(TITLE_FONT))
+        .margin(sp(MARGIN))
+        .x_label_area_size(sp(X_AREA))
+        .y_label_area_size(sp(Y_AREA))
+        .build_cartesian_2d(x, y)
+        .map_err(plot_err)?;
+    draw_mesh(&mut cc, chart, spans)?;
+    draw_lines(&mut cc, chart, in_place)
+}
+
+/// The axes, their labels and the grid (tick labels: [`log_tick`] on a log axis, else
+/// [`tick_in`] of the axis span).
+fn draw_mesh<DB, X, Y>(
+    cc: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    chart: &Chart,
+    (xspan, yspan): (f64, f64),
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let xf = |v: &f64| {
+        if chart.x_log {
+            log_tick(*v)
+        } else {
+            tick_in(*v, xspan)
         }
-        let count = chart.series.len();
-        for (k, s) in chart.series.iter().enumerate() {
-            let style = ShapeStyle::from(&s.color).stroke_width(tagged_width(s.width, k));
-            let pts: Vec<(f64, f64)> = s.points.iter().map(clamp).collect();
-            cc.draw_series(std::iter::once(PathElement::new(pts.clone(), style)))
-                .map_err(plot_err)?;
-            let marker = style_of(k).1;
-            let at: Vec<(f64, f64)> = if s.markers {
-                pts.clone()
-            } else {
-                marker_indices(pts.len(), k, count).into_iter().map(|i| pts[i]).collect()
-            };
-            draw_markers!(series cc, at.into_iter(), marker, si(MARKER_R), s.color);
-            if chart.equal_aspect && !pts.is_empty() {
-                draw_markers!(series cc, std::iter::once(pts[0]), Marker::CircleOpen, si(6), s.color);
-                draw_markers!(series cc, std::iter::once(pts[pts.len() - 1]), marker, si(6), s.color);
-                if in_place[k] {
-                    draw_markers!(series cc, std::iter::once(pts[0]), Marker::CircleOpen, si(11), s.color);
-                }
+    };
+    let yf = |v: &f64| {
+        if chart.y_log {
+            log_tick(*v)
+        } else {
+            tick_in(*v, yspan)
+        }
+    };
+    cc.configure_mesh()
+        .x_desc(chart.x_label.as_str())
+        .y_desc(chart.y_label.as_str())
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .label_style(font(LABEL_FONT))
+        .axis_desc_style(font(DESC_FONT))
+        .set_all_tick_mark_size(sp(5))
+        .axis_style(ShapeStyle::from(&BLACK).stroke_width(sp(1)))
+        .light_line_style(ShapeStyle::from(&RGBColor(238, 238, 238)).stroke_width(sp(1)))
+        .max_light_lines(4)
+        .bold_line_style(ShapeStyle::from(&RGBColor(210, 210, 210)).stroke_width(sp(1)))
+        .draw()
+        .map_err(plot_err)
+}
+
+/// The shapes (outlines), then every series: its line (stroke width tagged with its rank,
+/// [`tagged_width`]), its markers ([`marker_indices`], or one per point) and, on a path, the
+/// start and end markers and the ring of a path that stays in place.
+fn draw_lines<DB, X, Y>(
+    cc: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    chart: &Chart,
+    in_place: &[bool],
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let clamp = |p: &(f64, f64)| -> (f64, f64) {
+        (
+            if chart.x_log { p.0.max(LOG_FLOOR) } else { p.0 },
+            if chart.y_log { p.1.max(LOG_FLOOR) } else { p.1 },
+        )
+    };
+    for s in &chart.shapes {
+        let style = ShapeStyle::from(&s.color).stroke_width(sp(s.width));
+        cc.draw_series(std::iter::once(PathElement::new(
+            s.points.iter().map(clamp).collect::<Vec<_>>(),
+            style,
+        )))
+        .map_err(plot_err)?;
+    }
+    let count = chart.series.len();
+    for (k, s) in chart.series.iter().enumerate() {
+        let style = ShapeStyle::from(&s.color).stroke_width(tagged_width(s.width, k));
+        let pts: Vec<(f64, f64)> = s.points.iter().map(clamp).collect();
+        cc.draw_series(std::iter::once(PathElement::new(pts.clone(), style)))
+            .map_err(plot_err)?;
+        let marker = style_of(k).1;
+        let at: Vec<(f64, f64)> = if s.markers {
+            pts.clone()
+        } else {
+            marker_indices(pts.len(), k, count)
+                .into_iter()
+                .map(|i| pts[i])
+                .collect()
+        };
+        let area = cc.plotting_area();
+        draw_markers(area, at, marker, si(MARKER_R), s.color)?;
+        if chart.equal_aspect && !pts.is_empty() {
+            let (first, last) = (pts[0], pts[pts.len() - 1]);
+            draw_markers(area, [first], Marker::CircleOpen, si(6), s.color)?;
+            draw_markers(area, [last], marker, si(6), s.color)?;
+            if in_place[k] {
+                draw_markers(area, [first], Marker::CircleOpen, si(11), s.color)?;
             }
         }
-    }};
+    }
+    Ok(())
 }
 
 /// The drawn height: `chart.size.1`, or taller when the legend needs it.
@@ -558,12 +563,9 @@ fn height(chart: &Chart) -> u32 {
     chart.size.1.max(110 + 22 * entries + extra)
 }
 
-/// Draw `chart` as SVG text (logical size `chart.size`, taller when the legend needs it;
-/// coordinates to 0.01 px).
-pub fn render(chart: &Chart) -> Result<String> {
-    let all: Vec<&Series> = chart.series.iter().chain(&chart.shapes).collect();
-    let (mut x0, mut x1) = bounds(&all, |p| p.0, chart.x_log);
-    let (mut y0, mut y1) = bounds(&all, |p| p.1, chart.y_log);
+/// Whether each series of a path chart stays in place ([`stays_in_place`] of the larger span of
+/// `all`, the series and shapes), and the legend labels, marked when it does.
+fn in_place_labels(chart: &Chart, all: &[&Series]) -> (Vec<bool>, Vec<String>) {
     let all_x: Vec<f64> = all
         .iter()
         .flat_map(|s| s.points.iter().map(|p| p.0))
@@ -590,22 +592,44 @@ pub fn render(chart: &Chart) -> Result<String> {
             }
         })
         .collect();
+    (in_place, labels)
+}
+
+/// The ranges `(x0, x1)`, `(y0, y1)`, the shorter widened about its centre so that both axes
+/// have the same scale in the plot area: the chart's size minus the legend column `lw`, the
+/// margins, the label areas and the caption.
+fn equal_scales(
+    chart: &Chart,
+    lw: u32,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> ((f64, f64), (f64, f64)) {
+    let w = chart.size.0 as f64 - lw as f64 - 2.0 * MARGIN as f64 - Y_AREA as f64;
+    let h = height(chart) as f64 - 2.0 * MARGIN as f64 - X_AREA as f64 - CAPTION as f64;
+    let (dx, dy) = (x1 - x0, y1 - y0);
+    if dx / w < dy / h {
+        let nx = dy * w / h;
+        let c = 0.5 * (x0 + x1);
+        ((c - nx / 2.0, c + nx / 2.0), (y0, y1))
+    } else {
+        let ny = dx * h / w;
+        let c = 0.5 * (y0 + y1);
+        ((x0, x1), (c - ny / 2.0, c + ny / 2.0))
+    }
+}
+
+/// Draw `chart` as SVG text (logical size `chart.size`, taller when the legend needs it;
+/// coordinates to 0.01 px).
+pub fn render(chart: &Chart) -> Result<String> {
+    let all: Vec<&Series> = chart.series.iter().chain(&chart.shapes).collect();
+    let mut xr = bounds(&all, |p| p.0, chart.x_log);
+    let mut yr = bounds(&all, |p| p.1, chart.y_log);
+    let (in_place, labels) = in_place_labels(chart, &all);
     let lw = legend_width(&labels);
     if chart.equal_aspect && !chart.x_log && !chart.y_log {
-        // Plot area: size minus legend, margins, label areas and caption.
-        let w = chart.size.0 as f64 - lw as f64 - 2.0 * MARGIN as f64 - Y_AREA as f64;
-        let h = height(chart) as f64 - 2.0 * MARGIN as f64 - X_AREA as f64 - CAPTION as f64;
-        let (dx, dy) = (x1 - x0, y1 - y0);
-        if dx / w < dy / h {
-            let nx = dy * w / h;
-            let c = 0.5 * (x0 + x1);
-            (x0, x1) = (c - nx / 2.0, c + nx / 2.0);
-        } else {
-            let ny = dx * h / w;
-            let c = 0.5 * (y0 + y1);
-            (y0, y1) = (c - ny / 2.0, c + ny / 2.0);
-        }
+        (xr, yr) = equal_scales(chart, lw, xr, yr);
     }
+    let ((x0, x1), (y0, y1)) = (xr, yr);
     let mut svg = String::new();
     {
         let size = (sp(chart.size.0), sp(height(chart)));
@@ -616,137 +640,16 @@ pub fn render(chart: &Chart) -> Result<String> {
             draw_legend(&legend, chart, &labels)?;
         }
         let spans = (x1 - x0, y1 - y0);
+        let (xl, yl) = ((x0..x1).log_scale(), (y0..y1).log_scale());
         match (chart.x_log, chart.y_log) {
-            (false, false) => draw_chart!(&root, chart, x0..x1, y0..y1, spans, &in_place),
-            (false, true) => {
-                draw_chart!(&root, chart, x0..x1, (y0..y1).log_scale(), spans, &in_place)
-            }
-            (true, false) => {
-                draw_chart!(&root, chart, (x0..x1).log_scale(), y0..y1, spans, &in_place)
-            }
-            (true, true) => {
-                draw_chart!(
-                    &root,
-                    chart,
-                    (x0..x1).log_scale(),
-                    (y0..y1).log_scale(),
-                    spans,
-                    &in_place
-                )
-            }
-        }
+            (false, false) => draw_chart(&root, chart, (x0..x1, y0..y1), spans, &in_place),
+            (false, true) => draw_chart(&root, chart, (x0..x1, yl), spans, &in_place),
+            (true, false) => draw_chart(&root, chart, (xl, y0..y1), spans, &in_place),
+            (true, true) => draw_chart(&root, chart, (xl, yl), spans, &in_place),
+        }?;
         full.present().map_err(plot_err)?;
     }
     Ok(unscale(&svg))
-}
-
-/// `v / SCALE` with at most two decimals (no `-0`).
-fn logical(v: f64) -> String {
-    let s = format!("{:.2}", v / SCALE as f64);
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.to_string()
-    }
-}
-
-/// Attributes holding lengths in drawing units.
-const LENGTHS: [&str; 13] = [
-    "x",
-    "y",
-    "x1",
-    "y1",
-    "x2",
-    "y2",
-    "width",
-    "height",
-    "cx",
-    "cy",
-    "r",
-    "font-size",
-    "viewBox",
-];
-
-/// One attribute value back in logical px; a tagged stroke width (see [`tagged_width`]) sets
-/// `dash` to its series' pattern.
-fn attribute(name: &str, value: &str, dash: &mut Option<&'static str>) -> String {
-    let num = |t: &str| {
-        t.parse::<f64>()
-            .map(logical)
-            .unwrap_or_else(|_| t.to_string())
-    };
-    match name {
-        "points" => value
-            .split_whitespace()
-            .map(|p| {
-                let (a, b) = p.split_once(',').unwrap_or((p, ""));
-                format!("{},{}", num(a), num(b))
-            })
-            .collect::<Vec<_>>()
-            .join(" "),
-        "stroke-width" => {
-            let w: u32 = value.parse().unwrap_or(SCALE);
-            let tag = w % SCALE;
-            if tag != 0 {
-                *dash = Some(style_of(tag as usize - 1).0);
-            }
-            logical((w - tag) as f64)
-        }
-        "transform" => match value
-            .strip_prefix("rotate(")
-            .and_then(|v| v.strip_suffix(')'))
-        {
-            Some(args) => {
-                let mut parts = args.split(',').map(str::trim);
-                let angle = parts.next().unwrap_or("0").to_string();
-                let rest: Vec<String> = parts.map(num).collect();
-                format!("rotate({})", [vec![angle], rest].concat().join(", "))
-            }
-            None => value.to_string(),
-        },
-        n if LENGTHS.contains(&n) => value.split(' ').map(num).collect::<Vec<_>>().join(" "),
-        _ => value.to_string(),
-    }
-}
-
-/// One tag `<… a="v" …>` back in logical px, with the dash pattern of a tagged series.
-fn unscale_tag(t: &str) -> String {
-    let mut out = String::with_capacity(t.len());
-    let mut dash = None;
-    let mut rest = t;
-    while let Some(k) = rest.find("=\"") {
-        let name_start = rest[..k].rfind(' ').map_or(0, |s| s + 1);
-        let vs = k + 2;
-        let ve = rest[vs..].find('"').map_or(rest.len(), |e| vs + e);
-        out.push_str(&rest[..vs]);
-        out.push_str(&attribute(&rest[name_start..k], &rest[vs..ve], &mut dash));
-        rest = &rest[ve..];
-    }
-    out.push_str(rest);
-    match dash {
-        Some(d) if !d.is_empty() => out.replacen(
-            " stroke-width=",
-            &format!(" stroke-dasharray=\"{d}\" stroke-width="),
-            1,
-        ),
-        _ => out,
-    }
-}
-
-/// The SVG drawn at [`SCALE`] back at logical size: every length divided by `SCALE` and
-/// written with two decimals, tagged series given their dash patterns.
-fn unscale(svg: &str) -> String {
-    let mut out = String::with_capacity(svg.len());
-    let mut rest = svg;
-    while let Some(i) = rest.find('<') {
-        out.push_str(&rest[..i]);
-        let j = rest[i..].find('>').map_or(rest.len(), |j| i + j + 1);
-        out.push_str(&unscale_tag(&rest[i..j]));
-        rest = &rest[j..];
-    }
-    out.push_str(rest);
-    out
 }
 
 /// What one written SVG holds (the report's `plots.json`).
