@@ -11,23 +11,13 @@ use crate::error::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Viridis at five evenly spaced stops (linearly interpolated between them).
-const VIRIDIS: [(u8, u8, u8); 5] = [
-    (68, 1, 84),
-    (59, 82, 139),
-    (33, 145, 140),
-    (94, 201, 98),
-    (253, 231, 37),
-];
-
-/// Colour of `s` in [0, 1].
+/// Colour of `s` in [0, 1]: plotters' viridis (eight stops of matplotlib's map, linearly
+/// interpolated in double precision); black for NaN.
 fn colour(s: f64) -> RGBColor {
-    let x = s.clamp(0.0, 1.0) * (VIRIDIS.len() - 1) as f64;
-    let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
-    let f = x - i as f64;
-    let mix = |a: u8, b: u8| (a as f64 + f * (b as f64 - a as f64)).round() as u8;
-    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    if s.is_nan() {
+        return RGBColor(0, 0, 0);
+    }
+    ColorMap::<RGBColor, f64>::get_color(&ViridisRGB, s.clamp(0.0, 1.0))
 }
 
 fn plot_err(e: impl std::fmt::Display) -> Error {
