@@ -19,6 +19,9 @@
 //! ```
 
 use super::compare::{self, CompareFile};
+pub use super::gate::GateRun;
+pub use super::report::Harness;
+
 use super::gate::{self, GateOutcome};
 use super::report::matrix::coupled_models;
 use super::report::settings::ReportSettings;
@@ -27,30 +30,8 @@ use super::scenario::Scenario;
 use crate::added_mass::{AddedMass, FarField};
 use crate::error::Result;
 use crate::integrators::Method;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
-
-/// The inputs of the report, the gate and the comparison, as values.
-#[derive(Debug, Clone, Default)]
-pub struct Harness {
-    /// The scenarios, in the order given.
-    pub scenarios: Vec<Scenario>,
-    /// Where the scenarios came from (the report's setup list).
-    pub scenarios_source: Vec<String>,
-    /// The methods (method files or methods of their own), in the order given; names unique.
-    pub methods: Vec<Arc<dyn Method>>,
-    /// Where the methods came from.
-    pub methods_source: Vec<String>,
-    /// The coupled added-mass models (empty: the built-in far field and multipole series).
-    pub models: Vec<Arc<dyn AddedMass>>,
-    /// Report settings and where they came from (`None`: `validation/report.toml` if it exists,
-    /// else the defaults).
-    pub settings: Option<(ReportSettings, String)>,
-    /// `--quick`: short runs, coarse tolerances.
-    pub quick: bool,
-    /// Show the progress bar (only drawn when standard error is a terminal).
-    pub progress: bool,
-}
 
 impl Harness {
     /// No scenarios, methods or models yet; no progress bar.
@@ -126,15 +107,6 @@ impl Harness {
         self
     }
 
-    /// The coupled models run: the given ones, else the built-in far field and multipole.
-    pub fn coupled_models(&self) -> Vec<Arc<dyn AddedMass>> {
-        if self.models.is_empty() {
-            coupled_models()
-        } else {
-            self.models.clone()
-        }
-    }
-
     /// Run the whole report (matrix, verdicts, panels, work–precision and long-time studies)
     /// and write it into `out` (`index.md`, `index.html`, `report.json`, `plots.json`, SVGs).
     pub fn report(&self, out: impl AsRef<Path>) -> Result<ReportSummary> {
@@ -184,15 +156,4 @@ impl Harness {
         let models = self.compare_models();
         compare::time(file, &self.scenarios, &self.methods, &models, repeats)
     }
-}
-
-/// How the gate runs besides its gates file.
-#[derive(Debug, Clone, Default)]
-pub struct GateRun {
-    /// Default: `baselines.toml` beside the gates file.
-    pub baselines: Option<PathBuf>,
-    /// Directory of method files for names the harness has no method for (default `methods`).
-    pub methods_dir: Option<PathBuf>,
-    /// Rewrite the baselines.
-    pub bless: bool,
 }

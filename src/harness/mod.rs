@@ -29,7 +29,8 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 
-pub use library::{GateRun, Harness};
+pub use gate::GateRun;
 pub use method::load_method;
+pub use report::Harness;
 pub use run::{execute, execute_observed, RunResult, RunSpec, Summary};
 pub use scenario::Scenario;

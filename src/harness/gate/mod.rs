@@ -15,7 +15,7 @@ pub mod metrics;
 
 use crate::error::Result;
 use crate::harness::execute::{distinct_runs, run_tasks, Task};
-use crate::harness::library::{GateRun, Harness};
+use crate::harness::report::Harness;
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::RunResult;
 pub use compare::table;
@@ -37,6 +37,17 @@ pub struct GateOptions {
     pub bless: bool,
     /// Show the progress bar.
     pub progress: bool,
+}
+
+/// How the gate runs besides its gates file.
+#[derive(Debug, Clone, Default)]
+pub struct GateRun {
+    /// Default: `baselines.toml` beside the gates file.
+    pub baselines: Option<PathBuf>,
+    /// Directory of method files for names the harness has no method for (default `methods`).
+    pub methods_dir: Option<PathBuf>,
+    /// Rewrite the baselines.
+    pub bless: bool,
 }
 
 /// Result of a gate run.

@@ -25,7 +25,6 @@ use crate::harness::claims::{self, Assessment, Verdict};
 use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
 use crate::harness::execute::{Outcome, Results};
 use crate::harness::files::toml_files;
-use crate::harness::library::Harness;
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
 use crate::harness::publish::Staging;
@@ -55,6 +54,41 @@ pub struct ReportOptions {
     pub quick: bool,
     /// Show the progress bar (only drawn when standard error is a terminal).
     pub progress: bool,
+}
+
+/// The inputs of the report, the gate and the comparison, as values; built by the methods of
+/// [`crate::harness::library`] (defined here so the report and the gate read it without importing
+/// the library layer above them).
+#[derive(Debug, Clone, Default)]
+pub struct Harness {
+    /// The scenarios, in the order given.
+    pub scenarios: Vec<Scenario>,
+    /// Where the scenarios came from (the report's setup list).
+    pub scenarios_source: Vec<String>,
+    /// The methods (method files or methods of their own), in the order given; names unique.
+    pub methods: Vec<Arc<dyn Method>>,
+    /// Where the methods came from.
+    pub methods_source: Vec<String>,
+    /// The coupled added-mass models (empty: the built-in far field and multipole series).
+    pub models: Vec<Arc<dyn AddedMass>>,
+    /// Report settings and where they came from (`None`: `validation/report.toml` if it exists,
+    /// else the defaults).
+    pub settings: Option<(ReportSettings, String)>,
+    /// `--quick`: short runs, coarse tolerances.
+    pub quick: bool,
+    /// Show the progress bar (only drawn when standard error is a terminal).
+    pub progress: bool,
+}
+
+impl Harness {
+    /// The coupled models run: the given ones, else the built-in far field and multipole.
+    pub fn coupled_models(&self) -> Vec<Arc<dyn AddedMass>> {
+        if self.models.is_empty() {
+            matrix::coupled_models()
+        } else {
+            self.models.clone()
+        }
+    }
 }
 
 /// What was written, for the command line's closing message.
