@@ -47,7 +47,7 @@ enum Command {
     Gate(GateArgs),
     /// Periodic orbit, Floquet multipliers and Lyapunov exponents of a scenario; optionally a
     /// Poincaré section (--section) and the long-time study of Γ1 (--long).
-    Stability(Box<hydroring::stability::cli::StabilityArgs>),
+    Stability(Box<hydroring::harness::stability::StabilityArgs>),
 }
 
 #[derive(Args)]
@@ -516,7 +516,7 @@ fn main() -> ExitCode {
         Command::AddedMass(a) => cmd_added_mass(a),
         Command::Report(a) => cmd_report(a),
         Command::Sweep(a) => cmd_sweep(a),
-        Command::Stability(a) => hydroring::stability::cli::run(a),
+        Command::Stability(a) => hydroring::harness::stability::run(a),
         Command::Gate(a) => match cmd_gate(a) {
             Ok(0) => Ok(()),
             Ok(_) => return ExitCode::from(1),

@@ -10,7 +10,7 @@
 mod common;
 
 use hydroring::error::Error;
-use hydroring::harness::scenario::expr::eval;
+use hydroring::expr::eval;
 use hydroring::harness::{RunSpec, Scenario};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence};

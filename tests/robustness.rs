@@ -238,7 +238,7 @@ fn output_bless_writes_what_reads_back() {
 
 #[test]
 fn stack_depth_nested_parentheses_unary_minus_and_powers() {
-    use hydroring::harness::scenario::expr::eval;
+    use hydroring::expr::eval;
     for deep in [
         format!("{}1{}", "(".repeat(4000), ")".repeat(4000)),
         format!("{}1", "-".repeat(9000)),

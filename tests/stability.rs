@@ -6,9 +6,9 @@
 mod common;
 
 use hydroring::added_mass::{self, Decoupled};
+use hydroring::harness::long_time::{self, LongTimeOptions};
 use hydroring::model::{LockedMomentum, Ring, RingKind, System, Variant};
 use hydroring::stability::jacobian::FdJacobian;
-use hydroring::stability::long_time::{self, LongTimeOptions};
 use hydroring::stability::lyapunov::{self, LyapunovOptions};
 use hydroring::stability::poincare::{self, Section};
 use hydroring::stability::{floquet, shooting, variational};

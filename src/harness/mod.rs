@@ -9,6 +9,9 @@
 //! 6. [`report`]: settings, run matrix, work–precision study, document sections, JSON;
 //! 7. [`gate`]: the regression gate (configuration, metrics, comparison).
 //!
+//! [`long_time`]: long runs and the growth of their window means; [`stability`]: the
+//! `hydroring stability` command (over the numerics of [`crate::stability`]).
+//!
 //! [`files`] holds the shared file input and output.
 
 pub mod analysis;
@@ -17,6 +20,7 @@ pub mod execute;
 pub mod files;
 pub mod gate;
 pub mod layout;
+pub mod long_time;
 pub mod method;
 pub mod parameter_sweep;
 pub mod plots;
@@ -24,6 +28,7 @@ pub mod publish;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod stability;
 
 pub use method::load_method;
 pub use run::{execute, execute_observed, RunResult, RunSpec, Summary};

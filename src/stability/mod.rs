@@ -9,15 +9,15 @@
 //! - [`shooting`]: (relative) periodic orbits by Gauss–Newton, brake-orbit form at rest;
 //! - [`floquet`]: monodromy, multipliers, growth rates and symplectic checks;
 //! - [`lyapunov`]: finite-time Lyapunov exponents with QR re-orthonormalisation;
-//! - [`poincare`]: section detection as a step observer, CSV output;
-//! - [`long_time`]: window means of Γ1 over long runs and their exponential growth rate;
-//! - [`cli`]: the `hydroring stability` command.
+//! - [`poincare`]: section detection as a step observer, CSV output.
+//!
+//! Numerics only: the `hydroring stability` command ([`crate::harness::stability`]) and the
+//! long-time study ([`crate::harness::long_time`]: window means of Γ1 over long runs and their
+//! exponential growth rate) are in the harness.
 
-pub mod cli;
 pub mod floquet;
 pub mod flow;
 pub mod jacobian;
-pub mod long_time;
 pub mod lyapunov;
 pub mod poincare;
 pub mod shooting;

@@ -1,6 +1,6 @@
 //! Poincaré sections as a run observer. A section is a condition `g(state) = 0` crossed in a
 //! given direction, optionally restricted to `where > 0`; both are expressions of the crate's
-//! expression language ([`crate::harness::expr::eval_with`]) in the variables
+//! expression language ([`crate::expr::eval_with`]) in the variables
 //!
 //! ```text
 //! t, x0, y0, x0_dot, y0_dot (free ring), theta1…thetan, theta1_dot…, gamma1…gamman, gamma1_dot…
@@ -16,7 +16,7 @@
 
 use super::flow::{self, Tolerances};
 use crate::error::{Error, Result};
-use crate::harness::scenario::expr::eval_with;
+use crate::expr::eval_with;
 use crate::model::{RingKind, System};
 
 /// Which sign change of the condition counts.

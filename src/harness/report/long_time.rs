@@ -1,6 +1,6 @@
 //! Long-time study of the report: the scenarios' `[run] long_t_end` horizons, run with the
 //! `[long_time]` table's methods per added-mass model, the window means of Γ1 with their
-//! exponential growth rate ([`crate::stability::long_time`]), and the Floquet prediction of the
+//! exponential growth rate ([`crate::harness::long_time`]), and the Floquet prediction of the
 //! periodic orbit near each scenario's initial data ([`crate::stability::floquet`]).
 //!
 //! - Runs join the report's parallel batch and start before every other run (they are the
@@ -16,13 +16,14 @@ use crate::added_mass::Model;
 use crate::error::{Error, Result};
 use crate::harness::claims::{Assessment, Verdict};
 use crate::harness::execute::{fingerprint, Task, TaskResult};
+use crate::harness::long_time::{charts, series_of, LongTimeSeries};
 use crate::harness::plots::PlotSink;
 use crate::harness::run::RunSpec;
 use crate::harness::scenario::Scenario;
+use crate::harness::stability::scenario_system;
 use crate::integrators::{Kind, MethodConfig};
 use crate::model::{LockedMomentum, Variant};
-use crate::stability::long_time::{charts, series_of, LongTimeSeries};
-use crate::stability::{cli::scenario_system, floquet, shooting};
+use crate::stability::{floquet, shooting};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;

@@ -19,11 +19,14 @@
 //!   ([`panels::Panel`]); the claims and the plots evaluate and draw these declarations.
 
 pub mod checks;
-pub mod expr;
 mod file;
 pub mod measures;
 pub mod panels;
 pub mod values;
+
+/// The expression language of numbers in files (now [`crate::expr`], below every module that
+/// reads files); kept here under its former path.
+pub use crate::expr;
 
 pub use file::read_raw;
 
@@ -87,7 +90,7 @@ pub struct Scenario {
     /// `[run] max_steps`: the work budget of a run in accepted steps (default: the added-mass
     /// model's, [`Model::default_max_steps`]).
     pub max_steps: Option<usize>,
-    /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]),
+    /// `[run] long_t_end`: horizon of the long-time study ([`crate::harness::long_time`]),
     /// beyond `t_end`.
     pub long_t_end: Option<f64>,
     /// Variants the report runs.

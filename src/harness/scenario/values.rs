@@ -1,8 +1,8 @@
 //! Numbers in scenario and layout files: a TOML number or a string holding an arithmetic
-//! expression ([`super::expr`]), checked finite, with errors naming the file and the key.
+//! expression ([`crate::expr`]), checked finite, with errors naming the file and the key.
 
-use super::expr;
 use crate::error::{Error, Result};
+use crate::expr;
 use serde::Deserialize;
 
 /// A number or an expression string.

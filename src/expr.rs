@@ -1,5 +1,6 @@
-//! Arithmetic expressions in scenario files (docs/interface.md): numbers, `pi`, `+ - * / ^`,
-//! parentheses and the functions `sin cos tan sec csc cot asin acos atan sqrt exp ln abs`.
+//! Arithmetic expressions of input files (scenario files, Poincaré sections; docs/interface.md):
+//! numbers, `pi`, `+ - * / ^`, parentheses and the functions
+//! `sin cos tan sec csc cot asin acos atan sqrt exp ln abs`.
 //! `^` binds tighter than unary minus and is right-associative (`-2^2 = -4`, `2^3^2 = 512`).
 
 /// Evaluate `src`. The error says what is wrong and at which character.

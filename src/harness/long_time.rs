@@ -10,18 +10,18 @@
 //! unknown baseline `b` exactly (a fit of `ln|⟨Γ1⟩_k − ⟨Γ1⟩_0|` is biased upwards while
 //! `e^{λ t_0}` is not negligible). The fit uses the windows with `D_k` above ten times its
 //! first five values and before `D_k` first reaches a fifth of its maximum (the linear regime
-//! of an instability). A Floquet growth rate ([`super::floquet`]) predicts the same λ when the
+//! of an instability). A Floquet growth rate ([`crate::stability::floquet`]) predicts the same λ when the
 //! run starts near an unstable periodic orbit. Window means are computed from the run's output
 //! samples (trapezoidal rule). [`saturation`] finds where the growth stops; [`charts`] draws
 //! the means on linear and log axes (`hydroring stability --long` and `hydroring report`).
 
+use super::analysis;
+use super::plots::{palette, render, Chart, Series};
+use super::publish::Staging;
+use super::run::{execute, RunResult, RunSpec};
+use super::Scenario;
 use crate::added_mass::Model;
 use crate::error::{Error, Result};
-use crate::harness::analysis;
-use crate::harness::plots::{palette, render, Chart, Series};
-use crate::harness::publish::Staging;
-use crate::harness::run::{execute, RunResult, RunSpec};
-use crate::harness::Scenario;
 use crate::integrators::MethodConfig;
 use crate::model::Variant;
 use serde::Serialize;

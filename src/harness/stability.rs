@@ -3,17 +3,17 @@
 //! study (`--long`). JSON on standard output with `--json` (fields `period`, `residual`,
 //! `multipliers` as `[re, im]`, `growth_rates`, `max_growth_rate`, `lyapunov`, …).
 
-use super::flow::Tolerances;
 use super::long_time::{self, LongTimeOptions};
-use super::lyapunov::{self, LyapunovOptions};
-use super::poincare::{self, Direction, Section};
-use super::{floquet, shooting};
+use super::method::find_method;
+use super::publish::Staging;
+use super::Scenario;
 use crate::added_mass::{self, Model, Order};
 use crate::error::{Error, Result};
-use crate::harness::method::find_method;
-use crate::harness::publish::Staging;
-use crate::harness::Scenario;
 use crate::model::{LockedMomentum, System, Variant};
+use crate::stability::flow::Tolerances;
+use crate::stability::lyapunov::{self, LyapunovOptions};
+use crate::stability::poincare::{self, Direction, Section};
+use crate::stability::{floquet, shooting};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
