@@ -604,6 +604,45 @@ fn top_level_modules_import_no_cycle() {
     assert_acyclic(&[], "top-level modules of src/");
 }
 
+/// The top-level modules from the bottom up (docs: "lower layers never import higher ones"); a
+/// module may import its own layer (cycles are caught above) and the layers below.
+const LAYERS: [&[&str]; 6] = [
+    &["error", "console", "expr"],
+    &["dynamics"],
+    &["model", "added_mass"],
+    &["integrators"],
+    &["stability"],
+    &["harness"],
+];
+
+#[test]
+fn top_level_modules_import_only_lower_layers() {
+    let sources = sources();
+    let krate = crate_of(&sources);
+    let g = graph(&sources, &krate, &[]);
+    let layer = |m: &str| LAYERS.iter().position(|l| l.contains(&m));
+    let mut bad = Vec::new();
+    for (from, targets) in &g {
+        let Some(lf) = layer(from) else {
+            bad.push(format!(
+                "{from}: not in LAYERS (place it in tests/structure.rs)"
+            ));
+            continue;
+        };
+        for (to, places) in targets {
+            if layer(to).is_none_or(|lt| lt > lf) {
+                let (file, line) = &places[0];
+                bad.push(format!("{from} -> {to} ({file}:{line})"));
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "imports of higher layers:\n{}",
+        bad.join("\n")
+    );
+}
+
 #[test]
 fn harness_submodules_import_no_cycle() {
     assert_acyclic(&["harness".to_string()], "harness' sub-modules");
@@ -642,6 +681,29 @@ fn use_trees_and_reexports_resolve() {
     let krate = crate_of(&sources);
     let path = |p: &[&str]| p.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     assert_eq!(defining_module(&krate, &path(&["Error"])), path(&["error"]));
+}
+
+/// The parser sees imports that are there (a parser that found none would pass every check).
+#[test]
+fn graph_sees_known_imports() {
+    let sources = sources();
+    let krate = crate_of(&sources);
+    let top = graph(&sources, &krate, &[]);
+    let harness = graph(&sources, &krate, &["harness".to_string()]);
+    for (g, from, to) in [
+        (&top, "harness", "stability"),
+        (&top, "stability", "model"),
+        (&top, "integrators", "dynamics"),
+        (&top, "console", "error"),
+        (&harness, "report", "execute"),
+        (&harness, "claims", "scenario"),
+        (&harness, "files", "publish"),
+    ] {
+        assert!(
+            g.get(from).is_some_and(|t| t.contains_key(to)),
+            "{from} -> {to} not seen"
+        );
+    }
 }
 
 #[test]
