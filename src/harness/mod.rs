@@ -11,6 +11,9 @@
 //! 8. [`library`]: the [`Harness`] of scenarios, methods and models as values, the one entry of
 //!    the report, the gate and the comparison ([`compare`]).
 //!
+//! [`long_time`]: long runs and the growth of their window means; [`stability`]: the
+//! `hydroring stability` command (over the numerics of [`crate::stability`]).
+//!
 //! [`files`] holds the shared file input and output.
 
 pub mod analysis;
@@ -21,6 +24,7 @@ pub mod files;
 pub mod gate;
 pub mod layout;
 pub mod library;
+pub mod long_time;
 pub mod method;
 pub mod parameter_sweep;
 pub mod plots;
@@ -28,6 +32,7 @@ pub mod publish;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod stability;
 
 pub use gate::GateRun;
 pub use method::load_method;
