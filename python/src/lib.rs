@@ -222,8 +222,19 @@ fn model_arg(sc: &Scenario, model: Option<String>) -> Result<Model, Error> {
     model.map_or(Ok(sc.added_mass), |m| parse_model(&m, "added_mass"))
 }
 
-/// Apply `rtol`, `atol`, `dt`, `order`, `t_end`, `samples`.
-fn apply_overrides(spec: &mut RunSpec, kw: Option<&Bound<'_, PyDict>>) -> Result<(), Error> {
+/// The overrides of a run besides the method's: truncation order, final time, samples.
+struct Overrides {
+    order: Order,
+    t_end: Option<f64>,
+    samples: Option<usize>,
+}
+
+/// Apply `rtol`, `atol`, `dt` to `method` and `order`, `t_end`, `samples` to `o`.
+fn apply_overrides(
+    method: &mut MethodConfig,
+    o: &mut Overrides,
+    kw: Option<&Bound<'_, PyDict>>,
+) -> Result<(), Error> {
     let Some(kw) = kw else { return Ok(()) };
     for (k, v) in kw.iter() {
         let key: String = k
@@ -234,21 +245,21 @@ fn apply_overrides(spec: &mut RunSpec, kw: Option<&Bound<'_, PyDict>>) -> Result
                 .map_err(|_| bad(&key, format!("expected a number, got {v}")))
         };
         match key.as_str() {
-            "rtol" => spec.method.rtol = Some(float()?),
-            "atol" => spec.method.atol = Some(float()?),
-            "dt" => spec.method.dt = Some(float()?),
-            "order" => spec.order = parse_order(&v)?,
+            "rtol" => method.rtol = Some(float()?),
+            "atol" => method.atol = Some(float()?),
+            "dt" => method.dt = Some(float()?),
+            "order" => o.order = parse_order(&v)?,
             "t_end" => {
                 let t = float()?;
                 if !(t.is_finite() && t > 0.0) {
                     return Err(bad(&key, format!("must be finite and > 0, got {t}")));
                 }
-                spec.t_end = t;
+                o.t_end = Some(t);
             }
             "samples" => {
                 let max = harness::scenario::MAX_SAMPLES;
                 match v.extract::<usize>() {
-                    Ok(s) if (2..=max).contains(&s) => spec.samples = s,
+                    Ok(s) if (2..=max).contains(&s) => o.samples = Some(s),
                     _ => return Err(bad(&key, format!("need 2 to {max}, got {v}"))),
                 }
             }
@@ -264,8 +275,8 @@ fn apply_overrides(spec: &mut RunSpec, kw: Option<&Bound<'_, PyDict>>) -> Result
         Error::Input { key, reason, .. } => bad(&key, reason),
         e => e,
     };
-    spec.method.check_applicable().map_err(named)?;
-    spec.method.integrator().map(|_| ()).map_err(named)
+    method.check_applicable().map_err(named)?;
+    method.integrator().map(|_| ()).map_err(named)
 }
 
 fn build_spec(
@@ -277,7 +288,7 @@ fn build_spec(
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> Result<RunSpec, Error> {
     let sc = scenario_arg(scenario)?;
-    let method = method_arg(method)?;
+    let mut method = method_arg(method)?;
     let model = model_arg(&sc, added_mass)?;
     let variant = Variant::parse(variant).ok_or_else(|| {
         bad(
@@ -291,10 +302,17 @@ fn build_spec(
             format!("expected total or bodies, got {locked_momentum:?}"),
         )
     })?;
+    let mut o = Overrides {
+        order: sc.order,
+        t_end: None,
+        samples: None,
+    };
+    apply_overrides(&mut method, &mut o, overrides)?;
     let mut spec = RunSpec::new(sc, method, variant);
-    spec.added_mass = model;
+    spec.added_mass = model.build(o.order);
     spec.locked_momentum = locked;
-    apply_overrides(&mut spec, overrides)?;
+    spec.t_end = o.t_end.unwrap_or(spec.t_end);
+    spec.samples = o.samples.unwrap_or(spec.samples);
     Ok(spec)
 }
 
@@ -382,7 +400,7 @@ fn mass<'py>(
         let sc = scenario_arg(scenario)?;
         let model = model_arg(&sc, added_mass)?;
         let order = order.map(parse_order).transpose()?.unwrap_or(sc.order);
-        harness::run::initial_matrices(&sc, model, order)
+        harness::run::initial_matrices(&sc, &model.build(order))
     };
     let m = compute().map_err(|e| py_err(py, e))?;
     let c: Vec<f64> = m.centres.iter().flatten().copied().collect();
