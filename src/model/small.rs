@@ -46,23 +46,24 @@ struct Frame<const N: usize, const D: usize> {
     blocks: [[(f64, f64); N]; N],
 }
 
+/// `self.f::<N, M, D>(args)` for the ring's size: `N = n` cylinders, `M = 2` ring-centre
+/// coordinates of a free ring (0 for a fixed one), `D = N + M`.
 macro_rules! dispatch {
     ($self:ident, $f:ident ( $($arg:expr),* )) => {
-        match ($self.n, $self.free) {
-            (2, true) => $self.$f::<2, 2, 4>($($arg),*),
-            (3, true) => $self.$f::<3, 2, 5>($($arg),*),
-            (4, true) => $self.$f::<4, 2, 6>($($arg),*),
-            (5, true) => $self.$f::<5, 2, 7>($($arg),*),
-            (6, true) => $self.$f::<6, 2, 8>($($arg),*),
-            (7, true) => $self.$f::<7, 2, 9>($($arg),*),
-            (8, true) => $self.$f::<8, 2, 10>($($arg),*),
-            (2, false) => $self.$f::<2, 0, 2>($($arg),*),
-            (3, false) => $self.$f::<3, 0, 3>($($arg),*),
-            (4, false) => $self.$f::<4, 0, 4>($($arg),*),
-            (5, false) => $self.$f::<5, 0, 5>($($arg),*),
-            (6, false) => $self.$f::<6, 0, 6>($($arg),*),
-            (7, false) => $self.$f::<7, 0, 7>($($arg),*),
-            (8, false) => $self.$f::<8, 0, 8>($($arg),*),
+        match $self.free {
+            true => dispatch!(@n $self, $f, 2 $(, $arg)*),
+            false => dispatch!(@n $self, $f, 0 $(, $arg)*),
+        }
+    };
+    (@n $self:ident, $f:ident, $m:literal $(, $arg:expr)*) => {
+        match $self.n {
+            2 => $self.$f::<2, $m, { 2 + $m }>($($arg),*),
+            3 => $self.$f::<3, $m, { 3 + $m }>($($arg),*),
+            4 => $self.$f::<4, $m, { 4 + $m }>($($arg),*),
+            5 => $self.$f::<5, $m, { 5 + $m }>($($arg),*),
+            6 => $self.$f::<6, $m, { 6 + $m }>($($arg),*),
+            7 => $self.$f::<7, $m, { 7 + $m }>($($arg),*),
+            8 => $self.$f::<8, $m, { 8 + $m }>($($arg),*),
             _ => None,
         }
     };
