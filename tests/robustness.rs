@@ -238,7 +238,7 @@ fn output_bless_writes_what_reads_back() {
 
 #[test]
 fn stack_depth_nested_parentheses_unary_minus_and_powers() {
-    use hydroring::harness::scenario::expr::eval;
+    use hydroring::expr::eval;
     for deep in [
         format!("{}1{}", "(".repeat(4000), ")".repeat(4000)),
         format!("{}1", "-".repeat(9000)),
@@ -326,7 +326,7 @@ fn memory_samples_limits() {
     let sc = hydroring::harness::Scenario::load(repo("validation/figures/fig02.toml")).unwrap();
     let mut spec = hydroring::harness::RunSpec::new(
         sc,
-        Default::default(),
+        hydroring::integrators::MethodConfig::default(),
         hydroring::model::Variant::Coupled,
     );
     spec.samples = hydroring::harness::scenario::MAX_SAMPLES;
@@ -689,10 +689,10 @@ fn hang_multipole_default_budget_follows_the_model() {
             hydroring::harness::Scenario::load(repo("validation/figures/fig04a.toml")).unwrap();
         let mut s = hydroring::harness::RunSpec::new(
             sc,
-            Default::default(),
+            hydroring::integrators::MethodConfig::default(),
             hydroring::model::Variant::Coupled,
         );
-        s.added_mass = model;
+        s.added_mass = Model::build(model, hydroring::added_mass::Order::Auto);
         s
     };
     use hydroring::added_mass::Model;

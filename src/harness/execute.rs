@@ -7,14 +7,15 @@
 //!   runs instead of recomputing them.
 //! - Failures: a run that fails (collision, loss of positive definiteness, a failed Newton solve,
 //!   even a panic inside an integrator) becomes an `Err(message)` result; it never aborts a batch.
+//! - Results: a batch's runs are keyed by [`RunKey`] (scenario, method, model, variant, mapping);
+//!   each finished run is an [`Outcome`], looked up by key in [`Results`].
 //! - Order: the longest runs (by an estimate, or named by the caller) start first, taken from one
 //!   shared queue; the output is in the order of the tasks.
 
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
-use crate::added_mass::Model;
-use crate::integrators::MethodConfig;
-use crate::model::Variant;
+use crate::integrators::StepControl;
+use crate::model::{LockedMomentum, Variant};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -24,24 +25,20 @@ use std::sync::Arc;
 pub fn fingerprint(spec: &RunSpec) -> String {
     let sc = &spec.scenario;
     let model = spec.model_used();
-    let method = MethodConfig {
-        name: String::new(),
-        ..spec.method.clone()
-    };
     let energy_from = sc
         .energy_from
         .as_ref()
         .map(|s| std::fs::canonicalize(&s.path).unwrap_or_else(|_| s.path.clone()));
     let locked = (spec.variant == Variant::Locked).then_some(spec.locked_momentum);
     format!(
-        "{:?}|{:?}|{:?}|{}|{}|{:?}|{:?}|{:?}|{:?}|{:016x}|{}",
+        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}",
         sc.ring,
         sc.initial,
         energy_from,
         sc.zero_momentum,
+        model.name(),
         model,
-        spec.order,
-        method,
+        spec.method.fingerprint(),
         spec.variant,
         locked,
         spec.t_end.to_bits(),
@@ -77,18 +74,18 @@ pub fn distinct_runs(tasks: &[Task]) -> usize {
 }
 
 /// The expected cost of a run (arbitrary units, for ordering and the progress ETA): `t_end` ×
-/// the model's cost per evaluation (multipole ≈ 30 × the closed forms) × the steps per unit time
-/// (`1/dt`, or `rtol^(-1/5)` for adaptive methods).
+/// the model's cost per evaluation (a model with its own velocity solve, the multipole series,
+/// ≈ 30 × the closed forms) × the steps per unit time (`1/dt`, or `rtol^(-1/5)` for adaptive
+/// methods).
 pub fn cost_estimate(spec: &RunSpec) -> f64 {
-    // The multipole series costs far more per evaluation than the closed-form models.
-    let model = if spec.model_used() != Model::Multipole {
-        1.0
-    } else {
+    let model = if spec.model_used().solves_velocity() {
         30.0
+    } else {
+        1.0
     };
-    let tol = match spec.method.dt {
-        Some(dt) => 1.0 / dt,
-        None => spec.method.rtol.unwrap_or(1e-10).powf(-0.2),
+    let tol = match spec.method.control() {
+        StepControl::Fixed { dt } => 1.0 / dt,
+        StepControl::Adaptive { rtol, .. } => rtol.powf(-0.2),
     };
     spec.t_end * model * tol
 }
@@ -174,5 +171,111 @@ fn run_one(spec: &RunSpec) -> std::result::Result<Arc<RunResult>, String> {
                 .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "unknown".into())
         )),
+    }
+}
+
+/// What identifies a run of the matrix. `added_mass` is the coupled model's name; decoupled runs
+/// carry `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunKey {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method name.
+    pub method: String,
+    /// Coupled model's name (`decoupled` for decoupled runs).
+    pub added_mass: String,
+    /// Variant.
+    pub variant: Variant,
+    /// Locked mapping (locked runs only).
+    pub locked: Option<LockedMomentum>,
+}
+
+impl RunKey {
+    /// The key of `scenario / method / model / variant (mapping)`; `model` is the coupled model
+    /// (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
+    pub fn new(
+        scenario: &str,
+        method: &str,
+        model: &str,
+        variant: Variant,
+        mapping: LockedMomentum,
+    ) -> RunKey {
+        RunKey {
+            scenario: scenario.into(),
+            method: method.into(),
+            added_mass: if variant == Variant::Decoupled {
+                crate::added_mass::Model::Decoupled.name().to_string()
+            } else {
+                model.to_string()
+            },
+            variant,
+            locked: (variant == Variant::Locked).then_some(mapping),
+        }
+    }
+}
+
+impl RunKey {
+    /// `fig05 / rk45 / far-field / locked (bodies)`.
+    pub fn label(&self) -> String {
+        format!(
+            "{} / {} / {} / {}",
+            self.scenario,
+            self.method,
+            self.added_mass,
+            variant_label(self.variant, self.locked)
+        )
+    }
+}
+
+/// `coupled`, `decoupled`, `locked (total)`, `locked (bodies)`.
+pub fn variant_label(v: Variant, locked: Option<LockedMomentum>) -> String {
+    match (v, locked) {
+        (Variant::Locked, Some(m)) => format!("locked ({})", m.name()),
+        (v, _) => v.name().to_string(),
+    }
+}
+
+/// A finished run of the matrix: the result or the error message.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// What identifies the run.
+    pub key: RunKey,
+    /// The run as executed (after budget and quick mode).
+    pub spec: RunSpec,
+    /// Set when the run was shortened or coarsened.
+    pub note: Option<String>,
+    /// The budget cap's `t_end`, when a cap shortened the run.
+    pub capped: Option<f64>,
+    /// The shared result or the error message.
+    pub result: std::result::Result<Arc<RunResult>, String>,
+    /// The first run of the batch with the same fingerprint, when this one reused it.
+    pub reused_from: Option<RunKey>,
+}
+
+/// Look-up of outcomes by key.
+pub struct Results<'a> {
+    map: HashMap<&'a RunKey, &'a Outcome>,
+}
+
+impl<'a> Results<'a> {
+    /// Look-up over `outcomes`.
+    pub fn new(outcomes: &'a [Outcome]) -> Results<'a> {
+        Results {
+            map: outcomes.iter().map(|o| (&o.key, o)).collect(),
+        }
+    }
+
+    /// The outcome of `scenario / method / model / variant (mapping)`; `model` is the coupled
+    /// model (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
+    pub fn get(
+        &self,
+        scenario: &str,
+        method: &str,
+        model: &str,
+        variant: Variant,
+        mapping: LockedMomentum,
+    ) -> Option<&'a Outcome> {
+        let key = RunKey::new(scenario, method, model, variant, mapping);
+        self.map.get(&key).copied()
     }
 }

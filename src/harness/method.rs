@@ -40,8 +40,7 @@ pub fn method_from_table(table: toml::Table, file: &str, stem: &str) -> Result<M
         e => e,
     };
     // Tableau entries given as expressions, in double precision (docs/methods.md).
-    crate::integrators::tableau_file::evaluate(&mut m, &crate::harness::scenario::expr::eval)
-        .map_err(named)?;
+    crate::integrators::tableau_file::evaluate(&mut m, &crate::expr::eval).map_err(named)?;
     m.check_applicable().map_err(named)?;
     m.integrator().map_err(named)?;
     Ok(m)

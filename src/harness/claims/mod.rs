@@ -1,19 +1,22 @@
 //! Verdicts on the scenarios' claims. A claim is the scenario's list of checks
-//! ([`checks::Check`], data in the scenario file); each check compares measures of the runs
+//! ([`checks::Check`], declared with the scenario); each check compares measures of the runs
 //! ([`measures::Measure`]) with stated bounds, and the verdict is `reproduced` (every check
 //! passes), `partly reproduced` (some do), `not reproduced` (none do) or `not testable` (a run it
 //! needs failed, was capped or is missing). A scenario without checks is reported as "no rule",
 //! never as reproduced. The text of every rule is generated from the checks that evaluate it.
 
-pub mod checks;
 pub mod measures;
 
-use super::report::matrix::{variant_label, Results};
+/// The checks are declared with the scenario ([`crate::harness::scenario::checks`]); kept here
+/// under their former path.
+pub use super::scenario::checks;
+pub use super::scenario::checks::num;
+
+use super::execute::{variant_label, Results};
 use super::run::RunResult;
+use super::scenario::checks::{Bound, Check, Condition, Selector};
 use super::scenario::Scenario;
-use crate::added_mass::Model;
 use crate::model::{LockedMomentum, Variant};
-use checks::{Bound, Check, Condition, Selector};
 use serde::Serialize;
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -77,8 +80,8 @@ pub struct Assessment {
     pub scenario: String,
     /// Method name.
     pub method: String,
-    /// Coupled added-mass model.
-    pub added_mass: Model,
+    /// Coupled added-mass model's name.
+    pub added_mass: String,
     /// The locked mapping, for claims that read the locked variant.
     pub locked: Option<LockedMomentum>,
     /// The verdict.
@@ -113,47 +116,7 @@ impl Assessment {
     }
 }
 
-/// Format a number for a verdict line: 4 significant digits, exponent when small or large;
-/// `undefined` for NaN.
-pub fn num(x: f64) -> String {
-    if x == 0.0 {
-        "0".into()
-    } else if x.is_nan() {
-        "undefined".into()
-    } else if !x.is_finite() {
-        format!("{x}")
-    } else if x.abs() >= 1e-3 && x.abs() < 1e5 {
-        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
-        unsigned_zero(format!("{x:.digits$}"))
-    } else {
-        format!("{x:.3e}")
-    }
-}
-
-/// `-0`, `-0.000` → without the sign (a negative number that rounds to zero).
-fn unsigned_zero(s: String) -> String {
-    match s.strip_prefix('-') {
-        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
-        _ => s,
-    }
-}
-
-/// A parameter in exponent form with at most 12 significant digits, so that float noise does
-/// not show: `1e-14` (not `1.0000000000000002e-14`), `2.5e-3`.
-pub fn short_e(x: f64) -> String {
-    let s = format!("{x:.11e}");
-    match s.split_once('e') {
-        Some((m, e)) => {
-            let m = if m.contains('.') {
-                m.trim_end_matches('0').trim_end_matches('.')
-            } else {
-                m
-            };
-            format!("{m}e{e}")
-        }
-        None => s,
-    }
-}
+pub use crate::integrators::method::short_e;
 
 /// A relative change in per cent with one decimal and a sign (`+14.2%`), `0.0%` when it rounds
 /// to zero.
@@ -177,8 +140,8 @@ pub struct ClaimRuns<'a> {
     pub scenario: &'a Scenario,
     /// The method.
     pub method: &'a str,
-    /// The added-mass model.
-    pub added_mass: Model,
+    /// The added-mass model's name.
+    pub added_mass: &'a str,
     /// Locked mapping of the locked runs.
     pub mapping: LockedMomentum,
     /// Angular-momentum splits already computed, by run.
@@ -191,7 +154,7 @@ impl<'a> ClaimRuns<'a> {
         results: &'a Results<'a>,
         scenario: &'a Scenario,
         method: &'a str,
-        added_mass: Model,
+        added_mass: &'a str,
         mapping: LockedMomentum,
     ) -> ClaimRuns<'a> {
         ClaimRuns {
@@ -325,7 +288,7 @@ pub fn assess(runs: &ClaimRuns) -> Assessment {
     Assessment {
         scenario: sc.name.clone(),
         method: runs.method.into(),
-        added_mass: runs.added_mass,
+        added_mass: runs.added_mass.to_string(),
         locked,
         verdict,
         checks,
@@ -351,7 +314,7 @@ pub fn assess_scenario(
     results: &Results,
     scenario: &Scenario,
     methods: &[String],
-    models: &[Model],
+    models: &[&str],
 ) -> Vec<Assessment> {
     if scenario.checks.is_empty() {
         return Vec::new();
@@ -362,7 +325,7 @@ pub fn assess_scenario(
         vec![LockedMomentum::Total]
     };
     let mut out = Vec::new();
-    for &model in models {
+    for model in models {
         for &mapping in &mappings {
             for method in methods {
                 out.push(assess(&ClaimRuns::new(

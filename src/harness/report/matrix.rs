@@ -1,22 +1,24 @@
 //! The run matrix of `hydroring report`: every scenario × method file × added-mass model ×
 //! the scenario's variants (× both locked mappings where the scenario lists them), executed by
-//! [`crate::harness::execute`] and looked up by [`Results`].
+//! [`crate::harness::execute`] and looked up by its [`Results`].
 //!
-//! - Models: every [`Model`] except `decoupled`, which is a variant: a decoupled run does not
-//!   depend on the coupled model and is run once per scenario × method.
+//! - Models: the coupled added-mass models given (the command line: every [`Model`] except
+//!   `decoupled`, which is a variant: a decoupled run does not depend on the coupled model and is
+//!   run once per scenario × method). Methods and models are values ([`Method`],
+//!   [`AddedMass`]), keyed by their names.
 //! - Budget: `--quick` cuts every run at `quick.t_end` and coarsens adaptive tolerances; `[[cap]]`
 //!   entries of the settings file shorten named slow combinations. Both are recorded per run and
 //!   listed in the report.
 
-use crate::added_mass::Model;
+use crate::added_mass::{AddedMass, Model};
 use crate::harness::execute::{run_tasks, Task, TaskResult};
+pub use crate::harness::execute::{variant_label, Outcome, Results, RunKey};
 use crate::harness::run::progress::BatchProgress;
-use crate::harness::run::{RunResult, RunSpec};
+use crate::harness::run::RunSpec;
 use crate::harness::scenario::Scenario;
-use crate::integrators::MethodConfig;
+use crate::integrators::{Method, MethodConfig, StepControl};
 use crate::model::{LockedMomentum, Variant};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::sync::Arc;
 
 /// `--quick`: short runs, coarse tolerances.
@@ -107,15 +109,18 @@ fn any_or<T: PartialEq>(list: &[T], v: &T) -> bool {
 }
 
 impl Cap {
-    fn matches(&self, key: &RunKey, method: &MethodConfig) -> bool {
+    fn matches(&self, key: &RunKey, method: &dyn Method) -> bool {
+        let fixed = matches!(method.control(), StepControl::Fixed { .. });
         let step = match self.step {
             None => true,
-            Some(Step::Fixed) => method.dt.is_some(),
-            Some(Step::Adaptive) => method.dt.is_none(),
+            Some(Step::Fixed) => fixed,
+            Some(Step::Adaptive) => !fixed,
         };
+        let model = self.added_mass.is_empty()
+            || self.added_mass.iter().any(|m| m.name() == key.added_mass);
         any_or(&self.scenarios, &key.scenario)
             && any_or(&self.methods, &key.method)
-            && any_or(&self.added_mass, &key.added_mass)
+            && model
             && any_or(&self.variants, &key.variant)
             && step
     }
@@ -151,67 +156,6 @@ impl Cap {
     }
 }
 
-/// What identifies a run of the matrix. `added_mass` is the coupled model; decoupled runs carry
-/// `decoupled` (they do not depend on it), and `locked` is set for locked runs only.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct RunKey {
-    /// Scenario name.
-    pub scenario: String,
-    /// Method name.
-    pub method: String,
-    /// Coupled model (`decoupled` for decoupled runs).
-    pub added_mass: Model,
-    /// Variant.
-    pub variant: Variant,
-    /// Locked mapping (locked runs only).
-    pub locked: Option<LockedMomentum>,
-}
-
-impl RunKey {
-    /// The key of `scenario / method / model / variant (mapping)`; `model` is the coupled model
-    /// (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
-    pub fn new(
-        scenario: &str,
-        method: &str,
-        model: Model,
-        variant: Variant,
-        mapping: LockedMomentum,
-    ) -> RunKey {
-        RunKey {
-            scenario: scenario.into(),
-            method: method.into(),
-            added_mass: if variant == Variant::Decoupled {
-                Model::Decoupled
-            } else {
-                model
-            },
-            variant,
-            locked: (variant == Variant::Locked).then_some(mapping),
-        }
-    }
-}
-
-impl RunKey {
-    /// `fig05 / rk45 / far-field / locked (bodies)`.
-    pub fn label(&self) -> String {
-        format!(
-            "{} / {} / {} / {}",
-            self.scenario,
-            self.method,
-            self.added_mass,
-            variant_label(self.variant, self.locked)
-        )
-    }
-}
-
-/// `coupled`, `decoupled`, `locked (total)`, `locked (bodies)`.
-pub fn variant_label(v: Variant, locked: Option<LockedMomentum>) -> String {
-    match (v, locked) {
-        (Variant::Locked, Some(m)) => format!("locked ({})", m.name()),
-        (v, _) => v.name().to_string(),
-    }
-}
-
 /// One run of the matrix, with any budget note (quick mode, cap).
 #[derive(Debug, Clone)]
 pub struct Job {
@@ -225,28 +169,13 @@ pub struct Job {
     pub capped: Option<f64>,
 }
 
-/// A finished run of the matrix: the result or the error message.
-#[derive(Debug, Clone)]
-pub struct Outcome {
-    /// What identifies the run.
-    pub key: RunKey,
-    /// The run as executed (after budget and quick mode).
-    pub spec: RunSpec,
-    /// Set when the run was shortened or coarsened.
-    pub note: Option<String>,
-    /// The budget cap's `t_end`, when a cap shortened the run.
-    pub capped: Option<f64>,
-    /// The shared result or the error message.
-    pub result: std::result::Result<Arc<RunResult>, String>,
-    /// The first run of the batch with the same fingerprint, when this one reused it.
-    pub reused_from: Option<RunKey>,
-}
-
-/// Added-mass models the report sweeps: the registry minus `decoupled` (a variant).
-pub fn coupled_models() -> Vec<Model> {
+/// Added-mass models the command line's report sweeps: the registry minus `decoupled` (a
+/// variant), built at the default truncation order.
+pub fn coupled_models() -> Vec<Arc<dyn AddedMass>> {
     Model::ALL
         .into_iter()
         .filter(|m| *m != Model::Decoupled)
+        .map(|m| m.build(crate::added_mass::Order::Auto))
         .collect()
 }
 
@@ -260,7 +189,7 @@ pub fn scaled_samples(samples: usize, t_end: f64, t_new: f64) -> usize {
     n.max(11)
 }
 
-/// Coarsen a method for quick mode (adaptive tolerances only).
+/// Coarsen a method file for quick mode, as [`quick_value`] does.
 pub fn quick_method(m: &MethodConfig, q: &QuickSettings) -> MethodConfig {
     let mut m = m.clone();
     if m.dt.is_none() {
@@ -270,18 +199,34 @@ pub fn quick_method(m: &MethodConfig, q: &QuickSettings) -> MethodConfig {
     m
 }
 
-/// The run matrix for `scenarios` × `methods` × `models`.
+/// Coarsen a method for quick mode (adaptive tolerances only: `rtol = max(rtol, rtol_min)`,
+/// `atol = max(atol, atol_min)`; a method that cannot change them runs as it is).
+pub fn quick_value(m: &Arc<dyn Method>, q: &QuickSettings) -> Arc<dyn Method> {
+    match m.control() {
+        StepControl::Adaptive { rtol, atol } => {
+            let coarse = StepControl::Adaptive {
+                rtol: rtol.max(q.rtol_min),
+                atol: atol.max(q.atol_min),
+            };
+            m.with_control(m.name(), coarse)
+                .unwrap_or_else(|| m.clone())
+        }
+        StepControl::Fixed { .. } => m.clone(),
+    }
+}
+
+/// The run matrix for `scenarios` × `methods` × `models` (coupled models).
 pub fn plan(
     scenarios: &[Scenario],
-    methods: &[MethodConfig],
-    models: &[Model],
+    methods: &[Arc<dyn Method>],
+    models: &[Arc<dyn AddedMass>],
     caps: &[Cap],
     quick: Option<&QuickSettings>,
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
     for sc in scenarios {
         for m in methods {
-            for (k, &model) in models.iter().enumerate() {
+            for (k, model) in models.iter().enumerate() {
                 for &v in &sc.variants {
                     let mappings: Vec<Option<LockedMomentum>> = match v {
                         Variant::Locked => sc.locked_momentum.iter().map(|m| Some(*m)).collect(),
@@ -291,8 +236,14 @@ pub fn plan(
                         continue; // independent of the coupled model: once per method
                     }
                     for lm in mappings {
-                        let key = RunKey::new(&sc.name, &m.name, model, v, lm.unwrap_or_default());
-                        jobs.push(make_job(sc, m, key, caps, quick));
+                        let key = RunKey::new(
+                            &sc.name,
+                            m.name(),
+                            model.name(),
+                            v,
+                            lm.unwrap_or_default(),
+                        );
+                        jobs.push(make_job(sc, m, model, key, caps, quick));
                     }
                 }
             }
@@ -303,21 +254,26 @@ pub fn plan(
 
 fn make_job(
     sc: &Scenario,
-    m: &MethodConfig,
+    m: &Arc<dyn Method>,
+    model: &Arc<dyn AddedMass>,
     key: RunKey,
     caps: &[Cap],
     quick: Option<&QuickSettings>,
 ) -> Job {
     let method = match quick {
-        Some(q) => quick_method(m, q),
+        Some(q) => quick_value(m, q),
         None => m.clone(),
     };
     let mut spec = RunSpec::new(sc.clone(), method, key.variant);
-    spec.added_mass = key.added_mass;
+    // A decoupled run does not depend on the coupled model: it carries the decoupled one.
+    spec.added_mass = match key.variant {
+        Variant::Decoupled => Arc::new(crate::added_mass::Decoupled),
+        _ => sc.model_for(model),
+    };
     spec.locked_momentum = key.locked.unwrap_or_default();
     let mut notes = Vec::new();
     let mut capped = None;
-    if let Some(cap) = caps.iter().find(|c| c.matches(&key, m)) {
+    if let Some(cap) = caps.iter().find(|c| c.matches(&key, m.as_ref())) {
         if cap.t_end < spec.t_end {
             capped = Some(cap.t_end);
             notes.push(format!(
@@ -369,32 +325,4 @@ pub fn outcomes(jobs: &[Job], results: Vec<TaskResult>) -> Vec<Outcome> {
             reused_from: from.map(|k| jobs[k].key.clone()),
         })
         .collect()
-}
-
-/// Look-up of outcomes by key.
-pub struct Results<'a> {
-    map: HashMap<&'a RunKey, &'a Outcome>,
-}
-
-impl<'a> Results<'a> {
-    /// Look-up over `outcomes`.
-    pub fn new(outcomes: &'a [Outcome]) -> Results<'a> {
-        Results {
-            map: outcomes.iter().map(|o| (&o.key, o)).collect(),
-        }
-    }
-
-    /// The outcome of `scenario / method / model / variant (mapping)`; `model` is the coupled
-    /// model (ignored for the decoupled variant), `mapping` is ignored unless `variant` is locked.
-    pub fn get(
-        &self,
-        scenario: &str,
-        method: &str,
-        model: Model,
-        variant: Variant,
-        mapping: LockedMomentum,
-    ) -> Option<&'a Outcome> {
-        let key = RunKey::new(scenario, method, model, variant, mapping);
-        self.map.get(&key).copied()
-    }
 }

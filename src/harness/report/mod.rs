@@ -19,25 +19,27 @@ pub mod sections;
 pub mod settings;
 pub mod workprec;
 
-use crate::added_mass::Model;
-use crate::error::Result;
+use crate::added_mass::AddedMass;
+use crate::error::{Error, Result};
 use crate::harness::claims::{self, Assessment, Verdict};
 use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
-use crate::harness::files::{io_error, toml_files};
+use crate::harness::execute::{Outcome, Results};
+use crate::harness::files::toml_files;
 use crate::harness::method::load_method;
 use crate::harness::plots::{panels, PlotSink};
 use crate::harness::publish::Staging;
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::scenario::Scenario;
-use crate::integrators::MethodConfig;
+use crate::integrators::{Method, MethodConfig};
 use crate::model::LockedMomentum;
-use matrix::{Outcome, Results};
 use settings::ReportSettings;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 use workprec::PointResult;
 
-/// What `hydroring report` was asked to do.
+/// What `hydroring report` was asked to do (directories and flags; [`generate`] builds the
+/// [`Harness`] of them).
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
     /// Directory of scenario files.
@@ -52,6 +54,41 @@ pub struct ReportOptions {
     pub quick: bool,
     /// Show the progress bar (only drawn when standard error is a terminal).
     pub progress: bool,
+}
+
+/// The inputs of the report, the gate and the comparison, as values; built by the methods of
+/// [`crate::harness::library`] (defined here so the report and the gate read it without importing
+/// the library layer above them).
+#[derive(Debug, Clone, Default)]
+pub struct Harness {
+    /// The scenarios, in the order given.
+    pub scenarios: Vec<Scenario>,
+    /// Where the scenarios came from (the report's setup list).
+    pub scenarios_source: Vec<String>,
+    /// The methods (method files or methods of their own), in the order given; names unique.
+    pub methods: Vec<Arc<dyn Method>>,
+    /// Where the methods came from.
+    pub methods_source: Vec<String>,
+    /// The coupled added-mass models (empty: the built-in far field and multipole series).
+    pub models: Vec<Arc<dyn AddedMass>>,
+    /// Report settings and where they came from (`None`: `validation/report.toml` if it exists,
+    /// else the defaults).
+    pub settings: Option<(ReportSettings, String)>,
+    /// `--quick`: short runs, coarse tolerances.
+    pub quick: bool,
+    /// Show the progress bar (only drawn when standard error is a terminal).
+    pub progress: bool,
+}
+
+impl Harness {
+    /// The coupled models run: the given ones, else the built-in far field and multipole.
+    pub fn coupled_models(&self) -> Vec<Arc<dyn AddedMass>> {
+        if self.models.is_empty() {
+            matrix::coupled_models()
+        } else {
+            self.models.clone()
+        }
+    }
 }
 
 /// What was written, for the command line's closing message.
@@ -70,11 +107,28 @@ pub struct ReportSummary {
     /// Wall time of the whole report.
     pub wall_seconds: f64,
     /// `(scenario, model, mapping, verdict)` under the reference method.
-    pub verdicts: Vec<(String, Model, Option<LockedMomentum>, Verdict)>,
+    pub verdicts: Vec<(String, String, Option<LockedMomentum>, Verdict)>,
     /// Per coupled model: scenarios with a rule, and of them `[reproduced, partly, not
     /// reproduced, not testable]` by their best verdict over the locked mappings (what the
     /// report's summary and the README count).
-    pub scenario_counts: Vec<(Model, usize, [usize; 4])>,
+    pub scenario_counts: Vec<(String, usize, [usize; 4])>,
+}
+
+impl ReportSummary {
+    /// Per coupled model, the scenarios by best verdict under the reference method
+    /// (`far-field: 9 reproduced, 1 partly, 0 not reproduced, 0 not testable of 10`): the
+    /// command line's closing lines.
+    pub fn lines(&self) -> Vec<String> {
+        self.scenario_counts
+            .iter()
+            .map(|(m, judged, n)| {
+                format!(
+                    "{m}: {} reproduced, {} partly, {} not reproduced, {} not testable of {judged}",
+                    n[0], n[1], n[2], n[3]
+                )
+            })
+            .collect()
+    }
 }
 
 /// Every scenario file of `dir`, by file name.
@@ -90,17 +144,17 @@ pub fn load_methods(dir: &Path) -> Result<Vec<MethodConfig>> {
 /// Everything the document and the JSON are written from.
 pub struct ReportData<'a> {
     /// What was asked.
-    pub opts: &'a ReportOptions,
+    pub inputs: &'a Harness,
     /// The settings.
     pub settings: ReportSettings,
     /// Where the settings came from.
     pub settings_source: String,
     /// Scenario files.
     pub scenarios: Vec<Scenario>,
-    /// Method files.
-    pub methods: Vec<MethodConfig>,
+    /// The methods (method files, or methods of their own).
+    pub methods: Vec<Arc<dyn Method>>,
     /// Coupled added-mass models swept.
-    pub models: Vec<Model>,
+    pub models: Vec<Arc<dyn AddedMass>>,
     /// The reference method.
     pub reference: String,
     /// Every run of the matrix.
@@ -108,13 +162,13 @@ pub struct ReportData<'a> {
     /// Every verdict (every method).
     pub assessments: Vec<Assessment>,
     /// `(scenario, model, files)` of the figure panels.
-    pub panels: Vec<(String, Model, Vec<String>)>,
+    pub panels: Vec<(String, String, Vec<String>)>,
     /// The conservation plots.
     pub conservation_files: Vec<String>,
     /// The work–precision points.
     pub wp: Vec<PointResult>,
     /// `(scenario, model, files)` of the work–precision charts.
-    pub wp_files: Vec<(String, Model, Vec<String>)>,
+    pub wp_files: Vec<(String, String, Vec<String>)>,
     /// Coasting against swimming, per free-ring scenario and model ([`locomotion`]).
     pub locomotion: Vec<locomotion::Locomotion>,
     /// Notes shown in the setup list.
@@ -126,6 +180,11 @@ pub struct ReportData<'a> {
 }
 
 impl ReportData<'_> {
+    /// The names of the coupled models, in the report's order.
+    pub fn model_names(&self) -> Vec<&str> {
+        self.models.iter().map(|m| m.name()).collect()
+    }
+
     /// Reference-method assessments of a scenario.
     pub fn headline(&self, scenario: &str) -> Vec<&Assessment> {
         self.assessments
@@ -138,49 +197,78 @@ impl ReportData<'_> {
 /// The reference method (the settings', else the first method file, with a note).
 fn reference_method(
     settings: &ReportSettings,
-    methods: &[MethodConfig],
-    dir: &Path,
+    methods: &[Arc<dyn Method>],
+    dir: &str,
     notes: &mut Vec<String>,
 ) -> String {
-    let names: Vec<&String> = methods.iter().map(|m| &m.name).collect();
+    let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
     for c in &settings.cap {
-        for m in c.methods.iter().filter(|m| !names.contains(m)) {
+        for m in c.methods.iter().filter(|m| !names.contains(&m.as_str())) {
             notes.push(format!(
                 "cap for method {m:?}: no such method file (cap unused)"
             ));
         }
     }
-    if names.contains(&&settings.reference_method) {
+    if names.contains(&settings.reference_method.as_str()) {
         return settings.reference_method.clone();
     }
     notes.push(format!(
         "reference method {:?} has no method file in {}; using {:?}",
-        settings.reference_method,
-        dir.display(),
-        names[0]
+        settings.reference_method, dir, names[0]
     ));
-    names[0].clone()
+    names[0].to_string()
 }
 
-/// Load the inputs and run the matrix and the work–precision study.
-fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
-    let (settings, settings_source) = ReportSettings::resolve(opts.settings.as_deref())?;
-    let scenarios = load_scenarios(&opts.scenarios_dir)?;
-    let methods = load_methods(&opts.methods_dir)?;
-    let models = matrix::coupled_models();
+/// Methods and models need distinct names (they key the runs), and there must be a method.
+fn check_names(h: &Harness, models: &[Arc<dyn AddedMass>]) -> Result<()> {
+    let dup = |names: Vec<&str>| {
+        (0..names.len()).find_map(|i| names[..i].contains(&names[i]).then(|| names[i].to_string()))
+    };
+    if h.methods.is_empty() {
+        return Err(Error::input("harness", "methods", "no method given"));
+    }
+    if let Some(n) = dup(h.methods.iter().map(|m| m.name()).collect()) {
+        return Err(Error::input(
+            "harness",
+            "methods",
+            format!("two methods named {n:?}"),
+        ));
+    }
+    if let Some(n) = dup(models.iter().map(|m| m.name()).collect()) {
+        return Err(Error::input(
+            "harness",
+            "models",
+            format!("two models named {n:?}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Run the matrix and the work–precision and long-time studies of the inputs.
+fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
+    let (settings, settings_source) = match &opts.settings {
+        Some(s) => s.clone(),
+        None => ReportSettings::resolve(None)?,
+    };
+    let scenarios = opts.scenarios.clone();
+    let methods = opts.methods.clone();
+    let models = opts.coupled_models();
+    check_names(opts, &models)?;
     let mut notes: Vec<String> = Vec::new();
-    let reference = reference_method(&settings, &methods, &opts.methods_dir, &mut notes);
+    let sources = opts.methods_source.join(", ");
+    let reference = reference_method(&settings, &methods, &sources, &mut notes);
     let quick = opts.quick.then_some(&settings.quick);
     let jobs = matrix::plan(&scenarios, &methods, &models, &settings.cap, quick);
     let wp_points = workprec::plan(
         &scenarios,
         &methods,
+        &models,
         &settings.work_precision,
         quick.map(|q| q.t_end),
         &mut notes,
     );
     let lt = &settings.long_time;
-    let long_jobs = long_time::plan(&scenarios, &methods, lt, quick, &mut notes);
+    let long_jobs = long_time::plan(&scenarios, &methods, &models, lt, quick, &mut notes);
     let mut tasks: Vec<Task> = jobs
         .iter()
         .map(|j| Task {
@@ -202,7 +290,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
     }));
     let (mut results, predictions) = rayon::join(
         || run_tasks_first(&tasks, long_from..tasks.len(), &progress),
-        || long_time::predictions(&scenarios, lt, opts.quick),
+        || long_time::predictions(&scenarios, &models, lt, opts.quick),
     );
     progress.finish();
     let long_results = results.split_off(long_from);
@@ -214,7 +302,7 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
         ..Default::default()
     };
     Ok(ReportData {
-        opts,
+        inputs: opts,
         settings,
         settings_source,
         outcomes: matrix::outcomes(&jobs, results),
@@ -237,15 +325,17 @@ fn run_everything(opts: &ReportOptions) -> Result<ReportData<'_>> {
 /// Judge every scenario (every method) and draw its panels (reference method).
 fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     let lookup = Results::new(&d.outcomes);
-    let names: Vec<String> = d.methods.iter().map(|m| m.name.clone()).collect();
+    let names: Vec<String> = d.methods.iter().map(|m| m.name().to_string()).collect();
+    let models: Vec<String> = d.model_names().into_iter().map(String::from).collect();
+    let models: Vec<&str> = models.iter().map(String::as_str).collect();
     for sc in &d.scenarios {
         d.assessments
-            .extend(claims::assess_scenario(&lookup, sc, &names, &d.models));
+            .extend(claims::assess_scenario(&lookup, sc, &names, &models));
         d.locomotion
-            .extend(locomotion::compute(&lookup, sc, &d.reference, &d.models));
-        for &model in &d.models {
+            .extend(locomotion::compute(&lookup, sc, &d.reference, &models));
+        for &model in &models {
             let files = panels::figure_panels(sink, &lookup, sc, &d.reference, model)?;
-            d.panels.push((sc.name.clone(), model, files));
+            d.panels.push((sc.name.clone(), model.to_string(), files));
         }
     }
     for name in &d.settings.conservation_plots {
@@ -254,15 +344,20 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
                 .push(format!("conservation plots: no scenario named {name:?}"));
             continue;
         };
-        for &model in &d.models {
+        for &model in &models {
             d.conservation_files.extend(panels::conservation_panels(
                 sink, &lookup, sc, &names, model,
             )?);
         }
     }
     d.wp_files = workprec::charts(sink, &d.wp)?;
-    d.long_time.verdicts =
-        long_time::verdicts(&d.long_time, &d.scenarios, &d.assessments, &d.reference);
+    d.long_time.verdicts = long_time::verdicts(
+        &d.long_time,
+        &d.scenarios,
+        &d.assessments,
+        &d.reference,
+        &models,
+    );
     long_time::draw(sink, &mut d.long_time, &d.scenarios)?;
     Ok(())
 }
@@ -286,11 +381,22 @@ fn stale_chart_dir(p: &Path) -> bool {
     p.is_dir() && only_svgs(p, 0)
 }
 
-/// Run everything and write the report.
+/// Run everything and write the report: the [`Harness`] of the directories and flags.
 pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
+    Harness::new()
+        .settings_file(opts.settings.as_deref())?
+        .scenarios(&opts.scenarios_dir)?
+        .methods(&opts.methods_dir)?
+        .builtin_models()
+        .quick(opts.quick)
+        .progress(opts.progress)
+        .report(&opts.out_dir)
+}
+
+/// Run everything of `inputs` and write the report into `out` ([`Harness::report`]).
+pub fn generate_from(inputs: &Harness, out: &Path) -> Result<ReportSummary> {
     let wall0 = Instant::now();
-    let mut data = run_everything(opts)?;
-    let out = &opts.out_dir;
+    let mut data = run_everything(inputs)?;
     // Everything is written into a staging directory beside `out`, then published at once.
     let staging = Staging::new(out)?;
     let dir = staging.path().to_path_buf();
@@ -306,7 +412,8 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
         false,
     )?;
     json::write(&dir.join("report.json"), &data, wall_total)?;
-    let plots = serde_json::to_string_pretty(&sink.written).map_err(|e| io_error(out, e.into()))?;
+    let plots =
+        serde_json::to_string_pretty(&sink.written).map_err(|e| Error::io(out, e.into()))?;
     staging.write("plots.json", (plots + "\n").as_bytes(), true)?;
     staging.publish(&stale_chart_dir)?;
     let d = &data;
@@ -328,7 +435,14 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
             .assessments
             .iter()
             .filter(|a| a.method == d.reference)
-            .map(|a| (a.scenario.clone(), a.added_mass, a.locked, a.verdict))
+            .map(|a| {
+                (
+                    a.scenario.clone(),
+                    a.added_mass.clone(),
+                    a.locked,
+                    a.verdict,
+                )
+            })
             .collect(),
     })
 }

@@ -65,10 +65,14 @@ pub fn trajectory_csv(r: &RunResult) -> String {
 
 /// `summary.json` as written by `run` (and printed by `run --json`): the summary with the
 /// method's properties under `method.properties` ([`crate::integrators::properties`]; omitted
-/// if they cannot be computed).
+/// for a method written in Rust, which states none, and if they cannot be computed).
 pub fn summary_json(s: &super::Summary) -> serde_json::Value {
     let mut v = serde_json::to_value(s).expect("summary serialises");
-    if let (Some(m), Ok(p)) = (v.get_mut("method"), s.method.properties()) {
+    let properties = match &s.method {
+        crate::integrators::MethodRecord::File(m) => m.properties().ok(),
+        crate::integrators::MethodRecord::Code { .. } => None,
+    };
+    if let (Some(m), Some(p)) = (v.get_mut("method"), properties) {
         if let Some(m) = m.as_object_mut() {
             m.insert(
                 "properties".into(),

@@ -15,12 +15,18 @@
 //!   ([`zero_momentum_velocity`]);
 //! - `[system] added_mass`, `order`: the scenario's default added-mass model;
 //! - `[compare] locked_momentum = ["total", "bodies"]`: which locked mappings the report shows;
-//! - `[[check]]`: the claim ([`crate::harness::claims::checks`]); `panels = [...]`: the figure's
-//!   panels ([`crate::harness::plots::panels::Panel`]).
+//! - `[[check]]`: the claim ([`checks`], with [`measures`]); `panels = [...]`: the figure's panels
+//!   ([`panels::Panel`]); the claims and the plots evaluate and draw these declarations.
 
-pub mod expr;
+pub mod checks;
 mod file;
+pub mod measures;
+pub mod panels;
 pub mod values;
+
+/// The expression language of numbers in files (now [`crate::expr`], below every module that
+/// reads files); kept here under its former path.
+pub use crate::expr;
 
 pub use file::read_raw;
 
@@ -32,10 +38,10 @@ pub fn read_resolved(path: &Path) -> Result<toml::Table> {
 
 use crate::added_mass::{AddedMass, Model, Order};
 use crate::error::{Error, Result};
-use crate::harness::claims::checks::{parse_check, Check, Place};
-use crate::harness::plots::panels::Panel;
 use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
+use checks::{parse_check, Check, Place};
 use file::{RawInitial, RawScenario, RawSystem};
+use panels::Panel;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -82,9 +88,9 @@ pub struct Scenario {
     /// Output samples, 0 and `t_end` included.
     pub samples: usize,
     /// `[run] max_steps`: the work budget of a run in accepted steps (default: the added-mass
-    /// model's, [`Model::default_max_steps`]).
+    /// model's, [`AddedMass::default_max_steps`]).
     pub max_steps: Option<usize>,
-    /// `[run] long_t_end`: horizon of the long-time study ([`crate::stability::long_time`]),
+    /// `[run] long_t_end`: horizon of the long-time study ([`crate::harness::long_time`]),
     /// beyond `t_end`.
     pub long_t_end: Option<f64>,
     /// Variants the report runs.
@@ -405,6 +411,20 @@ impl Scenario {
             init.qdot[..2].copy_from_slice(&vc);
         }
         Ok(init)
+    }
+
+    /// The scenario's default added-mass model (`[system] added_mass`, at its `order`).
+    pub fn default_model(&self) -> Arc<dyn AddedMass> {
+        self.added_mass.build(self.order)
+    }
+
+    /// `model` as this scenario runs it: at the scenario's truncation order when the file fixes
+    /// one (`[system] order = k`, series models: [`AddedMass::with_order`]), else unchanged.
+    pub fn model_for(&self, model: &Arc<dyn AddedMass>) -> Arc<dyn AddedMass> {
+        match self.order {
+            Order::Auto => model.clone(),
+            order => model.with_order(order).unwrap_or_else(|| model.clone()),
+        }
     }
 
     /// [`Scenario::initial_for`] before the `zero_momentum` correction.
