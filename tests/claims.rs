@@ -208,7 +208,7 @@ fn flags_the_method_does_not_read_are_usage_errors() {
 #[test]
 fn every_measure_is_documented() {
     let doc = std::fs::read_to_string(root().join("docs/interface.md")).unwrap();
-    for m in hydroring::harness::claims::measures::Measure::all() {
+    for m in hydroring::harness::scenario::measures::Measure::all() {
         assert!(
             doc.contains(&format!("| `{}` |", m.name())),
             "docs/interface.md lacks measure {}",

@@ -9,7 +9,8 @@ mod common;
 
 use hydroring::added_mass::{AddedMass, FarField};
 use hydroring::error::Result;
-use hydroring::harness::claims::measures::{self, Measure, MeasureArgs};
+use hydroring::harness::claims::measures;
+use hydroring::harness::scenario::measures::{Measure, MeasureArgs};
 use hydroring::harness::{analysis, execute, RunResult, RunSpec};
 use hydroring::model::{System, Variant};
 use nalgebra::{DMatrix, DVector};
@@ -106,7 +107,7 @@ fn a_scaled_far_field_is_judged_with_its_own_mass_matrix() {
     assert!(worst <= 1e-12 * scale, "split vs own matrix: {worst:e}");
 
     let args = MeasureArgs {
-        point: hydroring::harness::analysis::PathPoint::CentreOfMass,
+        point: hydroring::harness::scenario::measures::PathPoint::CentreOfMass,
         mode: 1,
         window: Some(5.2),
         quantity: None,

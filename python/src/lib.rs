@@ -352,7 +352,8 @@ fn run<'py>(
         .collect();
     let data = Array2::from_shape_vec((samples.len(), columns.len()), flat)
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    let summary = serde_json::to_string(&result.summary).expect("summary serialises");
+    let summary = serde_json::to_string(&harness::run::summary_json(&result.summary))
+        .expect("summary serialises");
     let out = PyDict::new(py);
     out.set_item("columns", columns)?;
     out.set_item("data", data.into_pyarray(py))?;

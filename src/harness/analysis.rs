@@ -11,7 +11,7 @@
 use super::run::RunResult;
 #[cfg(doc)]
 use super::run::RunSpec;
-pub use super::scenario::measures::PathPoint;
+use super::scenario::measures::PathPoint;
 use crate::error::Result;
 use crate::model::System;
 use nalgebra::DVector;

@@ -3,7 +3,7 @@
 
 use super::super::analysis;
 use super::super::run::RunResult;
-pub use super::super::scenario::measures::{Measure, MeasureArgs, Param, PathPoint, Quantity};
+use super::super::scenario::measures::{Measure, MeasureArgs, Quantity};
 
 type R<T> = std::result::Result<T, String>;
 

@@ -7,14 +7,9 @@
 
 pub mod measures;
 
-/// The checks are declared with the scenario ([`crate::harness::scenario::checks`]); kept here
-/// under their former path.
-pub use super::scenario::checks;
-pub use super::scenario::checks::num;
-
 use super::execute::{variant_label, Results};
 use super::run::RunResult;
-use super::scenario::checks::{Bound, Check, Condition, Selector};
+use super::scenario::checks::{num, Bound, Check, Condition, Selector};
 use super::scenario::Scenario;
 use crate::model::{LockedMomentum, Variant};
 use serde::Serialize;

@@ -6,9 +6,10 @@
 //! round-trip scientific form (`4.5612e0`), empty for a failed point. `wall_seconds` is the only
 //! column that differs between two runs of the same sweep.
 
-use super::super::claims::measures::{self, MeasureArgs, Quantity};
+use super::super::claims::measures;
 use super::super::run::RunResult;
 use super::super::scenario::measures::PathPoint;
+use super::super::scenario::measures::{self as declared, MeasureArgs, Quantity};
 use crate::error::Error;
 use serde::{Deserialize, Serialize};
 
@@ -74,7 +75,7 @@ impl Measure {
     }
 
     /// The claims' measure computing it (all but the shape-driven displacement).
-    fn claim(self) -> Option<(measures::Measure, MeasureArgs)> {
+    fn claim(self) -> Option<(declared::Measure, MeasureArgs)> {
         let args = |quantity| MeasureArgs {
             point: PathPoint::CentreOfMass,
             mode: 1,
@@ -82,7 +83,7 @@ impl Measure {
             quantity,
             against: None,
         };
-        use measures::Measure as C;
+        use declared::Measure as C;
         match self {
             Measure::ShapeDisplacement => None,
             Measure::NetDisplacement => Some((C::Displacement, args(None))),

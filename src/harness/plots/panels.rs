@@ -11,7 +11,7 @@ use crate::harness::analysis;
 use crate::harness::execute::{variant_label, Results};
 use crate::harness::run::RunResult;
 use crate::harness::scenario::measures::PathPoint;
-pub use crate::harness::scenario::panels::Panel;
+use crate::harness::scenario::panels::Panel;
 use crate::harness::scenario::Scenario;
 use crate::model::{Invariants, LockedMomentum, Observation, Variant};
 use plotters::style::RGBColor;

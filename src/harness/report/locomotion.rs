@@ -6,8 +6,8 @@
 //! what the numbers mean for the figure's claim.
 
 use crate::harness::analysis;
-use crate::harness::claims::num;
 use crate::harness::execute::Results;
+use crate::harness::scenario::checks::num;
 use crate::harness::scenario::Scenario;
 use crate::model::{LockedMomentum, RingKind, Variant};
 use serde::Serialize;

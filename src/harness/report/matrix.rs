@@ -12,7 +12,7 @@
 
 use crate::added_mass::{AddedMass, Model};
 use crate::harness::execute::{run_tasks, Task, TaskResult};
-pub use crate::harness::execute::{variant_label, Outcome, Results, RunKey};
+use crate::harness::execute::{Outcome, RunKey};
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::RunSpec;
 use crate::harness::scenario::Scenario;

@@ -24,10 +24,6 @@ pub mod measures;
 pub mod panels;
 pub mod values;
 
-/// The expression language of numbers in files (now [`crate::expr`], below every module that
-/// reads files); kept here under its former path.
-pub use crate::expr;
-
 pub use file::read_raw;
 
 /// The TOML table of a scenario file with its `base` chain merged in (what [`Scenario::load`]

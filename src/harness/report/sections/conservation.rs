@@ -2,10 +2,10 @@
 //! the drift-against-time plots.
 
 use super::{sci, wall};
-use crate::harness::claims::num;
 use crate::harness::execute::variant_label;
 use crate::harness::report::document::{Block, Cell, Doc, WALL_HEADER};
 use crate::harness::report::ReportData;
+use crate::harness::scenario::checks::num;
 
 /// `## Conservation and cost`.
 pub fn conservation_section(d: &mut Doc, c: &ReportData) {

@@ -3,11 +3,12 @@
 //! verdict of every method, the runs that failed or were shortened, and the panels.
 
 use super::mapping_label;
-use crate::harness::claims::{change_percent, num, rule_text, Assessment, Verdict};
+use crate::harness::claims::{change_percent, rule_text, Assessment, Verdict};
 use crate::harness::execute::{variant_label, Outcome};
 use crate::harness::report::document::{Block, Cell, Doc};
 use crate::harness::report::locomotion::{self, Locomotion};
 use crate::harness::report::ReportData;
+use crate::harness::scenario::checks::num;
 use crate::harness::scenario::Scenario;
 use crate::model::LockedMomentum;
 

@@ -3,11 +3,11 @@
 //! the definition of every measure they use.
 
 use super::figures;
-use crate::harness::claims::measures::Measure;
 use crate::harness::claims::{rule_text, Assessment, Verdict};
 use crate::harness::report::document::{Block, Cell, Doc};
 use crate::harness::report::locomotion;
 use crate::harness::report::ReportData;
+use crate::harness::scenario::measures::Measure;
 
 fn verdict_cell(list: &[&Assessment]) -> String {
     if list.is_empty() {
