@@ -101,7 +101,8 @@ pub enum Error {
         /// The final time that was not reached.
         t_end: f64,
     },
-    /// Writing to standard output failed (not a closed pipe: see [`crate::console`]).
+    /// Writing to standard output failed (a closed pipe is not this error: `console.rs` ends the
+    /// process with status 141 instead).
     #[error("standard output: {reason}")]
     Output {
         /// Why.

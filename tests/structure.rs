@@ -606,8 +606,9 @@ fn top_level_modules_import_no_cycle() {
 
 /// The top-level modules from the bottom up (docs: "lower layers never import higher ones"); a
 /// module may import its own layer (cycles are caught above) and the layers below.
-const LAYERS: [&[&str]; 6] = [
-    &["error", "console", "expr"],
+const LAYERS: [&[&str]; 7] = [
+    &["error"],
+    &["console", "expr"],
     &["dynamics"],
     &["model", "added_mass"],
     &["integrators"],
@@ -799,4 +800,39 @@ fn item_finder_measures_functions() {
     let code =
         strip("trait T { fn a(&self); }\nfn f(x: [u8; 2]) -> u8 {\n  let s = \"}\";\n  x[0]\n}\n");
     assert_eq!(items(&code, "fn"), vec![("f".to_string(), 2, 5)]);
+}
+
+/// Doc links count too: a lower layer's documentation that links `crate::<higher module>` makes
+/// `cargo doc` of it depend on that module. Every `crate::X` in a comment of a top-level module
+/// must name X's own layer or a lower one.
+#[test]
+fn doc_links_point_only_to_lower_layers() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let layer = |m: &str| LAYERS.iter().position(|l| l.contains(&m));
+    let mut bad = Vec::new();
+    for src in sources() {
+        let Some(from) = src.module.first().filter(|m| layer(m).is_some()) else {
+            continue;
+        };
+        let text = fs::read_to_string(root.join(&src.rel)).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let Some(comment) = line.trim_start().strip_prefix("//") else {
+                continue;
+            };
+            for (at, _) in comment.match_indices("crate::") {
+                let to: String = comment[at + 7..]
+                    .chars()
+                    .take_while(|c| is_ident(*c))
+                    .collect();
+                if layer(&to).is_some_and(|lt| lt > layer(from).unwrap()) {
+                    bad.push(format!("{}:{}: {from} -> {to}", src.rel, i + 1));
+                }
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "doc links to higher layers:\n{}",
+        bad.join("\n")
+    );
 }

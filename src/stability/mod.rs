@@ -11,9 +11,9 @@
 //! - [`lyapunov`]: finite-time Lyapunov exponents with QR re-orthonormalisation;
 //! - [`poincare`]: section detection as a step observer, CSV output.
 //!
-//! Numerics only: the `hydroring stability` command ([`crate::harness::stability`]) and the
-//! long-time study ([`crate::harness::long_time`]: window means of Γ1 over long runs and their
-//! exponential growth rate) are in the harness.
+//! Numerics only: the `hydroring stability` command (`harness/stability.rs`) and the long-time
+//! study (`harness/long_time.rs`: window means of Γ1 over long runs and their exponential growth
+//! rate) are in the harness, which builds on this module.
 
 pub mod floquet;
 pub mod jacobian;
