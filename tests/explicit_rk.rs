@@ -4,63 +4,10 @@
 
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
 use hydroring::integrators::explicit::{dop853::DOP853, verner98::VERNER98, Dense, Rows, Tableau};
+use hydroring::integrators::order_conditions::{trees, Tree};
 use hydroring::integrators::MethodConfig;
 use hydroring::model::Variant;
-use std::collections::BTreeSet;
 use std::path::PathBuf;
-
-/// A rooted tree as the sorted list of its subtrees.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-struct Tree(Vec<Tree>);
-
-impl Tree {
-    fn order(&self) -> usize {
-        1 + self.0.iter().map(Tree::order).sum::<usize>()
-    }
-    /// `γ(t) = |t| Π γ(child)`.
-    fn density(&self) -> f64 {
-        self.order() as f64 * self.0.iter().map(Tree::density).product::<f64>()
-    }
-    /// Every tree obtained by attaching one leaf to one node, in canonical form.
-    fn grafts(&self) -> Vec<Tree> {
-        let mut out = vec![];
-        let mut with_leaf = self.0.clone();
-        with_leaf.push(Tree(vec![]));
-        with_leaf.sort();
-        out.push(Tree(with_leaf));
-        for (i, c) in self.0.iter().enumerate() {
-            for g in c.grafts() {
-                let mut ch = self.0.clone();
-                ch[i] = g;
-                ch.sort();
-                out.push(Tree(ch));
-            }
-        }
-        out
-    }
-    /// `g(t)_i = Π_child (A g(child))_i`, so that the elementary weight is `bᵀ g(t)`.
-    fn weights(&self, a: &[&[f64]]) -> Vec<f64> {
-        let mut g = vec![1.0; a.len()];
-        for c in &self.0 {
-            let gc = c.weights(a);
-            for (i, gi) in g.iter_mut().enumerate() {
-                *gi *= a[i].iter().zip(&gc).map(|(x, y)| x * y).sum::<f64>();
-            }
-        }
-        g
-    }
-}
-
-/// All rooted trees of orders 1…p (1, 1, 2, 4, 9, 20, 48, 115, 286, 719 of each order).
-fn trees(p: usize) -> Vec<Tree> {
-    let mut all = vec![Tree(vec![])];
-    let mut last: BTreeSet<Tree> = [Tree(vec![])].into();
-    for _ in 2..=p {
-        last = last.iter().flat_map(Tree::grafts).collect();
-        all.extend(last.iter().cloned());
-    }
-    all
-}
 
 /// The rows of a built-in pair's `a` (static data).
 fn rows(tab: &Tableau) -> &'static [&'static [f64]] {
@@ -82,7 +29,7 @@ fn defect(
         .iter()
         .filter(|t| t.order() <= p)
         .map(|t| {
-            let g = t.weights(rows(tab));
+            let g = t.stage_weights(rows(tab));
             let phi: f64 = w.iter().zip(&g).map(|(x, y)| x * y).sum();
             (phi - target(t)).abs()
         })

@@ -320,21 +320,9 @@ pub struct MethodConfig {
 impl Default for MethodConfig {
     fn default() -> Self {
         MethodConfig {
-            name: "rk45".into(),
-            integrator: Kind::Rk45,
             rtol: Some(1e-10),
             atol: Some(1e-12),
-            dt: None,
-            base: None,
-            scheme: None,
-            newton_tolerance: None,
-            newton_max_iterations: None,
-            c: None,
-            a: None,
-            b: None,
-            b_hat: None,
-            order: None,
-            embedded_order: None,
+            ..MethodConfig::of_kind(Kind::Rk45)
         }
     }
 }

@@ -78,13 +78,19 @@ impl Tree {
         s + "]"
     }
 
-    /// `g(τ)` for the rows `a` (row `i` holds `a_i1 …`; missing entries are zero).
-    fn stage_weights(&self, a: &[Vec<f64>]) -> Vec<f64> {
+    /// `g(τ)` for the rows `a` (row `i` holds `a_i1 …`; missing entries are zero): the
+    /// elementary weight of `τ` under weights `w` is `Σ w_i g_i(τ)`.
+    pub fn stage_weights<R: AsRef<[f64]>>(&self, a: &[R]) -> Vec<f64> {
         let mut g = vec![1.0; a.len()];
         for child in &self.0 {
             let gc = child.stage_weights(a);
             for (gi, row) in g.iter_mut().zip(a) {
-                *gi *= row.iter().zip(&gc).map(|(x, y)| x * y).sum::<f64>();
+                *gi *= row
+                    .as_ref()
+                    .iter()
+                    .zip(&gc)
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>();
             }
         }
         g
