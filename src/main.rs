@@ -70,6 +70,13 @@ struct ReportArgs {
     /// Short runs with coarse tolerances (checks the machinery, not the paper).
     #[arg(long)]
     quick: bool,
+    /// Compute every run, neither reading nor writing the run cache.
+    #[arg(long)]
+    no_cache: bool,
+    /// Run cache: a run whose inputs (scenario after `base`, method, model, order, variant,
+    /// times) and binary are unchanged is read back from here instead of recomputed.
+    #[arg(long, value_name = "DIR", default_value = harness::cache::DEFAULT_DIR)]
+    cache_dir: PathBuf,
 }
 
 #[derive(Args)]
@@ -409,6 +416,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         settings: a.settings.clone(),
         quick: a.quick,
         progress: true,
+        cache: (!a.no_cache).then(|| a.cache_dir.clone()),
     })?;
     let counts = s.lines();
     stderr(&format!(

@@ -1,9 +1,9 @@
 //! The one parallel executor of the harness (rayon), shared by the report and the gate: every
 //! batch of runs goes through [`run_tasks`].
 //!
-//! - Deduplication: runs are identified by a [`fingerprint`] of everything that determines their
+//! - Deduplication: runs are identified by a [`RunSpec::fingerprint`] of everything that determines their
 //!   numbers (ring, initial state, model, order, method parameters, variant, mapping, `t_end`,
-//!   samples), so a scenario with `base = "fig02.toml"` and identical parameters reuses its base's
+//!   samples, work budget), so a scenario with `base = "fig02.toml"` and identical parameters reuses its base's
 //!   runs instead of recomputing them.
 //! - Failures: a run that fails (collision, loss of positive definiteness, a failed Newton solve,
 //!   even a panic inside an integrator) becomes an `Err(message)` result; it never aborts a batch.
@@ -12,6 +12,7 @@
 //! - Order: the longest runs (by an estimate, or named by the caller) start first, taken from one
 //!   shared queue; the output is in the order of the tasks.
 
+use super::cache::RunCache;
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
 use crate::integrators::StepControl;
@@ -20,31 +21,6 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
-
-/// Everything that determines the numbers of a run (not the names it is filed under).
-pub fn fingerprint(spec: &RunSpec) -> String {
-    let sc = &spec.scenario;
-    let model = spec.model_used();
-    let energy_from = sc
-        .energy_from
-        .as_ref()
-        .map(|s| std::fs::canonicalize(&s.path).unwrap_or_else(|_| s.path.clone()));
-    let locked = (spec.variant == Variant::Locked).then_some(spec.locked_momentum);
-    format!(
-        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}",
-        sc.ring,
-        sc.initial,
-        energy_from,
-        sc.zero_momentum,
-        model.name(),
-        model,
-        spec.method.fingerprint(),
-        spec.variant,
-        locked,
-        spec.t_end.to_bits(),
-        spec.samples
-    )
-}
 
 /// A run to execute, with the label the progress bar shows.
 #[derive(Debug, Clone)]
@@ -65,7 +41,7 @@ pub fn unique_tasks(tasks: &[Task]) -> impl Iterator<Item = &Task> {
     let mut seen = std::collections::HashSet::new();
     tasks
         .iter()
-        .filter(move |t| seen.insert(fingerprint(&t.spec)))
+        .filter(move |t| seen.insert(t.spec.fingerprint()))
 }
 
 /// Number of distinct runs among `tasks` (what [`run_tasks`] actually executes).
@@ -104,11 +80,22 @@ pub fn run_tasks_first(
     first: std::ops::Range<usize>,
     progress: &BatchProgress,
 ) -> Vec<TaskResult> {
+    run_tasks_cached(tasks, first, progress, None)
+}
+
+/// [`run_tasks_first`] through a run cache: a run found in `cache` is read back instead of
+/// computed, and a computed one is stored in it ([`RunCache`]).
+pub fn run_tasks_cached(
+    tasks: &[Task],
+    first: std::ops::Range<usize>,
+    progress: &BatchProgress,
+    cache: Option<&RunCache>,
+) -> Vec<TaskResult> {
     let mut first_seen: HashMap<String, usize> = HashMap::new();
     let mut origin = Vec::with_capacity(tasks.len());
     let mut unique: Vec<usize> = Vec::new();
     for (i, t) in tasks.iter().enumerate() {
-        let f = fingerprint(&t.spec);
+        let f = t.spec.fingerprint();
         match first_seen.get(&f) {
             Some(&j) => origin.push(Some(j)),
             None => {
@@ -138,7 +125,7 @@ pub fn run_tasks_first(
         .flat_map_iter(|_| {
             std::iter::from_fn(|| {
                 let &i = order.get(next.fetch_add(1, Ordering::Relaxed))?;
-                let r = run_one(&tasks[i].spec);
+                let r = run_cached(&tasks[i].spec, cache);
                 progress.done(&tasks[i].label);
                 Some((i, r))
             })
@@ -157,6 +144,22 @@ pub fn run_tasks_first(
         }
     }
     out.into_iter().map(|o| o.expect("filled")).collect()
+}
+
+/// One run, from `cache` if it holds it (a computed run is stored there).
+fn run_cached(
+    spec: &RunSpec,
+    cache: Option<&RunCache>,
+) -> std::result::Result<Arc<RunResult>, String> {
+    let Some(cache) = cache else {
+        return run_one(spec);
+    };
+    if let Some(r) = cache.get(spec) {
+        return Ok(Arc::new(r));
+    }
+    let r = run_one(spec)?;
+    cache.put(spec, &r);
+    Ok(r)
 }
 
 /// One run; a panic inside becomes an error message.

@@ -107,6 +107,13 @@ impl Harness {
         self
     }
 
+    /// Keep the report's runs in the run cache at `dir` (`None`: compute every run): a run whose
+    /// inputs and binary are unchanged is read back bit for bit ([`crate::harness::cache`]).
+    pub fn cache(mut self, dir: Option<impl Into<std::path::PathBuf>>) -> Harness {
+        self.cache = dir.map(Into::into);
+        self
+    }
+
     /// Run the whole report (matrix, verdicts, panels, work–precision and long-time studies)
     /// and write it into `out` (`index.md`, `index.html`, `report.json`, `plots.json`, SVGs).
     pub fn report(&self, out: impl AsRef<Path>) -> Result<ReportSummary> {

@@ -17,6 +17,7 @@
 //! [`files`] holds the shared file input and output.
 
 pub mod analysis;
+pub mod cache;
 pub mod claims;
 pub mod compare;
 pub mod execute;

@@ -15,7 +15,7 @@ use super::matrix::{quick_value, QuickSettings};
 use crate::added_mass::{AddedMass, Model};
 use crate::error::{Error, Result};
 use crate::harness::claims::{Assessment, Verdict};
-use crate::harness::execute::{fingerprint, Task, TaskResult};
+use crate::harness::execute::{Task, TaskResult};
 use crate::harness::long_time::{charts, series_of, LongTimeSeries};
 use crate::harness::plots::PlotSink;
 use crate::harness::run::RunSpec;
@@ -475,7 +475,7 @@ pub fn predictions(
             let mut spec = RunSpec::new(sc.clone(), MethodConfig::default(), Variant::Coupled);
             spec.added_mass = sc.model_for(m);
             (spec.t_end, spec.samples) = (0.0, 0);
-            pairs.push((sc, spec.added_mass.clone(), fingerprint(&spec)));
+            pairs.push((sc, spec.added_mass.clone(), spec.fingerprint()));
         }
     }
     let distinct: Vec<usize> = (0..pairs.len())

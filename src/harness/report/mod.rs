@@ -21,8 +21,9 @@ pub mod workprec;
 
 use crate::added_mass::AddedMass;
 use crate::error::{Error, Result};
+use crate::harness::cache::RunCache;
 use crate::harness::claims::{self, Assessment, Verdict};
-use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_first, unique_tasks, Task};
+use crate::harness::execute::{cost_estimate, distinct_runs, run_tasks_cached, unique_tasks, Task};
 use crate::harness::execute::{Outcome, Results};
 use crate::harness::files::toml_files;
 use crate::harness::method::load_method;
@@ -54,6 +55,8 @@ pub struct ReportOptions {
     pub quick: bool,
     /// Show the progress bar (only drawn when standard error is a terminal).
     pub progress: bool,
+    /// Directory of the run cache ([`crate::harness::cache`]); `None`: every run is computed.
+    pub cache: Option<PathBuf>,
 }
 
 /// The inputs of the report, the gate and the comparison, as values; built by the methods of
@@ -78,6 +81,9 @@ pub struct Harness {
     pub quick: bool,
     /// Show the progress bar (only drawn when standard error is a terminal).
     pub progress: bool,
+    /// Directory of the run cache of the report's runs ([`crate::harness::cache`]); `None`
+    /// (the default): every run is computed.
+    pub cache: Option<PathBuf>,
 }
 
 impl Harness {
@@ -288,8 +294,9 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
         };
         (t.label.clone(), group, cost_estimate(&t.spec))
     }));
+    let cache = opts.cache.as_ref().and_then(RunCache::open);
     let (mut results, predictions) = rayon::join(
-        || run_tasks_first(&tasks, long_from..tasks.len(), &progress),
+        || run_tasks_cached(&tasks, long_from..tasks.len(), &progress, cache.as_ref()),
         || long_time::predictions(&scenarios, &models, lt, opts.quick),
     );
     progress.finish();
@@ -390,6 +397,7 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
         .builtin_models()
         .quick(opts.quick)
         .progress(opts.progress)
+        .cache(opts.cache.clone())
         .report(&opts.out_dir)
 }
 

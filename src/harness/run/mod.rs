@@ -80,6 +80,34 @@ impl RunSpec {
     pub fn fresh_model(&self) -> Arc<dyn AddedMass> {
         fresh(&self.added_mass)
     }
+
+    /// Everything that determines the numbers of a run (not the names it is filed under).
+    pub fn fingerprint(&self) -> String {
+        let sc = &self.scenario;
+        let model = self.model_used();
+        // The contents the initial energy is taken from (not the file's name: the run cache must
+        // miss when that file changes).
+        let energy_from = sc
+            .energy_from
+            .as_ref()
+            .map(|s| format!("{:?}|{:?}|{}", s.ring, s.initial, s.zero_momentum));
+        let locked = (self.variant == Variant::Locked).then_some(self.locked_momentum);
+        format!(
+            "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}|{}",
+            sc.ring,
+            sc.initial,
+            energy_from,
+            sc.zero_momentum,
+            model.name(),
+            model,
+            self.method.fingerprint(),
+            self.variant,
+            locked,
+            self.t_end.to_bits(),
+            self.samples,
+            self.budget()
+        )
+    }
 }
 
 /// `summary.json` (`docs/interface.md`).
