@@ -101,7 +101,10 @@ impl RunCache {
         w.u64(hash(&payload.0));
         w.bytes(&payload.0);
         let path = self.path(&fp);
-        let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+        // Unique per process and call: two writers of one entry never share a temporary file.
+        static WRITES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = path.with_extension(format!("tmp{}-{n}", std::process::id()));
         let written = std::fs::create_dir_all(&self.dir)
             .and_then(|_| std::fs::write(&tmp, &w.0))
             .and_then(|_| std::fs::rename(&tmp, &path));
