@@ -106,5 +106,48 @@ fn whole_run(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, whole_run);
+/// The report's most expensive run class (issue 25): the fixed ring to t = 2500 under the
+/// multipole series with the implicit and variational methods, 7–80 s per method over its 27
+/// runs. Benchmarked on the first 1 % of fig. 4a (t = 25, same step, same samples per unit
+/// time), so a regression in the Newton iterations, the factorisations or the series shows.
+fn fixed_ring_implicit(c: &mut Criterion) {
+    use hydroring::harness::{load_method, Scenario};
+    use hydroring::integrators::RunConfig;
+    use hydroring::model::Variant;
+    use std::sync::Arc;
+    let root = env!("CARGO_MANIFEST_DIR");
+    let sc = Scenario::load(format!("{root}/validation/figures/fig04a.toml")).unwrap();
+    let t_end = 25.0;
+    let samples = ((sc.samples - 1) as f64 * t_end / sc.t_end).round() as usize + 1;
+    let mut group = c.benchmark_group("multipole/fixed_ring_t25");
+    group.sample_size(10);
+    let methods = [
+        "variational",
+        "variational-midpoint",
+        "gauss4",
+        "discrete-gradient",
+        "radau3",
+        "implicit-midpoint",
+    ];
+    for method in methods {
+        let m = load_method(std::path::Path::new(&format!(
+            "{root}/methods/{method}.toml"
+        )))
+        .unwrap();
+        let integrator = m.integrator().unwrap();
+        group.bench_function(BenchmarkId::new("fig04a", method), |b| {
+            b.iter(|| {
+                let model: Arc<dyn AddedMass> = Arc::new(Multipole::default());
+                let sys = Variant::Coupled.system(&sc.ring, &model);
+                let init = sc.initial_for(Variant::Coupled, &model).unwrap();
+                let y0 = init.state(&sys, &sys, Default::default()).unwrap();
+                let cfg = RunConfig::new(t_end, samples);
+                black_box(integrator.integrate(&sys, &y0, &cfg).unwrap().final_state)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, whole_run, fixed_ring_implicit);
 criterion_main!(benches);
