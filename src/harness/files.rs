@@ -15,36 +15,61 @@ pub fn toml_error(file: &str, e: impl std::fmt::Display) -> Error {
 /// sweep files are small; anything larger is refused before it is read.
 pub const MAX_FILE_BYTES: u64 = 4 << 20;
 
-/// The text of the input file `path`: a regular file (not a FIFO, a device or a directory,
-/// which could block or never end) of at most [`MAX_FILE_BYTES`], in UTF-8.
+/// The text of the input file `path`: [`read_bytes`] with the limit [`MAX_FILE_BYTES`], in
+/// UTF-8.
 pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = read_bytes(path, MAX_FILE_BYTES)?;
+    String::from_utf8(bytes).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        reason: format!("not UTF-8 text: {e}"),
+    })
+}
+
+/// Open `path` for reading without blocking: `O_NONBLOCK` on Unix, so that opening a FIFO with
+/// no writer returns at once instead of waiting (for a regular file the flag changes nothing).
+fn open_nonblocking(path: &Path) -> std::io::Result<std::fs::File> {
+    let mut o = std::fs::OpenOptions::new();
+    o.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY);
+    }
+    o.open(path)
+}
+
+/// The bytes of the input file `path`, at most `limit` of them. The one reader of every input
+/// (scenario, method, layout, gate, settings, sweep files and a shard's `summary.json` and
+/// `points.csv`): the file is opened first (non-blocking), then the *opened descriptor* is
+/// checked to be a regular file (not a FIFO, a device or a directory, which could block or
+/// never end) of at most `limit` bytes, then at most `limit + 1` bytes are read. There is no
+/// check-then-open race: a path swapped after the check is not read, the checked file is.
+pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>> {
     use std::io::Read;
     let refuse = |reason: String| Error::Io {
         path: path.display().to_string(),
         reason,
     };
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let f = open_nonblocking(path).map_err(|e| Error::io(path, e))?;
+    let meta = f.metadata().map_err(|e| Error::io(path, e))?;
     if !meta.is_file() {
         return Err(refuse("not a regular file".into()));
     }
-    if meta.len() > MAX_FILE_BYTES {
+    if meta.len() > limit {
         return Err(refuse(format!(
-            "file of {} bytes exceeds the limit of {MAX_FILE_BYTES} bytes",
+            "file of {} bytes exceeds the limit of {limit} bytes",
             meta.len()
         )));
     }
-    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut bytes = Vec::new();
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
     // The file may grow between the check and the read: never take more than the limit.
-    f.take(MAX_FILE_BYTES + 1)
+    f.take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(|e| Error::io(path, e))?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(refuse(format!(
-            "file exceeds the limit of {MAX_FILE_BYTES} bytes"
-        )));
+    if bytes.len() as u64 > limit {
+        return Err(refuse(format!("file exceeds the limit of {limit} bytes")));
     }
-    String::from_utf8(bytes).map_err(|e| refuse(format!("not UTF-8 text: {e}")))
+    Ok(bytes)
 }
 
 /// Parse `text` (of `file`) as a TOML table, refusing dates and datetimes anywhere: no value

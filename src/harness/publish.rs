@@ -136,7 +136,12 @@ impl Drop for Temp {
 
 /// Lock `path` (a file or a directory) for this process, or [`Error::Busy`].
 pub fn lock(path: &Path) -> Result<File> {
-    let f = File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut o = std::fs::OpenOptions::new();
+    o.read(true);
+    // Non-blocking: a FIFO swapped in for the output after its check must not block the open.
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut o, libc::O_NONBLOCK);
+    let f = o.open(path).map_err(|e| Error::io(path, e))?;
     match f.try_lock() {
         Ok(()) => Ok(f),
         Err(std::fs::TryLockError::WouldBlock) => Err(Error::Busy {
