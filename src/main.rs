@@ -469,9 +469,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
                 .out
                 .clone()
                 .unwrap_or_else(|| Path::new("sweeps").join(stem.as_ref()));
-            let rows = sweep.run(shard, true)?;
-            let s = ps::write_outputs(&out, &sweep.description, &sweep.header(), &rows, shard)?;
-            (s, out)
+            (sweep.run_into(&out, shard, true)?, out)
         }
         (None, None) => return Err(usage("SWEEP", "missing sweep file")),
     };

@@ -23,6 +23,13 @@ struct Segment {
     index: Option<usize>,
 }
 
+/// One step of a resolved key: a table key or a 0-based list position.
+#[derive(Debug, PartialEq)]
+enum Step<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
 /// Which file an axis key belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -91,6 +98,27 @@ impl KeyPath {
             target,
             segments,
         })
+    }
+
+    /// What the key resolves to: the file and the path of table keys and 0-based list
+    /// positions it sets (`system.springs[02]` and `system.springs[2]` are one value).
+    fn steps(&self) -> (Target, Vec<Step<'_>>) {
+        let mut v = Vec::new();
+        for s in &self.segments {
+            v.push(Step::Key(&s.key));
+            if let Some(i) = s.index {
+                v.push(Step::Index(i - 1));
+            }
+        }
+        (self.target, v)
+    }
+
+    /// Whether the values this key and `other` set overlap: the same value, or one inside
+    /// the other (`system.springs` holds `system.springs[2]`).
+    pub fn overlaps(&self, other: &KeyPath) -> bool {
+        let ((ta, a), (tb, b)) = (self.steps(), other.steps());
+        let n = a.len().min(b.len());
+        ta == tb && a[..n] == b[..n]
     }
 
     /// Set this key to `value` in `table` (missing tables are created; an indexed list must
@@ -167,13 +195,20 @@ impl Axis {
         if out.is_empty() {
             return Err(Error::input(file, "axes", "need at least one axis"));
         }
-        let mut seen = std::collections::HashSet::new();
-        for a in &out {
-            if !seen.insert(a.key.text.clone()) {
+        for (j, b) in out.iter().enumerate() {
+            if let Some(a) = out[..j].iter().find(|a| a.key.overlaps(&b.key)) {
+                let how = if a.key.steps() == b.key.steps() {
+                    "sets the same value as"
+                } else {
+                    "sets a value inside, or around, the one of"
+                };
                 return Err(Error::input(
                     file,
-                    format!("axes.{}", a.key.text),
-                    "key appears twice",
+                    format!("axes.{}", b.key.text),
+                    format!(
+                        "{how} axes.{} (one point would overwrite the other's value)",
+                        a.key.text
+                    ),
                 ));
             }
         }
@@ -332,6 +367,42 @@ mod tests {
                 .starts_with("s.toml: axes.sytem.n: unknown section"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn axes_setting_one_value_are_refused_however_spelled() {
+        let cases = [
+            (
+                "\"system.springs[2]\" = [10]\n\"system.springs[02]\" = [30]",
+                "same value",
+            ),
+            (
+                "system.springs = [[1, 2, 3]]\n\"system.springs[2]\" = [30]",
+                "inside",
+            ),
+            (
+                "\"system.springs[3]\" = [1]\nsystem.springs = [[1, 2, 3]]",
+                "inside",
+            ),
+            (
+                "\"method.rtol\" = [1e-6]\nmethod.rtol = [1e-7]",
+                "same value",
+            ),
+        ];
+        for (text, want) in cases {
+            let t: toml::Table = toml::from_str(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            let e = Axis::parse_all(&t, "s.toml").unwrap_err().to_string();
+            assert!(
+                e.contains(want) && e.starts_with("s.toml: axes."),
+                "{text}: {e}"
+            );
+        }
+        let ok: toml::Table = toml::from_str(
+            "\"system.springs[2]\" = [1]\n\"system.springs[3]\" = [1]\n\
+                            system.epsilon = [0.5]\ninitial.theta = [[0, 0, 0]]",
+        )
+        .unwrap();
+        assert_eq!(Axis::parse_all(&ok, "s.toml").unwrap().len(), 4);
     }
 
     #[test]

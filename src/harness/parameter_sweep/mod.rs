@@ -21,17 +21,19 @@
 //! joins the shards into the same `points.csv` as one unsharded run.
 
 pub mod axes;
+pub mod journal;
 pub mod merge;
+pub mod output;
 pub mod plot;
 pub mod points;
 pub mod shard;
 
 pub use axes::{Axis, AxisInfo, Target};
+pub use output::{check_out, points_csv, write_outputs, MeasureRange, SweepSummary};
 pub use points::{Cost, Measure, Row, Status};
 pub use shard::Shard;
 
 use super::method::method_from_table;
-use super::publish::Staging;
 use super::run::progress::BatchProgress;
 use super::run::{execute, RunResult, RunSpec};
 use super::scenario::Scenario;
@@ -75,6 +77,20 @@ pub struct Description {
     pub axes: Vec<AxisInfo>,
     /// Number of points of the whole sweep (all shards).
     pub points: usize,
+    /// FNV-1a 64 hash (16 hex digits) of the sweep file's bytes, the base scenario's table
+    /// (its `base` chain merged) and the method table: shards and journals of one sweep have
+    /// equal ones, an edit of any of those files between them changes it.
+    pub inputs: String,
+}
+
+/// The FNV-1a 64 hash of `parts` (each followed by a zero byte), as 16 hex digits.
+pub fn fnv1a(parts: &[&[u8]]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in parts.iter().flat_map(|p| p.iter().chain(&[0u8])) {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 /// A loaded sweep file.
@@ -137,7 +153,10 @@ impl Sweep {
     pub fn load(path: impl AsRef<Path>) -> Result<Sweep> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let raw: RawSweep = super::files::read_toml(path)?;
+        let text = super::files::read_text(path)?;
+        super::files::parse_table(&text, &file)?;
+        let raw: RawSweep =
+            toml::from_str(&text).map_err(|e| super::files::toml_error(&file, e))?;
         let scenario_path = relative(path, &raw.scenario);
         let base = Scenario::load(&scenario_path)
             .map_err(|e| Error::input(&file, "scenario", e.to_string()))?;
@@ -153,6 +172,11 @@ impl Sweep {
             .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
             .filter(|&n| n <= MAX_POINTS)
             .ok_or_else(|| Error::input(&file, "axes", format!("more than {MAX_POINTS} points")))?;
+        let inputs = fnv1a(&[
+            text.as_bytes(),
+            scenario.to_string().as_bytes(),
+            method.to_string().as_bytes(),
+        ]);
         let description = Description {
             title: raw.title.unwrap_or_else(|| base.name.clone()),
             sweep: file,
@@ -162,6 +186,7 @@ impl Sweep {
             measures,
             axes: axes.iter().map(Axis::info).collect(),
             points,
+            inputs,
         };
         Ok(Sweep {
             path: path.to_path_buf(),
@@ -209,7 +234,7 @@ impl Sweep {
     }
 
     /// The cells of point `i`'s axis values.
-    fn cells(&self, i: usize) -> Vec<String> {
+    pub fn cells(&self, i: usize) -> Vec<String> {
         let lens: Vec<usize> = self.axes.iter().map(|a| a.values.len()).collect();
         let info = &self.description.axes;
         axes::coordinates(&lens, i)
@@ -285,18 +310,66 @@ impl Sweep {
     /// Run the points of `shard` (all when `None`) in parallel, in point order; a progress bar
     /// on standard error when it is a terminal and `progress` is set.
     pub fn run(&self, shard: Option<Shard>, progress: bool) -> Result<Vec<Row>> {
-        let indices = Shard::select(shard, self.len());
-        let pb = BatchProgress::named("sweep", "points", indices.len() as u64, progress);
-        let rows: Vec<Row> = indices
+        self.run_rows(shard, Default::default(), progress, &|_| {})
+    }
+
+    /// Run `shard` of the sweep into the output directory `out` and publish it, resumably
+    /// ([`journal`]): `out` is checked before any work ([`check_out`]), the rows of an earlier,
+    /// interrupted run of the same command are reused and only the missing points run.
+    pub fn run_into(
+        &self,
+        out: &Path,
+        shard: Option<Shard>,
+        progress: bool,
+    ) -> Result<SweepSummary> {
+        check_out(out)?;
+        if let Some(s) = shard {
+            s.check(self.len(), "command line", "--shard")?;
+        }
+        let (j, done) = journal::Journal::open(out, self, shard)?;
+        let rows = match self.run_rows(shard, done, progress, &|r| j.append(r)) {
+            Ok(rows) => rows,
+            Err(e) => {
+                j.remove();
+                return Err(e);
+            }
+        };
+        j.finish()?;
+        let summary = write_outputs(out, &self.description, &self.header(), &rows, shard)?;
+        j.remove();
+        Ok(summary)
+    }
+
+    /// Run the points of `shard` that `done` lacks, calling `finished` on each new row; the
+    /// rows of `done` and the new ones in point order.
+    fn run_rows(
+        &self,
+        shard: Option<Shard>,
+        mut done: std::collections::BTreeMap<usize, Row>,
+        progress: bool,
+        finished: &(dyn Fn(&Row) + Sync),
+    ) -> Result<Vec<Row>> {
+        if let Some(s) = shard {
+            s.check(self.len(), &self.description.sweep, "shard")?;
+        }
+        let todo: Vec<usize> = Shard::select(shard, self.len())
+            .into_iter()
+            .filter(|i| !done.contains_key(i))
+            .collect();
+        let pb = BatchProgress::named("sweep", "points", todo.len() as u64, progress);
+        let new: Vec<Row> = todo
             .par_iter()
             .with_max_len(1)
             .map(|&i| {
                 let r = self.run_point(i);
+                finished(&r);
                 pb.done(r.status.name());
                 r
             })
             .collect();
         pb.finish();
+        done.extend(new.into_iter().map(|r| (r.point, r)));
+        let rows: Vec<Row> = done.into_values().collect();
         if let Some(first) = rows.first() {
             if rows.iter().all(|r| r.status == Status::Invalid) {
                 return Err(Error::input(
@@ -338,105 +411,4 @@ fn parse_measures(names: &[String], variant: Variant, file: &str) -> Result<Vec<
             Ok(m)
         })
         .collect()
-}
-
-/// Range of one measure over the points that succeeded.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MeasureRange {
-    /// The measure.
-    pub measure: Measure,
-    /// Smallest value.
-    pub min: Option<f64>,
-    /// Largest value.
-    pub max: Option<f64>,
-    /// The points where they are reached.
-    pub min_point: Option<usize>,
-    /// The point of the largest value.
-    pub max_point: Option<usize>,
-}
-
-/// `summary.json` of a sweep or a shard.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SweepSummary {
-    /// The sweep.
-    pub description: Description,
-    /// `"K/N"` for a shard, absent for a whole sweep.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shard: Option<Shard>,
-    /// Rows in this `points.csv`.
-    pub rows: usize,
-    /// Rows per status (`ok`, `collision`, …; zero counts omitted).
-    pub status: std::collections::BTreeMap<String, usize>,
-    /// Range of each measure.
-    pub ranges: Vec<MeasureRange>,
-    /// Summed over the points' runs (a cost, not a result).
-    pub wall_seconds: f64,
-    /// SVG files written beside it.
-    pub svgs: Vec<String>,
-}
-
-fn ranges(d: &Description, rows: &[Row]) -> Vec<MeasureRange> {
-    d.measures
-        .iter()
-        .enumerate()
-        .map(|(k, &m)| {
-            let vals = rows.iter().filter_map(|r| Some((r.point, r.measures[k]?)));
-            let lo = vals.clone().min_by(|a, b| a.1.total_cmp(&b.1));
-            let hi = vals.max_by(|a, b| a.1.total_cmp(&b.1));
-            MeasureRange {
-                measure: m,
-                min: lo.map(|x| x.1),
-                max: hi.map(|x| x.1),
-                min_point: lo.map(|x| x.0),
-                max_point: hi.map(|x| x.0),
-            }
-        })
-        .collect()
-}
-
-/// The text of `points.csv`: `header` and one line per row.
-pub fn points_csv(header: &str, rows: &[Row]) -> String {
-    let mut csv = String::from(header);
-    csv.push('\n');
-    for r in rows {
-        csv.push_str(&r.csv_line());
-        csv.push('\n');
-    }
-    csv
-}
-
-/// Write `DIR/points.csv`, `DIR/summary.json` and (for a whole sweep) the SVGs of `rows`,
-/// published together ([`Staging`]: a reader sees the old set or the new one; `DIR` may hold
-/// nothing else but SVGs of an earlier sweep).
-pub fn write_outputs(
-    dir: &Path,
-    d: &Description,
-    header: &str,
-    rows: &[Row],
-    shard: Option<Shard>,
-) -> Result<SweepSummary> {
-    let staging = Staging::new(dir)?;
-    let svgs = match shard {
-        Some(_) => Vec::new(),
-        None => plot::write_all(staging.path(), d, rows)?,
-    };
-    let mut status = std::collections::BTreeMap::new();
-    for r in rows {
-        *status.entry(r.status.name().to_string()).or_insert(0) += 1;
-    }
-    let summary = SweepSummary {
-        description: d.clone(),
-        shard,
-        rows: rows.len(),
-        status,
-        ranges: ranges(d, rows),
-        wall_seconds: rows.iter().map(|r| r.cost.wall_seconds).sum(),
-        svgs,
-    };
-    staging.write("points.csv", points_csv(header, rows).as_bytes(), true)?;
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n";
-    staging.write("summary.json", json.as_bytes(), false)?;
-    let old_svg = |p: &Path| p.is_file() && p.extension().is_some_and(|x| x == "svg");
-    staging.publish(&old_svg)?;
-    Ok(summary)
 }

@@ -196,50 +196,62 @@ pub struct Row {
     pub message: String,
 }
 
-/// The header of `points.csv`.
-pub fn header(axis_keys: &[String], measures: &[Measure]) -> String {
+/// The header fields of `points.csv`.
+pub fn header_fields(axis_keys: &[String], measures: &[Measure]) -> Vec<String> {
     let mut h = vec!["point".to_string()];
-    h.extend(axis_keys.iter().map(|k| quote(k)));
+    h.extend(axis_keys.iter().cloned());
     h.push("status".into());
     h.extend(measures.iter().map(|m| m.name().to_string()));
     h.extend(["steps", "rhs_evals", "wall_seconds", "message"].map(String::from));
-    h.join(",")
+    h
 }
 
-/// Quote a CSV field when it holds a comma, a quote or a line break.
-pub fn quote(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+/// The header line of `points.csv` (no line break).
+pub fn header(axis_keys: &[String], measures: &[Measure]) -> String {
+    record(&header_fields(axis_keys, measures))
 }
 
-/// Split one CSV line into fields (quoted fields may hold commas and doubled quotes).
+/// One CSV record of `fields` (no line break) as the `csv` crate writes it: a field holding a
+/// comma, a quote or a line break is quoted (quotes doubled), so any cell round-trips.
+pub fn record(fields: &[String]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    // Writing into a Vec cannot fail; the bytes are the UTF-8 of the fields and quotes.
+    let _ = w.write_record(fields);
+    let mut bytes = w.into_inner().unwrap_or_default();
+    bytes.pop();
+    String::from_utf8(bytes).unwrap_or_default()
+}
+
+/// The records of a CSV text (quoted fields may hold commas, doubled quotes and line breaks);
+/// `Err` names the 1-based line of the first malformed record.
+pub fn records(text: &str) -> std::result::Result<Vec<Vec<String>>, String> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    r.records()
+        .map(|rec| {
+            let rec = rec.map_err(|e| e.to_string())?;
+            Ok(rec.iter().map(String::from).collect())
+        })
+        .collect()
+}
+
+/// Split one CSV record into fields (the first record of `line`; empty for none).
 pub fn split(line: &str) -> Vec<String> {
-    let mut out = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        let field = out.last_mut().expect("one field");
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                field.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(String::new()),
-            (c, _) => field.push(c),
-        }
-    }
-    out
+    records(line)
+        .ok()
+        .and_then(|r| r.into_iter().next())
+        .unwrap_or_default()
 }
 
 impl Row {
-    /// The `points.csv` line (no line break).
-    pub fn csv_line(&self) -> String {
+    /// The fields of its `points.csv` record.
+    pub fn fields(&self) -> Vec<String> {
         let mut f = vec![self.point.to_string()];
-        f.extend(self.cells.iter().map(|c| quote(c)));
+        f.extend(self.cells.iter().cloned());
         f.push(self.status.name().into());
         f.extend(
             self.measures
@@ -249,13 +261,22 @@ impl Row {
         f.push(self.cost.steps.to_string());
         f.push(self.cost.rhs_evals.to_string());
         f.push(format!("{:.4}", self.cost.wall_seconds));
-        f.push(quote(&self.message.replace(['\n', '\r'], " ")));
-        f.join(",")
+        f.push(self.message.replace(['\n', '\r'], " "));
+        f
+    }
+
+    /// The `points.csv` record (no line break; quoted cells may hold line breaks).
+    pub fn csv_line(&self) -> String {
+        record(&self.fields())
     }
 
     /// Read a line written by [`Row::csv_line`] for `n_axes` axes and `n_measures` measures.
     pub fn parse(line: &str, n_axes: usize, n_measures: usize) -> Option<Row> {
-        let f = split(line);
+        Row::from_fields(&split(line), n_axes, n_measures)
+    }
+
+    /// The row of the fields `f` of a record ([`Row::fields`]).
+    pub fn from_fields(f: &[String], n_axes: usize, n_measures: usize) -> Option<Row> {
         if f.len() != n_axes + n_measures + 6 {
             return None;
         }
@@ -265,7 +286,7 @@ impl Row {
             .iter()
             .map(|s| match s.as_str() {
                 "" => Some(None),
-                s => s.parse::<f64>().ok().map(Some),
+                s => s.parse::<f64>().ok().filter(|v| v.is_finite()).map(Some),
             })
             .collect::<Option<Vec<_>>>()?;
         Some(Row {
@@ -276,7 +297,7 @@ impl Row {
             cost: Cost {
                 steps: f[c0].parse().ok()?,
                 rhs_evals: f[c0 + 1].parse().ok()?,
-                wall_seconds: f[c0 + 2].parse().ok()?,
+                wall_seconds: f[c0 + 2].parse().ok().filter(|w: &f64| w.is_finite())?,
             },
             message: f[c0 + 3].clone(),
         })
@@ -302,8 +323,15 @@ mod tests {
             message: "at t = 1.000000: cylinders 1 and 2 overlap, \"really\"".into(),
         };
         let line = r.csv_line();
-        assert_eq!(Row::parse(&line, 2, 2), Some(r));
+        assert_eq!(Row::parse(&line, 2, 2), Some(r.clone()));
         assert_eq!(split("a,\"b,c\",\"d\"\"e\""), vec!["a", "b,c", "d\"e"]);
+        // A cell with a line break (an expression may hold one) is one quoted field.
+        let mut r = r;
+        r.cells[0] = "1 +\n2, \"3\"".into();
+        let line = r.csv_line();
+        assert!(line.contains('\n'));
+        assert_eq!(records(&format!("{line}\n{line}\n")).unwrap().len(), 2);
+        assert_eq!(Row::parse(&line, 2, 2), Some(r));
     }
 
     #[test]

@@ -35,6 +35,27 @@ impl Shard {
         Ok(Shard { k, n })
     }
 
+    /// Check that there are at most as many shards as `total` points (so that no shard is
+    /// empty and `N` stays small); errors name `key`.
+    pub fn check(self, total: usize, file: &str, key: &str) -> Result<()> {
+        if self.n > total {
+            return Err(Error::input(
+                file,
+                key,
+                format!(
+                    "{self}: {} shards of a sweep of {total} points (need 1 <= K <= N <= {total})",
+                    self.n
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The number of points of shard `self` among `total`.
+    pub fn count(self, total: usize) -> usize {
+        total.saturating_sub(self.k - 1).div_ceil(self.n)
+    }
+
     /// The point indices of `shard` among `total` points (all of them for `None`).
     pub fn select(shard: Option<Shard>, total: usize) -> Vec<usize> {
         match shard {
@@ -75,6 +96,16 @@ mod tests {
         all.sort();
         assert_eq!(all, (0..10).collect::<Vec<_>>());
         assert_eq!(Shard::select(Some(Shard { k: 2, n: 3 }), 10), vec![1, 4, 7]);
+        for k in 1..=4 {
+            let s = Shard { k, n: 4 };
+            assert_eq!(s.count(10), Shard::select(Some(s), 10).len());
+        }
+        let huge = Shard::parse("1/18446744073709551615", "command line", "--shard").unwrap();
+        let e = huge
+            .check(9, "command line", "--shard")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--shard") && e.contains("N <= 9"), "{e}");
         for bad in ["0/3", "4/3", "1", "a/b", "1/0"] {
             assert!(
                 Shard::parse(bad, "command line", "--shard").is_err(),
