@@ -62,6 +62,10 @@ pub struct StabilityArgs {
     /// Window of the long-time means.
     #[arg(long, default_value_t = 50.0)]
     pub window: f64,
+    /// Work budget of every integration, in steps [default: the scenario's run.max_steps, else
+    /// the added-mass model's]; the Lyapunov run counts its steps over all its intervals.
+    #[arg(long, value_name = "N")]
+    pub max_steps: Option<usize>,
     /// Directory of method files.
     #[arg(
         long,
@@ -82,12 +86,89 @@ fn usage(key: &str, reason: impl Into<String>) -> Error {
     Error::input("command line", key, reason)
 }
 
-fn positive(key: &str, v: Option<f64>, zero_ok: bool) -> Result<()> {
+/// Longest `--lyapunov-t` and `--section-t` (scaled time); the work budget bounds their cost.
+pub const MAX_HORIZON: f64 = 1e7;
+/// Longest long-time study (`--long-t-end`): its run keeps 2 samples per unit time, at most
+/// [`crate::harness::scenario::MAX_SAMPLES`].
+pub const MAX_LONG_T_END: f64 = 5e5;
+/// Shortest `--window`: two samples of the long run (0.5 apart) per window at least.
+pub const MIN_WINDOW: f64 = 1.0;
+
+/// Check that `v` (of the flag `key`) is finite, in `(0, max]` (or 0 if `zero_ok`).
+fn bounded(key: &str, v: Option<f64>, zero_ok: bool, max: f64) -> Result<()> {
     match v {
-        Some(x) if !(x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0))) => {
-            Err(usage(key, format!("must be finite and > 0, got {x}")))
+        Some(x) if !(x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0)) && x <= max) => {
+            Err(usage(
+                key,
+                format!("must be finite, > 0 and at most {max:e}, got {}", shown(x)),
+            ))
         }
         _ => Ok(()),
+    }
+}
+
+/// `x` in plain form between 1e-4 and 1e15, else in scientific form.
+fn shown(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Check every horizon and window before anything is run or allocated; the long study's
+/// horizon and window against each other (`MIN_WINDOW ≤ window ≤ long_t_end`).
+fn check_options(a: &StabilityArgs, sc: &Scenario) -> Result<()> {
+    bounded("--lyapunov-t", a.lyapunov_t, true, MAX_HORIZON)?;
+    bounded("--section-t", a.section_t, false, MAX_HORIZON)?;
+    bounded("--long-t-end", a.long_t_end, false, MAX_LONG_T_END)?;
+    bounded("--window", Some(a.window), false, MAX_LONG_T_END)?;
+    if a.max_steps == Some(0) {
+        return Err(usage("--max-steps", "must be at least 1"));
+    }
+    if a.section.is_some() && a.section_t.is_none() {
+        bounded("run.t_end", Some(sc.t_end), false, MAX_HORIZON)?;
+    }
+    if a.long {
+        let t = a.long_t_end.or(sc.long_t_end).unwrap_or(30000.0);
+        let key = if a.long_t_end.is_some() {
+            "--long-t-end"
+        } else {
+            "run.long_t_end"
+        };
+        bounded(key, Some(t), false, MAX_LONG_T_END)?;
+        if !(MIN_WINDOW..=t).contains(&a.window) {
+            return Err(usage(
+                "--window",
+                format!(
+                    "must be in [{MIN_WINDOW}, {t}] (the long study's horizon), got {}",
+                    shown(a.window)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The work budget of every integration: `--max-steps`, else the scenario's, else the model's.
+fn budget(a: &StabilityArgs, sc: &Scenario, model: &Arc<dyn AddedMass>) -> usize {
+    a.max_steps
+        .or(sc.max_steps)
+        .unwrap_or_else(|| model.default_max_steps())
+}
+
+/// The stability integrations' step cap error (`more than N steps`) as the work-budget error,
+/// which names `t` and the budget.
+fn as_budget(e: Error, max_steps: usize, t_end: f64) -> Error {
+    match e {
+        Error::Integrator { t, reason, .. } if reason == format!("more than {max_steps} steps") => {
+            Error::Budget {
+                t,
+                max_steps,
+                t_end,
+            }
+        }
+        e => e,
     }
 }
 
@@ -136,8 +217,9 @@ fn complex_list(v: &[nalgebra::Complex<f64>]) -> Value {
 }
 
 /// Orbit and Floquet fields (or the error of the shooting).
-fn orbit_json(sys: &System, y0: &[f64]) -> (Value, Option<f64>, Option<Error>) {
-    let opts = shooting::ShootingOptions::default();
+fn orbit_json(sys: &System, y0: &[f64], max_steps: usize) -> (Value, Option<f64>, Option<Error>) {
+    let mut opts = shooting::ShootingOptions::default();
+    opts.tol.max_steps = max_steps;
     let clock = Instant::now();
     let r = shooting::find(sys, y0, &opts).and_then(|o| {
         let t_orbit = clock.elapsed().as_secs_f64();
@@ -177,6 +259,7 @@ fn section_json(
     sc: &Scenario,
     sys: &System,
     y0: &[f64],
+    max_steps: usize,
     out: Option<&(Staging, PathBuf)>,
 ) -> Result<Value> {
     let (Some(cond), Some((staging, dir))) = (&a.section, out) else {
@@ -192,9 +275,10 @@ fn section_json(
     let tol = Tolerances {
         rtol: 1e-10,
         atol: 1e-10,
-        ..Tolerances::default()
+        max_steps,
     };
-    let det = poincare::section_run(sys, y0, t, section, &tol)?;
+    let det =
+        poincare::section_run(sys, y0, t, section, &tol).map_err(|e| as_budget(e, max_steps, t))?;
     staging.write("section.csv", det.csv().as_bytes(), true)?;
     let file = dir.join("section.csv");
     Ok(json!({ "file": file.display().to_string(), "crossings": det.crossings.len(), "t_end": t }))
@@ -223,7 +307,9 @@ fn long_json(
         .filter(|s| !s.is_empty())
     {
         let m = find_method(&a.methods, name)?;
-        runs.push(long_time::study(sc, Arc::new(m), model, &opts)?);
+        let mut sc = sc.clone();
+        sc.max_steps = a.max_steps.or(sc.max_steps);
+        runs.push(long_time::study(&sc, Arc::new(m), model, &opts)?);
     }
     long_time::write(staging, sc, &runs, rate)?;
     Ok(json!({
@@ -247,21 +333,22 @@ const OUTPUT_FILES: [&str; 5] = [
 /// Run the command; the JSON (or a summary) is printed. A failed shooting is reported and
 /// returned as the error after everything else has been computed.
 pub fn run(a: &StabilityArgs) -> Result<()> {
-    positive("--lyapunov-t", a.lyapunov_t, true)?;
-    positive("--section-t", a.section_t, false)?;
-    positive("--long-t-end", a.long_t_end, false)?;
-    positive("--window", Some(a.window), false)?;
+    bounded("--lyapunov-t", a.lyapunov_t, true, MAX_HORIZON)?;
     let sc = Scenario::load(&a.scenario)?;
+    check_options(a, &sc)?;
     let (sys, y0, model) = setup(a, &sc)?;
+    let max_steps = budget(a, &sc, &model);
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(format!("{}-stability", sc.name)));
-    let (mut v, rate, orbit_err) = orbit_json(&sys, &y0);
+    let (mut v, rate, orbit_err) = orbit_json(&sys, &y0, max_steps);
     let lt = a.lyapunov_t.unwrap_or(sc.t_end.min(1000.0));
     if lt > 0.0 {
         let clock = Instant::now();
-        let l = lyapunov::exponents(&sys, &y0, &LyapunovOptions::new(lt))?;
+        let mut opts = LyapunovOptions::new(lt);
+        opts.tol.max_steps = max_steps;
+        let l = lyapunov::exponents(&sys, &y0, &opts)?;
         v["lyapunov"] = json!(l.exponents);
         v["lyapunov_std_errors"] = json!(l.std_errors);
         v["lyapunov_sum"] = json!(l.sum);
@@ -275,7 +362,7 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
     } else {
         None
     };
-    v["section"] = section_json(a, &sc, &sys, &y0, files.as_ref())?;
+    v["section"] = section_json(a, &sc, &sys, &y0, max_steps, files.as_ref())?;
     v["long_time"] = long_json(a, &sc, &model, rate, files.as_ref())?;
     if let Some((staging, _)) = files {
         staging.publish(&|p| {

@@ -92,10 +92,23 @@ pub fn exponents(sys: &System, y0: &[f64], opts: &LyapunovOptions) -> Result<Lya
     let (mut y, mut w) = (y0.to_vec(), DMatrix::identity(n, n));
     let mut block_logs = vec![vec![0.0; n]; blocks];
     let mut block_time = vec![0.0; blocks];
+    // `opts.tol.max_steps` bounds the steps of the whole run, summed over its intervals.
+    let (mut taken, max_steps) = (0usize, opts.tol.max_steps);
     for k in 0..steps {
-        let (y1, w1) =
-            variational::propagate(sys, &opts.jacobian, &y, &w, dt, &opts.tol, |_| Ok(true))
-                .map_err(|e| e.at_time(k as f64 * dt))?;
+        let t0 = k as f64 * dt;
+        let count = |s: &crate::integrators::explicit::ExplicitStep| {
+            taken += 1;
+            if taken >= max_steps {
+                return Err(Error::Budget {
+                    t: t0 + s.t(),
+                    max_steps,
+                    t_end: opts.t_end,
+                });
+            }
+            Ok(true)
+        };
+        let (y1, w1) = variational::propagate(sys, &opts.jacobian, &y, &w, dt, &opts.tol, count)
+            .map_err(|e| e.at_time(t0))?;
         let qr = w1.qr();
         let r = qr.r();
         let b = k * blocks / steps;
