@@ -70,7 +70,33 @@ pub struct Observation {
     pub body: Invariants,
     /// Centre of mass of the cylinders, `Σ a_i² r_i / Σ a_i²`.
     pub centre_of_mass: [f64; 2],
-    /// Ring centre `r0`.
+    /// Ring centre `r0` (several rings: the mean of their centres).
+    pub ring_centre: [f64; 2],
+    /// Several rings in one fluid: each ring's part, in the order of the rings (empty for a
+    /// single ring, whose parts are the fields above).
+    pub rings: Vec<RingObservation>,
+}
+
+/// One ring of several in one fluid (docs/model.md §8): its coordinates in the single-ring
+/// layout (free: `x_O, y_O` absolute, then `Θ`; fixed: `Θ`), its share of the energy and its
+/// body parts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RingObservation {
+    /// The ring's generalised coordinates.
+    pub q: Vec<f64>,
+    /// Their rates.
+    pub qdot: Vec<f64>,
+    /// Their conjugate momenta (rows of `M q̇` of the whole system).
+    pub p: Vec<f64>,
+    /// The ring's share of the total energy, `E_r = ½ q̇_r·p_r + U_r` (the shares sum to `E`;
+    /// the fluid's kinetic energy is split by the rows of `M`).
+    pub energy: f64,
+    /// Bodies of this ring only: `E_body = ½ Σ a_i²|ṙ_i|² + U_r`, `h_body = Σ a_i² r_i × ṙ_i`
+    /// about the origin, `P_body = Σ a_i² ṙ_i` (`p_x`, `p_y` always given).
+    pub body: Invariants,
+    /// Centre of mass of the ring's cylinders.
+    pub centre_of_mass: [f64; 2],
+    /// The ring's centre.
     pub ring_centre: [f64; 2],
 }
 

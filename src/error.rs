@@ -33,6 +33,25 @@ pub enum Error {
         /// The configuration (centres).
         centres: Vec<[f64; 2]>,
     },
+    /// Cylinders of several rings in one fluid overlap or touch (at `t`, if during a run).
+    #[error("{}ring {ring_i} cylinder {i} and ring {ring_j} cylinder {j} are in contact: centre distance {distance:.6} <= sum of radii {sum_radii:.6}",
+        when(*t))]
+    Contact {
+        /// Time (scaled), when during a run.
+        t: Option<f64>,
+        /// Ring of the first cylinder (1-based, in the order of the scenario's `[[rings]]`).
+        ring_i: usize,
+        /// First cylinder within its ring (1-based).
+        i: usize,
+        /// Ring of the second cylinder (1-based).
+        ring_j: usize,
+        /// Second cylinder within its ring (1-based).
+        j: usize,
+        /// Centre distance.
+        distance: f64,
+        /// Sum of the two radii.
+        sum_radii: f64,
+    },
     /// A mass matrix is not symmetric positive definite (Cholesky failed).
     #[error("{}the {which} matrix is not positive definite (model {model}, smallest eigenvalue {min_eigenvalue:.3e}){}",
         when(*t), config_note(centres))]
@@ -150,6 +169,7 @@ impl Error {
         match self {
             Error::Input { .. } | Error::Io { .. } => 2,
             Error::Overlap { t: None, .. }
+            | Error::Contact { t: None, .. }
             | Error::NotPositiveDefinite { t: None, .. }
             | Error::Model { t: None, .. } => 2,
             _ => 1,
@@ -160,6 +180,7 @@ impl Error {
     pub fn time(&self) -> Option<f64> {
         match self {
             Error::Overlap { t, .. }
+            | Error::Contact { t, .. }
             | Error::NotPositiveDefinite { t, .. }
             | Error::Model { t, .. } => *t,
             Error::NonFinite { t, .. }
@@ -202,6 +223,23 @@ impl Error {
                 model,
                 min_eigenvalue,
                 centres,
+            },
+            Error::Contact {
+                ring_i,
+                i,
+                ring_j,
+                j,
+                distance,
+                sum_radii,
+                ..
+            } => Error::Contact {
+                t: Some(time),
+                ring_i,
+                i,
+                ring_j,
+                j,
+                distance,
+                sum_radii,
             },
             Error::Model { model, reason, .. } => Error::Model {
                 t: Some(time),

@@ -1,13 +1,16 @@
 //! The physical model (docs/model.md): ring kinematics and springs ([`ring`]), the mechanical system
-//! with its mass matrix, Hamiltonian right-hand side and invariants ([`system`]), and the three
-//! variants the paper compares ([`variant`]).
+//! with its mass matrix, Hamiltonian right-hand side and invariants ([`system`]), the three
+//! variants the paper compares ([`variant`]), and several rings in one fluid ([`rings`]).
 
 pub mod ring;
+pub mod rings;
+mod rings_observe;
 mod small;
 pub mod system;
 pub mod variant;
 
-pub use crate::dynamics::{Invariants, Observation};
+pub use crate::dynamics::{Invariants, Observation, RingObservation};
 pub use ring::{Ring, RingKind};
+pub use rings::Rings;
 pub use system::System;
 pub use variant::{InitialCondition, LockedMomentum, Variant};

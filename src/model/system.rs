@@ -772,6 +772,7 @@ impl System {
             },
             centre_of_mass: [cx / mass, cy / mass],
             ring_centre: r0,
+            rings: Vec::new(),
         })
     }
 }

@@ -4,6 +4,8 @@
 pub mod csv;
 pub mod output;
 pub mod progress;
+pub mod rings_output;
+pub mod system;
 
 use super::scenario::{Scenario, MAX_SAMPLES, MAX_SAMPLE_VALUES};
 use crate::added_mass::{AddedMass, Decoupled};
@@ -15,7 +17,9 @@ use crate::model::{Invariants, LockedMomentum, Variant};
 use serde::Serialize;
 use std::sync::Arc;
 
-pub use output::{csv_columns, observation_row, summary_json, trajectory_csv, write_outputs};
+pub use output::{
+    csv_columns, observation_row, scenario_columns, summary_json, trajectory_csv, write_outputs,
+};
 
 /// Everything that defines a run.
 #[derive(Debug, Clone)]
@@ -127,6 +131,9 @@ pub struct FinalState {
     pub centre_of_mass: [f64; 2],
     /// Geometric ring centre.
     pub ring_centre: [f64; 2],
+    /// Several rings in one fluid: each ring's state (empty, and not written, for one ring).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rings: Vec<rings_output::RingFinal>,
 }
 
 /// `max |E − E₀| / |E₀|`.
@@ -184,7 +191,7 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
     let file = sc.path.display().to_string();
     let values = spec
         .samples
-        .saturating_mul(csv_columns(sc.ring.kind, sc.ring.n).len());
+        .saturating_mul(output::scenario_columns(sc).len());
     if spec.samples > MAX_SAMPLES || values > MAX_SAMPLE_VALUES {
         return Err(Error::input(
             file,
@@ -218,23 +225,13 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
 /// Run `spec` with extra observers of the driver (progress, monitors).
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
     check_budget(spec)?;
-    let sc = &spec.scenario;
-    let model = spec.fresh_model();
-    let sys = spec.variant.system(&sc.ring, &model);
-    let deformable = crate::model::System::new(sc.ring.clone(), model.clone());
-    let init = sc.initial_for(spec.variant, &model)?;
-    let y0 = init
-        .state(&sys, &deformable, spec.locked_momentum)
-        .map_err(|e| e.at_time(0.0))?;
+    let built = system::build(spec)?;
     let integrator = spec.method.integrator()?;
     let mut cfg = RunConfig::new(spec.t_end, spec.samples);
     cfg.max_steps = spec.budget();
     cfg.observers.borrow_mut().extend(observers);
-    let out = integrator.integrate(&sys, &y0, &cfg)?;
-    let order = sys
-        .added_mass()
-        .order_used(&sc.ring.centres(&init.q), &sc.ring.radii);
-    let summary = summarise(spec, &out, order);
+    let out = integrator.integrate(&*built.sys, &built.y0, &cfg)?;
+    let summary = summarise(spec, &out, built.order);
     Ok(RunResult {
         spec: spec.clone(),
         output: out,
@@ -256,6 +253,9 @@ pub struct InitialMatrices {
 
 /// [`InitialMatrices`] of `sc` under the added-mass model `model`.
 pub fn initial_matrices(sc: &Scenario, model: &Arc<dyn AddedMass>) -> Result<InitialMatrices> {
+    if sc.has_rings() {
+        return system::rings_matrices(sc, model);
+    }
     let sys = crate::model::System::new(sc.ring.clone(), fresh(model));
     let init = sc.initial_for(Variant::Coupled, sys.added_mass())?;
     let q = &init.q;
@@ -289,6 +289,7 @@ pub fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summa
             p: out.last.p.clone(),
             centre_of_mass: out.last.centre_of_mass,
             ring_centre: out.last.ring_centre,
+            rings: out.last.rings.iter().map(Into::into).collect(),
         },
         invariants: InvariantSummary {
             initial: out.initial.total,

@@ -32,6 +32,15 @@ pub fn csv_columns(kind: RingKind, n: usize) -> Vec<String> {
     cols
 }
 
+/// Column names of `trajectory.csv` for a scenario: [`csv_columns`] for one ring, the
+/// per-ring columns of [`super::rings_output`] for `[[rings]]`.
+pub fn scenario_columns(sc: &crate::harness::Scenario) -> Vec<String> {
+    match sc.has_rings() {
+        false => csv_columns(sc.ring.kind, sc.ring.n),
+        true => super::rings_output::columns(&sc.rings),
+    }
+}
+
 /// The values of one `trajectory.csv` row, in the order of [`csv_columns`].
 pub fn observation_row(t: f64, o: &Observation) -> Vec<f64> {
     observation_values(t, o).collect()
@@ -51,14 +60,16 @@ fn observation_values(t: f64, o: &Observation) -> impl Iterator<Item = f64> + '_
 
 /// The trajectory as CSV text (header row, one row per sample).
 pub fn trajectory_csv(r: &RunResult) -> String {
-    let ring = &r.spec.scenario.ring;
-    let header = csv_columns(ring.kind, ring.n);
+    let header = scenario_columns(&r.spec.scenario);
     // At most 24 bytes a field (shortest round-trip form, sign, exponent, comma): one allocation.
     let mut s = String::with_capacity((r.output.samples.len() + 1) * header.len() * 24);
     s.push_str(&header.join(","));
     s.push('\n');
     for smp in &r.output.samples {
-        super::csv::push_row(&mut s, observation_values(smp.t, &smp.obs));
+        match smp.obs.rings.is_empty() {
+            true => super::csv::push_row(&mut s, observation_values(smp.t, &smp.obs)),
+            false => super::csv::push_row(&mut s, super::rings_output::row(smp.t, &smp.obs)),
+        }
     }
     s
 }

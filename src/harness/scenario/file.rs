@@ -18,6 +18,8 @@ pub(super) struct RawScenario {
     pub base: Option<String>,
     pub system: Option<RawSystem>,
     pub initial: Option<RawInitial>,
+    pub rings: Option<Vec<RawRing>>,
+    pub fluid: Option<RawFluid>,
     pub run: Option<RawRun>,
     pub compare: Option<RawCompare>,
     pub check: Option<Vec<toml::Table>>,
@@ -33,6 +35,29 @@ pub(super) struct RawSystem {
     pub alpha: Option<Vec<Num>>,
     pub springs: Option<NumOrList>,
     pub ring: Option<String>,
+    pub added_mass: Option<String>,
+    pub order: Option<OrderSpec>,
+}
+
+/// One `[[rings]]` entry: a ring's `[system]` keys without the fluid's, its centre at t = 0
+/// and its `[rings.initial]`.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawRing {
+    pub n: Option<Num>,
+    pub epsilon: Option<Num>,
+    pub radii: Option<Vec<Num>>,
+    pub alpha: Option<Vec<Num>>,
+    pub springs: Option<NumOrList>,
+    pub ring: Option<String>,
+    pub centre: Option<Vec<Num>>,
+    pub initial: Option<RawInitial>,
+}
+
+/// `[fluid]` of a file with `[[rings]]`: the added-mass model all rings share.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawFluid {
     pub added_mass: Option<String>,
     pub order: Option<OrderSpec>,
 }

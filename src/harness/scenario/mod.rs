@@ -22,6 +22,7 @@ pub mod checks;
 mod file;
 pub mod measures;
 pub mod panels;
+pub mod rings;
 pub mod values;
 
 pub use file::read_raw;
@@ -97,73 +98,89 @@ pub struct Scenario {
     pub checks: Vec<Check>,
     /// Panels of the figure.
     pub panels: Vec<Panel>,
+    /// Several rings in one fluid (`[[rings]]`, docs/interface.md): every ring with its
+    /// centre and initial state, in the file's order. Empty for a scenario of one ring
+    /// (`[system]`). When not empty, `ring` is the first ring, `initial` the rings' initial
+    /// states concatenated (the coordinates of [`crate::model::Rings`]) and the model
+    /// `[fluid]`'s.
+    pub rings: Vec<rings::RingSetup>,
 }
 
-fn ring_of(v: &FileValues, sys: &RawSystem) -> Result<Ring> {
+/// The ring of a `[system]` table (`pre = "system"`) or a `[[rings]]` entry (`pre =
+/// "rings[k]"`): keys in errors are `pre.n`, `pre.epsilon`, ….
+fn ring_of(v: &FileValues, sys: &RawSystem, pre: &str) -> Result<Ring> {
+    let key = |k: &str| format!("{pre}.{k}");
     let n = v.count(
-        "system.n",
-        sys.n.as_ref().ok_or_else(|| v.err("system.n", "missing"))?,
+        &key("n"),
+        sys.n.as_ref().ok_or_else(|| v.err(&key("n"), "missing"))?,
     )?;
     if n < 2 {
-        return Err(v.err("system.n", format!("need at least 2 cylinders, got {n}")));
+        return Err(v.err(&key("n"), format!("need at least 2 cylinders, got {n}")));
     }
     if n > MAX_CYLINDERS {
         let reason = format!("at most {MAX_CYLINDERS} cylinders (Limits), got {n}");
-        return Err(v.err("system.n", reason));
+        return Err(v.err(&key("n"), reason));
     }
-    let epsilon = v.required("system.epsilon", &sys.epsilon)?;
+    let epsilon = v.required(&key("epsilon"), &sys.epsilon)?;
     if epsilon <= 0.0 {
-        return Err(v.err("system.epsilon", format!("must be > 0, got {epsilon}")));
+        return Err(v.err(&key("epsilon"), format!("must be > 0, got {epsilon}")));
     }
     let radii = match &sys.radii {
-        Some(r) => v.list("system.radii", r, n)?,
+        Some(r) => v.list(&key("radii"), r, n)?,
         None => vec![1.0; n],
     };
     let alpha = match &sys.alpha {
-        Some(a) => v.list("system.alpha", a, n)?,
+        Some(a) => v.list(&key("alpha"), a, n)?,
         None => (0..n)
             .map(|i| 2.0 * std::f64::consts::PI * i as f64 / n as f64)
             .collect(),
     };
     let springs = match &sys.springs {
-        Some(NumOrList::One(k)) => vec![v.num("system.springs", k)?; n],
-        Some(NumOrList::List(k)) => v.list("system.springs", k, n)?,
-        None => return Err(v.err("system.springs", "missing")),
+        Some(NumOrList::One(k)) => vec![v.num(&key("springs"), k)?; n],
+        Some(NumOrList::List(k)) => v.list(&key("springs"), k, n)?,
+        None => return Err(v.err(&key("springs"), "missing")),
     };
     let kind = match sys.ring.as_deref() {
         Some("free") | None => RingKind::Free,
         Some("fixed") => RingKind::Fixed,
         Some(other) => {
             return Err(v.err(
-                "system.ring",
+                &key("ring"),
                 format!("expected \"free\" or \"fixed\", got {other:?}"),
             ))
         }
     };
     Ring::new(epsilon, radii, alpha, springs, kind).map_err(|e| match e {
-        Error::Input { key, reason, .. } => v.err(&format!("system.{key}"), reason),
+        Error::Input { key, reason, .. } => v.err(&format!("{pre}.{key}"), reason),
         e => e,
     })
 }
 
-fn model_of(v: &FileValues, sys: &RawSystem) -> Result<(Model, Order)> {
-    let model = match &sys.added_mass {
+/// The added-mass model and order of `[system]` (`pre = "system"`) or `[fluid]`.
+fn model_of(
+    v: &FileValues,
+    added_mass: &Option<String>,
+    order: &Option<OrderSpec>,
+    pre: &str,
+) -> Result<(Model, Order)> {
+    let key = |k: &str| format!("{pre}.{k}");
+    let model = match added_mass {
         None => Model::FarField,
         Some(name) => Model::parse(name).ok_or_else(|| {
             v.err(
-                "system.added_mass",
+                &key("added_mass"),
                 format!("unknown model {name:?} (known: {})", Model::known()),
             )
         })?,
     };
     let max = crate::added_mass::multipole::MAX_ORDER;
-    let order = match &sys.order {
+    let order = match order {
         None => Order::Auto,
         Some(OrderSpec::Named(s)) if s == "auto" => Order::Auto,
         Some(OrderSpec::Fixed(k)) if (1..=max as i64).contains(k) => Order::Fixed(*k as usize),
         Some(o) => {
             return Err(v.err(
-                "system.order",
+                &key("order"),
                 format!("expected \"auto\" or an integer in 1..={max}, got {o:?}"),
             ))
         }
@@ -171,41 +188,49 @@ fn model_of(v: &FileValues, sys: &RawSystem) -> Result<(Model, Order)> {
     Ok((model, order))
 }
 
-fn initial_of(v: &FileValues, ini: &RawInitial, ring: &Ring) -> Result<InitialCondition> {
+/// The initial state of `[initial]` (`pre = "initial"`) or `[rings.initial]` (`pre =
+/// "rings[k].initial"`), in the ring's full coordinates.
+fn initial_of(
+    v: &FileValues,
+    ini: &RawInitial,
+    ring: &Ring,
+    pre: &str,
+) -> Result<InitialCondition> {
+    let key = |k: &str| format!("{pre}.{k}");
     let (n, o, kind) = (ring.n, ring.offset(), ring.kind);
     let mut q = vec![0.0; ring.dof()];
     let mut qdot = vec![0.0; ring.dof()];
     if kind == RingKind::Fixed && (ini.center.is_some() || ini.center_dot.is_some()) {
-        return Err(v.err("initial.center", "a fixed ring has no centre coordinates"));
+        return Err(v.err(&key("center"), "a fixed ring has no centre coordinates"));
     }
     if kind == RingKind::Free {
-        q[..2].copy_from_slice(&v.opt_list("initial.center", &ini.center, 2)?);
-        qdot[..2].copy_from_slice(&v.opt_list("initial.center_dot", &ini.center_dot, 2)?);
+        q[..2].copy_from_slice(&v.opt_list(&key("center"), &ini.center, 2)?);
+        qdot[..2].copy_from_slice(&v.opt_list(&key("center_dot"), &ini.center_dot, 2)?);
     }
     if ini.gamma.is_some() || ini.gamma_dot.is_some() {
         if kind == RingKind::Free {
             return Err(v.err(
-                "initial.gamma",
+                &key("gamma"),
                 "normal-mode coordinates are only for a fixed ring",
             ));
         }
         if ini.theta.is_some() || ini.theta_dot.is_some() {
             return Err(v.err(
-                "initial.gamma",
+                &key("gamma"),
                 "give either theta/theta_dot or gamma/gamma_dot",
             ));
         }
-        let g = nalgebra::DVector::from_vec(v.opt_list("initial.gamma", &ini.gamma, n)?);
-        let gd = nalgebra::DVector::from_vec(v.opt_list("initial.gamma_dot", &ini.gamma_dot, n)?);
+        let g = nalgebra::DVector::from_vec(v.opt_list(&key("gamma"), &ini.gamma, n)?);
+        let gd = nalgebra::DVector::from_vec(v.opt_list(&key("gamma_dot"), &ini.gamma_dot, n)?);
         let modes = ring.modes();
         q[o..].copy_from_slice((&modes * g).as_slice());
         qdot[o..].copy_from_slice((&modes * gd).as_slice());
     } else {
-        q[o..].copy_from_slice(&v.opt_list("initial.theta", &ini.theta, n)?);
-        qdot[o..].copy_from_slice(&v.opt_list("initial.theta_dot", &ini.theta_dot, n)?);
+        q[o..].copy_from_slice(&v.opt_list(&key("theta"), &ini.theta, n)?);
+        qdot[o..].copy_from_slice(&v.opt_list(&key("theta_dot"), &ini.theta_dot, n)?);
     }
     ring.check_overlap(&q)
-        .map_err(|e| v.err("initial", format!("at t = 0: {e}")))?;
+        .map_err(|e| v.err(pre, format!("at t = 0: {e}")))?;
     Ok(InitialCondition { q, qdot })
 }
 
@@ -318,10 +343,13 @@ impl Scenario {
             .map_err(|e| crate::harness::files::toml_error(&file, e))?;
         let v = FileValues { file: &file };
         let sys = raw.system.clone().unwrap_or_default();
-        let ring = ring_of(&v, &sys)?;
-        let (added_mass, order) = model_of(&v, &sys)?;
+        if raw.rings.is_some() {
+            return Scenario::validate_rings(raw, path, &v);
+        }
+        let ring = ring_of(&v, &sys, "system")?;
+        let (added_mass, order) = model_of(&v, &sys.added_mass, &sys.order, "system")?;
         let ini = raw.initial.clone().unwrap_or_default();
-        let initial = initial_of(&v, &ini, &ring)?;
+        let initial = initial_of(&v, &ini, &ring, "initial")?;
         let energy_from = energy_source(&v, path, &ini, &initial.qdot, chain)?;
         let zero_momentum = ini.zero_momentum.unwrap_or(false);
         if zero_momentum && ring.kind == RingKind::Fixed {
@@ -381,6 +409,7 @@ impl Scenario {
             locked_momentum,
             checks,
             panels,
+            rings: Vec::new(),
         })
     }
 
