@@ -252,6 +252,7 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
     positive("--long-t-end", a.long_t_end, false)?;
     positive("--window", Some(a.window), false)?;
     let sc = Scenario::load(&a.scenario)?;
+    sc.require_one_ring("stability")?;
     let (sys, y0, model) = setup(a, &sc)?;
     let out = a
         .out

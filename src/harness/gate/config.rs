@@ -138,6 +138,8 @@ fn spec_of(
     err: &dyn Fn(&str, String) -> Error,
 ) -> Result<RunSpec> {
     let sc = Scenario::load(dir.join(&g.scenario)).map_err(|e| err("scenario", e.to_string()))?;
+    sc.require_one_ring("a gate")
+        .map_err(|e| err("scenario", e.to_string()))?;
     // A path is relative to the gates file, as the scenario is.
     let method = if crate::harness::method::is_path(&g.method) {
         crate::harness::method::load_method(&dir.join(&g.method)).map(Arc::from)

@@ -133,7 +133,12 @@ impl ReportSummary {
 
 /// Every scenario file of `dir`, by file name.
 pub fn load_scenarios(dir: &Path) -> Result<Vec<Scenario>> {
-    toml_files(dir)?.iter().map(Scenario::load).collect()
+    let one = |p: &PathBuf| {
+        let sc = Scenario::load(p)?;
+        sc.require_one_ring("the report")?;
+        Ok(sc)
+    };
+    toml_files(dir)?.iter().map(one).collect()
 }
 
 /// Every method file of `dir`, by file name.
