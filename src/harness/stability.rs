@@ -335,6 +335,7 @@ const OUTPUT_FILES: [&str; 5] = [
 pub fn run(a: &StabilityArgs) -> Result<()> {
     bounded("--lyapunov-t", a.lyapunov_t, true, MAX_HORIZON)?;
     let sc = Scenario::load(&a.scenario)?;
+    sc.require_one_ring("stability")?;
     check_options(a, &sc)?;
     let (sys, y0, model) = setup(a, &sc)?;
     let max_steps = budget(a, &sc, &model);
