@@ -125,4 +125,46 @@ pub trait Mechanical: VectorField {
 
     /// Invariants and diagnostics of the state `y` (what the driver samples).
     fn observe(&self, t: f64, y: &[f64]) -> Result<Observation>;
+
+    /// The momentum maps of the system's continuous symmetries as data (a ring: `h`, and
+    /// `p_x`, `p_y` when free, docs/model.md §5), each equal to the corresponding field of
+    /// [`Mechanical::invariants`]. The energy–momentum method keeps them exactly. Default: none
+    /// (then that method keeps the energy only).
+    fn momentum_maps(&self) -> Vec<MomentumMap> {
+        Vec::new()
+    }
+}
+
+/// A momentum map quadratic in the state, `J(y) = Σ_k b_k y_{i_k} + Σ_l c_l y_{i_l} y_{j_l}`
+/// (`i_l ≠ j_l`): the angular momentum `h = ε⁻¹ Σ p_Θ + x0 p_y − y0 p_x` and the linear momenta
+/// of a ring are of this form. Its symmetry's generator is `X_J = S ∇J = (∂J/∂p, −∂J/∂q)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MomentumMap {
+    /// The name of the invariant (`"h"`, `"p_x"`, `"p_y"`).
+    pub name: &'static str,
+    /// Linear terms `(i, b)`: `b · y_i`.
+    pub linear: Vec<(usize, f64)>,
+    /// Bilinear terms `(i, j, c)`: `c · y_i · y_j`, `i ≠ j`.
+    pub bilinear: Vec<(usize, usize, f64)>,
+}
+
+impl MomentumMap {
+    /// `J(y)`.
+    pub fn value(&self, y: &[f64]) -> f64 {
+        let lin: f64 = self.linear.iter().map(|&(i, b)| b * y[i]).sum();
+        let bil: f64 = self.bilinear.iter().map(|&(i, j, c)| c * y[i] * y[j]).sum();
+        lin + bil
+    }
+
+    /// `∇J(y)` into `out` (length of `y`).
+    pub fn gradient(&self, y: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for &(i, b) in &self.linear {
+            out[i] += b;
+        }
+        for &(i, j, c) in &self.bilinear {
+            out[i] += c * y[j];
+            out[j] += c * y[i];
+        }
+    }
 }

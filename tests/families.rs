@@ -32,6 +32,7 @@ const THEORY: &[Theory] = &[
     ("compose:suzuki5", 4.0, true, &[0.2, 0.14, 0.1, 0.07]),
     ("compose:kahan-li9", 6.0, true, &[0.14, 0.1, 0.07, 0.05]),
     ("discrete-gradient", 2.0, false, &[0.02, 0.01, 0.005]),
+    ("energy-momentum", 2.0, false, &[0.02, 0.01, 0.005]),
     ("variational", 2.0, true, &[0.02, 0.01, 0.005]),
     ("variational-midpoint", 2.0, true, &[0.02, 0.01, 0.005]),
 ];

@@ -31,10 +31,11 @@
 //! one evaluation of `f` and one of `H` (a mass-matrix solve). Dense output: the shared cubic
 //! Hermite interpolant ([`super::fixed_step`]).
 
+use super::energy_momentum::Orbit;
 use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
-use crate::dynamics::Mechanical;
+use crate::dynamics::{Mechanical, MomentumMap};
 use crate::error::Result;
 use nalgebra::DMatrix;
 
@@ -68,23 +69,15 @@ impl FixedStepMethod for DiscreteGradient {
     }
 
     fn scheme(&self, sys: &dyn Mechanical) -> DgScheme {
-        let m = sys.state_len();
-        DgScheme {
-            newton: Newton::new(self.newton, sys.dof(), m),
-            predictor: Predictor::new(self.newton.predictor_points),
-            jac: None,
-            h_matrix: f64::NAN,
-            h_nom: f64::NAN,
-            d: vec![0.0; m],
-            w: vec![0.0; m],
-            f: vec![0.0; m],
-        }
+        DgScheme::new(sys, self.newton, KIND, Vec::new())
     }
 }
 
-/// One discrete-gradient step (see the module doc).
+/// One discrete-gradient step (see the module doc); with momentum maps, the energy–momentum
+/// step of [`super::energy_momentum`].
 #[derive(Debug, Clone)]
 pub struct DgScheme {
+    kind: &'static str,
     newton: Newton,
     predictor: Predictor,
     jac: Option<DMatrix<f64>>,
@@ -94,6 +87,33 @@ pub struct DgScheme {
     d: Vec<f64>,
     w: Vec<f64>,
     f: Vec<f64>,
+    /// The momentum maps whose symmetry directions the correction avoids (none: Gonzalez's
+    /// midpoint discrete gradient).
+    orbit: Orbit,
+}
+
+impl DgScheme {
+    /// A step of kind `kind` for `sys`, keeping the momentum maps `maps` (none: energy only).
+    pub fn new(
+        sys: &dyn Mechanical,
+        options: NewtonOptions,
+        kind: &'static str,
+        maps: Vec<MomentumMap>,
+    ) -> DgScheme {
+        let m = sys.state_len();
+        DgScheme {
+            kind,
+            newton: Newton::new(options, sys.dof(), m),
+            predictor: Predictor::new(options.predictor_points),
+            jac: None,
+            h_matrix: f64::NAN,
+            h_nom: f64::NAN,
+            d: vec![0.0; m],
+            w: vec![0.0; m],
+            f: vec![0.0; m],
+            orbit: Orbit::new(maps, m),
+        }
+    }
 }
 
 /// `H(t, q, p) = ½ q̇·p + U(t, q)`, `q̇ = M(t, q)⁻¹p`; `qdot` is scratch of length `dof`.
@@ -104,7 +124,9 @@ pub fn hamiltonian(sys: &dyn Mechanical, t: f64, y: &[f64], qdot: &mut [f64]) ->
     Ok(0.5 * kinetic + sys.potential(t, q))
 }
 
-/// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc); `w`, `f` scratch of the state's length.
+/// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc), or with momentum maps
+/// `G(Δ) = Δ − h [f(ȳ) + κ' S PΔ]` ([`super::energy_momentum`]); `w`, `f` scratch of the
+/// state's length.
 #[allow(clippy::too_many_arguments)]
 fn residual(
     sys: &dyn Mechanical,
@@ -112,8 +134,7 @@ fn residual(
     y0: &[f64],
     h0: f64,
     d: &[f64],
-    w: &mut [f64],
-    f: &mut [f64],
+    (w, f, orbit): (&mut [f64], &mut [f64], &mut Orbit),
     g: &mut [f64],
 ) -> Result<()> {
     let (m, dof) = (y0.len(), sys.dof());
@@ -129,6 +150,16 @@ fn residual(
     let grad_dot: f64 = (0..dof)
         .map(|i| -f[dof + i] * d[i] + f[i] * d[dof + i])
         .sum();
+    if !orbit.is_empty() {
+        orbit.complement(dof, w, d);
+        let kappa = orbit.coefficient(h1 - h0 - grad_dot, d);
+        let u = orbit.projected();
+        for i in 0..dof {
+            g[i] = d[i] - h * (f[i] + kappa * u[dof + i]);
+            g[dof + i] = d[dof + i] - h * (f[dof + i] - kappa * u[i]);
+        }
+        return Ok(());
+    }
     let norm2: f64 = d.iter().map(|x| x * x).sum();
     let kappa = if norm2 > 0.0 {
         (h1 - h0 - grad_dot) / norm2
@@ -144,7 +175,7 @@ fn residual(
 
 impl OneStep for DgScheme {
     fn name(&self) -> &'static str {
-        KIND
+        self.kind
     }
 
     fn advance(
@@ -177,12 +208,13 @@ impl OneStep for DgScheme {
         }
         let h0 = hamiltonian(sys, t, y0, &mut self.w[..sys.dof()])?;
         let (w, f, jac) = (&mut self.w, &mut self.f, &mut self.jac);
+        let orbit = &mut self.orbit;
         self.newton.solve(
             t,
-            KIND,
+            self.kind,
             state_scale(y0),
             &mut self.d,
-            |d, g| residual(sys, (t, h), y0, h0, d, w, f, g),
+            |d, g| residual(sys, (t, h), y0, h0, d, (w, f, orbit), g),
             |d| {
                 let ym: Vec<f64> = (0..m).map(|i| y0[i] + 0.5 * d[i]).collect();
                 let mut fm = vec![0.0; m];

@@ -9,6 +9,7 @@
 pub mod composition;
 pub mod discrete_gradient;
 pub mod driver;
+pub mod energy_momentum;
 pub mod explicit;
 pub mod fixed_step;
 pub mod implicit_rk;
@@ -115,6 +116,9 @@ pub enum Kind {
     Compose,
     /// Gonzalez's midpoint discrete gradient: conserves E to the solver tolerance (`dt`).
     DiscreteGradient,
+    /// The G-equivariant discrete gradient: conserves E, h, p_x, p_y to the solver tolerance
+    /// (`dt`): [`energy_momentum`].
+    EnergyMomentum,
     /// An explicit Butcher tableau from the method file (`c`, `a`, `b`, `order`; `dt`, or
     /// `b_hat`, `embedded_order` with `rtol`, `atol`): [`tableau_file::explicit_rk`].
     ExplicitRk,
@@ -125,7 +129,7 @@ pub enum Kind {
 
 impl Kind {
     /// Every kind, in documentation order.
-    pub const ALL: [Kind; 17] = [
+    pub const ALL: [Kind; 18] = [
         Kind::Rk45,
         Kind::Dop853,
         Kind::Verner98,
@@ -141,6 +145,7 @@ impl Kind {
         Kind::Lobatto3ab,
         Kind::Compose,
         Kind::DiscreteGradient,
+        Kind::EnergyMomentum,
         Kind::ExplicitRk,
         Kind::ImplicitRk,
     ];
@@ -161,6 +166,7 @@ impl Kind {
             Kind::Lobatto3ab => "lobatto3ab",
             Kind::Compose => "compose",
             Kind::DiscreteGradient => "discrete-gradient",
+            Kind::EnergyMomentum => "energy-momentum",
             Kind::Dop853 => "dop853",
             Kind::Verner98 => "verner98",
             Kind::ExplicitRk => "explicit-rk",
@@ -480,6 +486,7 @@ impl MethodConfig {
             Kind::DiscreteGradient => {
                 Arc::new(discrete_gradient::DiscreteGradient::from_config(self)?)
             }
+            Kind::EnergyMomentum => Arc::new(energy_momentum::EnergyMomentum::from_config(self)?),
             _ => return Ok(None),
         }))
     }

@@ -116,7 +116,7 @@ impl MethodConfig {
             Kind::Radau5 => tab(radau::radau5())?,
             Kind::Lobatto3ab => tab(lobatto::tableau())?,
             Kind::Variational | Kind::VariationalMidpoint => Properties::known(Some(2), true),
-            Kind::DiscreteGradient => Properties::known(Some(2), false),
+            Kind::DiscreteGradient | Kind::EnergyMomentum => Properties::known(Some(2), false),
             Kind::Compose => self.composition_properties()?,
         })
     }

@@ -16,7 +16,7 @@
 use super::ring::{Ring, RingKind};
 use super::small::Small;
 use crate::added_mass::{check_overlap, AddedMass, VelocityOutput, VelocityProblem};
-use crate::dynamics::{Invariants, Mechanical, Observation, VectorField};
+use crate::dynamics::{Invariants, Mechanical, MomentumMap, Observation, VectorField};
 use crate::error::{Error, Result};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use std::cell::{Cell, RefCell};
@@ -827,5 +827,27 @@ impl Mechanical for System {
     fn observe(&self, _t: f64, y: &[f64]) -> Result<Observation> {
         let (q, p) = y.split_at(System::dof(self));
         System::observe(self, q, p)
+    }
+
+    /// `h = ε⁻¹ Σ p_Θ + x0 p_y − y0 p_x` and, free ring, `p_x = p_0`, `p_y = p_1` (the terms of
+    /// [`System::invariants`]).
+    fn momentum_maps(&self) -> Vec<MomentumMap> {
+        let (d, o) = (System::dof(self), self.ring.offset());
+        let inv_eps = 1.0 / self.ring.epsilon;
+        let mut h = MomentumMap {
+            name: "h",
+            linear: (d + o..2 * d).map(|i| (i, inv_eps)).collect(),
+            bilinear: Vec::new(),
+        };
+        if self.ring.kind != RingKind::Free {
+            return vec![h];
+        }
+        h.bilinear = vec![(0, d + 1, 1.0), (1, d, -1.0)];
+        let p = |name, i| MomentumMap {
+            name,
+            linear: vec![(i, 1.0)],
+            bilinear: Vec::new(),
+        };
+        vec![h, p("p_x", d), p("p_y", d + 1)]
     }
 }
