@@ -488,3 +488,90 @@ fn compose_method_files_name_base_and_scheme() {
     let drift = v["invariants"]["max_abs_drift"]["h"].as_f64().unwrap();
     assert!(drift < 1e-12, "triple jump of Gauss4 keeps h: {drift:e}");
 }
+
+/// `integrator = "adaptive"` (issue 23): a base that is not symmetric (radau5), unknown, or not
+/// a Runge–Kutta kind, a `tol` that is ≤ 0, NaN or missing, and `tol` on another kind are bad
+/// input naming the file and the key (exit 2); a good file runs and reports `dt_min`, `dt_max`.
+#[test]
+fn adaptive_method_files_name_base_and_tol() {
+    let d = tmp("adaptive");
+    let f = d.join("s.toml");
+    std::fs::write(&f, GOOD).unwrap();
+    let methods = d.join("methods");
+    std::fs::create_dir_all(&methods).unwrap();
+    let cases = [
+        (
+            "radau",
+            "integrator = \"adaptive\"\nbase = \"radau5\"\ntol = 1e-6",
+            "base",
+        ),
+        (
+            "unknown",
+            "integrator = \"adaptive\"\nbase = \"gauss5\"\ntol = 1e-6",
+            "base",
+        ),
+        (
+            "dg",
+            "integrator = \"adaptive\"\nbase = \"discrete-gradient\"\ntol = 1e-6",
+            "base",
+        ),
+        (
+            "zero",
+            "integrator = \"adaptive\"\nbase = \"gauss4\"\ntol = 0",
+            "tol",
+        ),
+        (
+            "negative",
+            "integrator = \"adaptive\"\nbase = \"gauss4\"\ntol = -1e-6",
+            "tol",
+        ),
+        (
+            "nan",
+            "integrator = \"adaptive\"\nbase = \"gauss4\"\ntol = nan",
+            "tol",
+        ),
+        (
+            "missing",
+            "integrator = \"adaptive\"\nbase = \"gauss4\"",
+            "tol",
+        ),
+        (
+            "stray",
+            "integrator = \"gauss4\"\ndt = 0.05\ntol = 1e-6",
+            "tol",
+        ),
+        (
+            "good",
+            "integrator = \"adaptive\"\nbase = \"gauss4\"\ntol = 1e-6",
+            "",
+        ),
+    ];
+    for (name, body, _) in cases {
+        std::fs::write(methods.join(format!("{name}.toml")), body).unwrap();
+    }
+    for (name, _, key) in cases {
+        let o = Command::new(common::bin())
+            .args(["run", f.to_str().unwrap(), "--json", "--t-end", "2"])
+            .arg("--methods-dir")
+            .arg(&methods)
+            .arg("--out")
+            .arg(d.join("out"))
+            .args(["--method", name])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        if key.is_empty() {
+            assert!(o.status.success(), "{name}: {err}");
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let (lo, hi) = (&v["stats"]["dt_min"], &v["stats"]["dt_max"]);
+            assert!(lo.as_f64().unwrap() <= hi.as_f64().unwrap(), "{v}");
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(&format!("{name}.toml")) && err.contains(key),
+            "{name}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+}

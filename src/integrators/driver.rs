@@ -175,6 +175,50 @@ pub struct Stats {
     pub newton_iterations: usize,
     /// Wall-clock time of the loop, seconds.
     pub wall_seconds: f64,
+    /// Smallest accepted step (methods that choose their steps; the last, landing step
+    /// excluded unless it is the only one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    /// Largest accepted step (as `dt_min`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+}
+
+/// The range of the accepted steps, the last one held back (it may be shortened to land on
+/// `t_end`).
+#[derive(Debug, Clone, Copy, Default)]
+struct StepRange {
+    min: f64,
+    max: f64,
+    pending: Option<f64>,
+}
+
+impl StepRange {
+    fn push(&mut self, dt: f64) {
+        if let Some(p) = self.pending.replace(dt) {
+            self.fold(p);
+        }
+    }
+
+    fn fold(&mut self, dt: f64) {
+        if self.min == 0.0 || dt < self.min {
+            self.min = dt;
+        }
+        self.max = self.max.max(dt);
+    }
+
+    /// `(dt_min, dt_max)`; the held-back step counts only when it is the only one.
+    fn finish(mut self) -> (Option<f64>, Option<f64>) {
+        if self.max == 0.0 {
+            if let Some(p) = self.pending {
+                self.fold(p);
+            }
+        }
+        if self.max == 0.0 {
+            return (None, None);
+        }
+        (Some(self.min), Some(self.max))
+    }
 }
 
 /// Largest deviation from the initial value over every accepted step.
@@ -281,6 +325,7 @@ pub fn drive(
     let mut monitor = DriftMonitor::new(initial.total);
     let mut extra = cfg.observers.borrow_mut();
     let mut steps = 0;
+    let mut range = StepRange::default();
     while stepper.time() < cfg.t_end {
         let t_prev = stepper.time();
         if steps >= cfg.max_steps {
@@ -292,6 +337,7 @@ pub fn drive(
         }
         let (t, inv) = advance(sys, stepper)?;
         steps += 1;
+        range.push(t - t_prev);
         let view = StepView {
             sys,
             stepper: &*stepper,
@@ -310,7 +356,13 @@ pub fn drive(
     let y = stepper.state();
     let t = stepper.time();
     let last = sys.observe(t, y).map_err(|e| e.at_time(t))?;
+    let (dt_min, dt_max) = match stepper.variable_steps() {
+        true => range.finish(),
+        false => (None, None),
+    };
     let stats = Stats {
+        dt_min,
+        dt_max,
         steps,
         rejected: stepper.rejected(),
         rhs_evals: sys.evaluations() - evals0,

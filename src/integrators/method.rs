@@ -81,6 +81,15 @@ impl Method for MethodConfig {
         if let Some(d) = self.dt {
             p.push(format!("dt {d}"));
         }
+        if let Some(b) = self
+            .base
+            .filter(|_| self.integrator == super::Kind::Adaptive)
+        {
+            p.push(format!("base {b}"));
+        }
+        if let Some(t) = self.tol {
+            p.push(format!("tol {}", short_e(t)));
+        }
         format!("{}: {}", self.name, p.join(", "))
     }
 
@@ -90,6 +99,9 @@ impl Method for MethodConfig {
 
     /// `dt` when the file sets one, else the tolerances (defaults 1e-10, 1e-12).
     fn control(&self) -> StepControl {
+        if let (super::Kind::Adaptive, Some(t)) = (self.integrator, self.tol) {
+            return StepControl::Adaptive { rtol: t, atol: t };
+        }
         match self.dt {
             Some(dt) => StepControl::Fixed { dt },
             None => StepControl::Adaptive {
@@ -106,6 +118,9 @@ impl Method for MethodConfig {
             ..self.clone()
         };
         match (control, self.dt) {
+            (StepControl::Adaptive { rtol, .. }, _) if self.integrator == super::Kind::Adaptive => {
+                m.tol = Some(rtol)
+            }
             (StepControl::Fixed { dt }, Some(_)) => m.dt = Some(dt),
             (StepControl::Adaptive { rtol, atol }, None) => {
                 m.rtol = Some(rtol);

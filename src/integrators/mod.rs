@@ -6,6 +6,7 @@
 //! is a method as the harness runs it (a named factory of integrators, [`method`]). The registry
 //! [`Kind`] / [`MethodConfig`] parses method files and command-line flags into methods.
 
+pub mod adaptive;
 pub mod composition;
 pub mod discrete_gradient;
 pub mod driver;
@@ -58,6 +59,10 @@ pub trait Stepper {
     /// Newton (or fixed-point) iterations so far (implicit methods).
     fn newton_iterations(&self) -> usize {
         0
+    }
+    /// Whether the method chooses its steps (then the driver reports `stats.dt_min`, `dt_max`).
+    fn variable_steps(&self) -> bool {
+        false
     }
 }
 
@@ -119,6 +124,9 @@ pub enum Kind {
     /// The G-equivariant discrete gradient: conserves E, h, p_x, p_y to the solver tolerance
     /// (`dt`): [`energy_momentum`].
     EnergyMomentum,
+    /// Reversible variable steps of a symmetric Runge–Kutta `base` by a Sundman time
+    /// transformation (`tol`, Newton options): [`adaptive`].
+    Adaptive,
     /// An explicit Butcher tableau from the method file (`c`, `a`, `b`, `order`; `dt`, or
     /// `b_hat`, `embedded_order` with `rtol`, `atol`): [`tableau_file::explicit_rk`].
     ExplicitRk,
@@ -129,7 +137,7 @@ pub enum Kind {
 
 impl Kind {
     /// Every kind, in documentation order.
-    pub const ALL: [Kind; 18] = [
+    pub const ALL: [Kind; 19] = [
         Kind::Rk45,
         Kind::Dop853,
         Kind::Verner98,
@@ -146,6 +154,7 @@ impl Kind {
         Kind::Compose,
         Kind::DiscreteGradient,
         Kind::EnergyMomentum,
+        Kind::Adaptive,
         Kind::ExplicitRk,
         Kind::ImplicitRk,
     ];
@@ -167,6 +176,7 @@ impl Kind {
             Kind::Compose => "compose",
             Kind::DiscreteGradient => "discrete-gradient",
             Kind::EnergyMomentum => "energy-momentum",
+            Kind::Adaptive => "adaptive",
             Kind::Dop853 => "dop853",
             Kind::Verner98 => "verner98",
             Kind::ExplicitRk => "explicit-rk",
@@ -181,7 +191,7 @@ impl Kind {
 
     /// Whether the kind takes a fixed step `dt` (else it is adaptive, with `rtol` and `atol`).
     pub fn fixed_step(self) -> bool {
-        !self.explicit()
+        !self.explicit() && self != Kind::Adaptive
     }
 
     /// Whether the kind is an explicit Runge–Kutta pair (adaptive; `dop853`, `verner98` and
@@ -201,7 +211,7 @@ impl Kind {
 
     /// Whether the kind solves a nonlinear system per step (reads the Newton options).
     pub fn implicit(self) -> bool {
-        self.fixed_step()
+        self.fixed_step() || self == Kind::Adaptive
     }
 
     fn build(self, cfg: &MethodConfig) -> Result<Box<dyn Integrator>> {
@@ -227,6 +237,7 @@ impl Kind {
             Kind::Radau3 => Box::new(ImplicitRk::from_config(cfg, radau::radau3())?),
             Kind::Radau5 => Box::new(ImplicitRk::from_config(cfg, radau::radau5())?),
             Kind::Compose => Box::new(cfg.composition()?),
+            Kind::Adaptive => Box::new(cfg.adaptive()?),
             k => match cfg.symmetric(k)? {
                 Some(m) => Box::new(m),
                 None => {
@@ -259,6 +270,17 @@ pub fn symmetric_kinds() -> Vec<Kind> {
         .collect()
 }
 
+/// The bases of `integrator = "adaptive"`: the symmetric Runge–Kutta kinds, whose steps
+/// integrate every component of the state (the time too).
+pub const ADAPTIVE_BASES: [Kind; 6] = [
+    Kind::ImplicitMidpoint,
+    Kind::Gauss2,
+    Kind::Gauss4,
+    Kind::Gauss6,
+    Kind::Gauss8,
+    Kind::Lobatto3ab,
+];
+
 fn kind_list(kinds: &[Kind]) -> String {
     kinds
         .iter()
@@ -288,9 +310,13 @@ pub struct MethodConfig {
     #[serde(default)]
     pub dt: Option<f64>,
     /// Base method of `integrator = "compose"`, a symmetric kind ([`symmetric_kinds`];
-    /// required there).
+    /// required there), and of `integrator = "adaptive"` ([`ADAPTIVE_BASES`]; required there).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub base: Option<Kind>,
+    /// Tolerance of `integrator = "adaptive"`: the fictive step is `tol^(1/p)` (required there,
+    /// finite and > 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tol: Option<f64>,
     /// Coefficient list of `integrator = "compose"`, one of [`composition::Scheme::ALL`]
     /// (`triple-jump`, `suzuki5`, `kahan-li9`; required there).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -343,6 +369,7 @@ impl MethodConfig {
             atol: None,
             dt: None,
             base: None,
+            tol: None,
             scheme: None,
             newton_tolerance: None,
             newton_max_iterations: None,
@@ -359,9 +386,10 @@ impl MethodConfig {
     /// adaptive one, Newton options of an explicit one): the key names the parameter.
     pub fn check_applicable(&self) -> Result<()> {
         let k = self.integrator;
+        let own = k.fixed_step() || k == Kind::Adaptive;
         let unused = [
-            ("rtol", self.rtol.is_some() && k.fixed_step()),
-            ("atol", self.atol.is_some() && k.fixed_step()),
+            ("rtol", self.rtol.is_some() && own),
+            ("atol", self.atol.is_some() && own),
             (
                 "dt",
                 self.dt.is_some()
@@ -383,10 +411,10 @@ impl MethodConfig {
                 *key,
                 format!(
                     "does not apply to integrator {k} ({})",
-                    if k.fixed_step() {
-                        "a fixed-step method: give dt"
-                    } else {
-                        "an adaptive method: give rtol, atol"
+                    match k {
+                        Kind::Adaptive => "reversible variable steps: give tol",
+                        k if k.fixed_step() => "a fixed-step method: give dt",
+                        _ => "an adaptive method: give rtol, atol",
                     }
                 ),
             )),
@@ -425,13 +453,15 @@ impl MethodConfig {
             return Err(bad("newton_max_iterations", "must be at least 1".into()));
         }
         self.check_tableau_keys()?;
-        if self.integrator != Kind::Compose && (self.base.is_some() || self.scheme.is_some()) {
-            let key = if self.base.is_some() {
-                "base"
-            } else {
-                "scheme"
-            };
-            return Err(bad(key, "only for integrator = \"compose\"".into()));
+        if self.integrator != Kind::Compose && self.scheme.is_some() {
+            return Err(bad("scheme", "only for integrator = \"compose\"".into()));
+        }
+        if !matches!(self.integrator, Kind::Compose | Kind::Adaptive) && self.base.is_some() {
+            let reason = "only for integrator = \"compose\" or \"adaptive\"";
+            return Err(bad("base", reason.into()));
+        }
+        if self.integrator != Kind::Adaptive && self.tol.is_some() {
+            return Err(bad("tol", "only for integrator = \"adaptive\"".into()));
         }
         self.integrator.build(self)
     }
@@ -489,6 +519,49 @@ impl MethodConfig {
             Kind::EnergyMomentum => Arc::new(energy_momentum::EnergyMomentum::from_config(self)?),
             _ => return Ok(None),
         }))
+    }
+
+    /// `integrator = "adaptive"`: `base` (one of [`ADAPTIVE_BASES`]) on the Sundman-transformed
+    /// system with `Δτ = tol^(1/p)`.
+    fn adaptive(&self) -> Result<adaptive::Adaptive> {
+        let bad = |key: &str, reason: String| Error::input(&self.name, key, reason);
+        let known = || kind_list(&ADAPTIVE_BASES);
+        let kind = self.base.ok_or_else(|| {
+            bad(
+                "base",
+                format!(
+                    "required for integrator = \"adaptive\" (one of {})",
+                    known()
+                ),
+            )
+        })?;
+        if !ADAPTIVE_BASES.contains(&kind) {
+            let why = if kind == Kind::Compose {
+                "a composition (not a base of adaptive steps here)"
+            } else if symmetric_kinds().contains(&kind) {
+                "symmetric, but not a Runge–Kutta kind (its step does not integrate the time component)"
+            } else {
+                "not symmetric (variable steps would not be reversible)"
+            };
+            return Err(bad("base", format!("{kind} is {why}; one of {}", known())));
+        }
+        let tol = match self.tol {
+            Some(x) if x.is_finite() && x > 0.0 => x,
+            Some(x) => return Err(bad("tol", format!("must be finite and > 0, got {x}"))),
+            None => {
+                return Err(bad(
+                    "tol",
+                    "required for integrator = \"adaptive\" (e.g. tol = 1e-6)".into(),
+                ))
+            }
+        };
+        let one = MethodConfig {
+            dt: Some(1.0),
+            ..self.clone()
+        };
+        let base = one.symmetric(kind)?.expect("an adaptive base is symmetric");
+        let order = MethodConfig::of_kind(kind).properties()?.order.unwrap_or(2);
+        Ok(adaptive::Adaptive { base, order, tol })
     }
 
     /// `integrator = "compose"`: `base` (a symmetric kind) composed by `scheme`.

@@ -118,6 +118,11 @@ impl MethodConfig {
             Kind::Variational | Kind::VariationalMidpoint => Properties::known(Some(2), true),
             Kind::DiscreteGradient | Kind::EnergyMomentum => Properties::known(Some(2), false),
             Kind::Compose => self.composition_properties()?,
+            Kind::Adaptive => {
+                let base = self.base.unwrap_or(Kind::ImplicitMidpoint);
+                let order = MethodConfig::of_kind(base).properties()?.order;
+                Properties::known(order, false)
+            }
         })
     }
 

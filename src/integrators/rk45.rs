@@ -85,6 +85,10 @@ where
     fn rejected(&self) -> usize {
         self.solver.get_statistics().number_of_error_test_failures - self.rejected0
     }
+
+    fn variable_steps(&self) -> bool {
+        true
+    }
 }
 
 impl Integrator for Rk45 {

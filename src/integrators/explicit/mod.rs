@@ -706,6 +706,10 @@ impl Stepper for Rk<'_> {
     fn rejected(&self) -> usize {
         self.rejected
     }
+
+    fn variable_steps(&self) -> bool {
+        self.m.dt.is_none()
+    }
 }
 
 impl Integrator for ExplicitRk {
