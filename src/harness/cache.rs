@@ -17,13 +17,13 @@
 //! - Statistics are those of the run that computed the entry (its `wall_seconds` included).
 
 use super::run::{summarise, RunResult, RunSpec};
-use crate::dynamics::{Invariants, Observation};
+use crate::dynamics::{Invariants, Observation, RingObservation};
 use crate::integrators::{Drift, RunOutput, Sample, Stats};
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
 
 /// First bytes of every entry (the format's version).
-const MAGIC: &[u8; 24] = b"hydroring run cache v1\n\0";
+const MAGIC: &[u8; 24] = b"hydroring run cache v2\n\0";
 
 /// Default location, relative to the working directory (outside the committed `reports/`).
 pub const DEFAULT_DIR: &str = "target/hydroring-cache";
@@ -162,6 +162,16 @@ impl Writer {
         self.invariants(&o.body);
         self.f64s(&o.centre_of_mass);
         self.f64s(&o.ring_centre);
+        self.u64(o.rings.len() as u64);
+        for r in &o.rings {
+            self.f64s(&r.q);
+            self.f64s(&r.qdot);
+            self.f64s(&r.p);
+            self.f64(r.energy);
+            self.invariants(&r.body);
+            self.f64s(&r.centre_of_mass);
+            self.f64s(&r.ring_centre);
+        }
     }
 
     fn output(&mut self, out: &RunOutput) {
@@ -182,6 +192,8 @@ impl Writer {
             self.u64(n as u64);
         }
         self.f64(s.wall_seconds);
+        self.opt_f64(s.dt_min);
+        self.opt_f64(s.dt_max);
     }
 }
 
@@ -232,9 +244,7 @@ impl<'a> Reader<'a> {
     }
 
     fn f64s(&mut self) -> Option<Vec<f64>> {
-        let n = self.usize()?;
-        (n <= self.0.len() / 8).then_some(())?;
-        (0..n).map(|_| self.f64()).collect()
+        self.list(Self::f64)
     }
 
     fn pair(&mut self) -> Option<[f64; 2]> {
@@ -259,21 +269,40 @@ impl<'a> Reader<'a> {
             body: self.invariants()?,
             centre_of_mass: self.pair()?,
             ring_centre: self.pair()?,
+            rings: self.list(Self::ring)?,
+        })
+    }
+
+    fn ring(&mut self) -> Option<RingObservation> {
+        Some(RingObservation {
+            q: self.f64s()?,
+            qdot: self.f64s()?,
+            p: self.f64s()?,
+            energy: self.f64()?,
+            body: self.invariants()?,
+            centre_of_mass: self.pair()?,
+            ring_centre: self.pair()?,
+        })
+    }
+
+    /// A count, then that many items (each at least 8 bytes: a corrupt count cannot allocate
+    /// more than the entry holds).
+    fn list<T>(&mut self, item: fn(&mut Self) -> Option<T>) -> Option<Vec<T>> {
+        let n = self.usize()?;
+        (n <= self.0.len() / 8).then_some(())?;
+        (0..n).map(|_| item(self)).collect()
+    }
+
+    fn sample(&mut self) -> Option<Sample> {
+        let t = self.f64()?;
+        Some(Sample {
+            t,
+            obs: self.observation()?,
         })
     }
 
     fn output(&mut self) -> Option<RunOutput> {
-        let n = self.usize()?;
-        let samples = (0..n.min(self.0.len() / 8))
-            .map(|_| {
-                let t = self.f64()?;
-                Some(Sample {
-                    t,
-                    obs: self.observation()?,
-                })
-            })
-            .collect::<Option<Vec<_>>>()?;
-        (samples.len() == n).then_some(())?;
+        let samples = self.list(Self::sample)?;
         let initial = self.observation()?;
         let last = self.observation()?;
         let final_state = self.f64s()?;
@@ -291,6 +320,8 @@ impl<'a> Reader<'a> {
             rhs_evals: self.usize()?,
             newton_iterations: self.usize()?,
             wall_seconds: self.f64()?,
+            dt_min: self.opt_f64()?,
+            dt_max: self.opt_f64()?,
         };
         Some(RunOutput {
             samples,

@@ -97,8 +97,9 @@ impl RunSpec {
             .map(|s| format!("{:?}|{:?}|{}", s.ring, s.initial, s.zero_momentum));
         let locked = (self.variant == Variant::Locked).then_some(self.locked_momentum);
         format!(
-            "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}|{}",
+            "{:?}|{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}|{}",
             sc.ring,
+            sc.rings,
             sc.initial,
             energy_from,
             sc.zero_momentum,
