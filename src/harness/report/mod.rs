@@ -11,6 +11,7 @@
 //! times, which are marked ([`document`]) and stored under keys containing `wall` in the JSON.
 
 pub mod document;
+pub mod inputs;
 pub mod json;
 pub mod locomotion;
 pub mod long_time;
@@ -250,6 +251,7 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
         Some(s) => s.clone(),
         None => ReportSettings::resolve(None)?,
     };
+    inputs::check_names(&opts.scenarios)?;
     let scenarios = opts.scenarios.clone();
     let methods = opts.methods.clone();
     let models = opts.coupled_models();
