@@ -101,6 +101,17 @@ pub enum Error {
         /// The final time that was not reached.
         t_end: f64,
     },
+    /// A run stopped from outside before `t_end`: its time limit ran out, or it was
+    /// interrupted (Ctrl-C in Python).
+    #[error("{}stopped before t_end = {t_end:e}: {reason}", when(Some(*t)))]
+    Stopped {
+        /// Time reached.
+        t: f64,
+        /// The final time that was not reached.
+        t_end: f64,
+        /// Why (the limit, or the interrupt).
+        reason: String,
+    },
     /// Writing to standard output failed (a closed pipe is not this error: `console.rs` ends the
     /// process with status 141 instead).
     #[error("standard output: {reason}")]
@@ -165,7 +176,8 @@ impl Error {
             Error::NonFinite { t, .. }
             | Error::Integrator { t, .. }
             | Error::Newton { t, .. }
-            | Error::Budget { t, .. } => Some(*t),
+            | Error::Budget { t, .. }
+            | Error::Stopped { t, .. } => Some(*t),
             Error::Input { .. } | Error::Io { .. } | Error::Busy { .. } | Error::Output { .. } => {
                 None
             }

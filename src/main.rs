@@ -180,6 +180,10 @@ struct RunArgs {
     /// Work budget in accepted steps (overrides run.max_steps; default 10000000, 500000 under the multipole model).
     #[arg(long, value_name = "N")]
     max_steps: Option<usize>,
+    /// Wall-clock limit of the run in seconds [default: 3600]; a run that reaches it stops
+    /// with exit 1 naming t and writes nothing.
+    #[arg(long, value_name = "S")]
+    max_seconds: Option<f64>,
     /// Output directory [default: runs/SCENARIO-VARIANT].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -304,6 +308,10 @@ fn run_spec(a: &RunArgs) -> Result<RunSpec> {
             return Err(usage("--max-steps", "must be at least 1"));
         }
         spec.max_steps = Some(m);
+    }
+    if let Some(s) = a.max_seconds {
+        let s = harness::limits::check_max_seconds("command line", "--max-seconds", s)?;
+        spec.max_seconds = Some(s);
     }
     Ok(spec)
 }

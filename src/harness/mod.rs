@@ -24,6 +24,7 @@ pub mod files;
 pub mod gate;
 pub mod layout;
 pub mod library;
+pub mod limits;
 pub mod long_time;
 pub mod method;
 pub mod parameter_sweep;

@@ -38,6 +38,11 @@ pub struct RunSpec {
     /// Work budget in accepted steps ([`RunConfig::max_steps`]); `None`: the model's default
     /// ([`RunSpec::budget`]).
     pub max_steps: Option<usize>,
+    /// Wall-clock limit in seconds (`--max-seconds`); `None`:
+    /// [`super::limits::DEFAULT_MAX_SECONDS`].
+    pub max_seconds: Option<f64>,
+    /// Stops the run when set ([`super::limits::Cancel`]; the Python package's Ctrl-C).
+    pub cancel: Option<super::limits::Cancel>,
 }
 
 impl RunSpec {
@@ -54,6 +59,8 @@ impl RunSpec {
             t_end: scenario.t_end,
             samples: scenario.samples,
             max_steps: scenario.max_steps,
+            max_seconds: None,
+            cancel: None,
             scenario,
             variant,
             locked_momentum: LockedMomentum::Total,
@@ -229,7 +236,16 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
     let integrator = spec.method.integrator()?;
     let mut cfg = RunConfig::new(spec.t_end, spec.samples);
     cfg.max_steps = spec.budget();
-    cfg.observers.borrow_mut().extend(observers);
+    let limit = spec
+        .max_seconds
+        .unwrap_or(super::limits::DEFAULT_MAX_SECONDS);
+    let mut deadline = super::limits::Deadline::new(limit);
+    let mut cancel = spec.cancel.clone().unwrap_or_default();
+    let mut all: Vec<&mut dyn Observer> = vec![&mut deadline, &mut cancel];
+    for o in observers {
+        all.push(o);
+    }
+    cfg.observers.borrow_mut().extend(all);
     let out = integrator.integrate(&sys, &y0, &cfg)?;
     let order = sys
         .added_mass()
