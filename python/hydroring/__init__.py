@@ -72,7 +72,10 @@ def run(scenario, *, method="rk45", variant="coupled", added_mass=None, locked_m
     method: a built-in method name (see methods()), a path to a method file or a dict of
     method-file fields; variant: coupled | decoupled | locked; added_mass: a model name (see
     models(), default the scenario's); locked_momentum: total | bodies. overrides: rtol, atol,
-    dt (method fields), order (series truncation order, an integer or "auto"), t_end, samples.
+    dt (method fields), order (series truncation order, an integer or "auto"), t_end, samples,
+    max_seconds (wall-clock limit, default 3600). Ctrl-C stops the run within a second
+    (KeyboardInterrupt). A dict is converted under the limits of docs/python.md: TypeError for
+    a value of the wrong type, ValueError for a bad or too large one, naming the key.
     """
     raw = _rs.run(
         scenario,
@@ -89,6 +92,8 @@ def added_mass(cylinders, order="auto", model="multipole"):
     """The 2n x 2n added-mass matrix (units rho*pi*a^2) of cylinders given as an (n, 3) array
     of x, y, r (lengths in units of a); model: multipole (exact series) or far-field."""
     c = np.asarray(cylinders, dtype=float)
+    if c.ndim == 2 and c.shape[0] > 1000:
+        raise ValueError(f"arguments: cylinders: at most 1000 cylinders (Limits), got {c.shape[0]}")
     if c.ndim != 2 or c.shape[1] != 3:
         raise ValueError(f"arguments: cylinders: expected an (n, 3) array of x, y, r, got shape {c.shape}")
     return _rs.added_mass_matrix(c.tolist(), order=order, model=model)

@@ -6,6 +6,7 @@
 
 use hydroring::added_mass::{multipole::MAX_ORDER, Model, Order};
 use hydroring::error::Error;
+use hydroring::harness::limits::Cancel;
 use hydroring::harness::method::{load_method, method_from_table, parse_method};
 use hydroring::harness::parameter_sweep::{self as ps, Shard, Sweep};
 use hydroring::harness::{self, RunSpec, Scenario};
@@ -16,7 +17,7 @@ use numpy::IntoPyArray;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use pyo3::types::{PyDict, PyString};
 use std::path::PathBuf;
 
 create_exception!(
@@ -77,100 +78,51 @@ fn bad(key: &str, reason: impl Into<String>) -> Error {
     Error::input("arguments", key, reason)
 }
 
-/// A Python value (dict, list, tuple, number, string, bool, numpy scalar or array) as TOML.
-fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, Error> {
-    let fail = || bad(key, format!("cannot use a {} here", type_name(v)));
-    if v.is_instance_of::<PyBool>() {
-        return v
-            .extract::<bool>()
-            .map(toml::Value::Boolean)
-            .map_err(|_| fail());
-    }
-    if v.is_instance_of::<PyInt>() {
-        return v
-            .extract::<i64>()
-            .map(toml::Value::Integer)
-            .map_err(|_| fail());
-    }
-    if v.is_instance_of::<PyFloat>() {
-        return v
-            .extract::<f64>()
-            .map(toml::Value::Float)
-            .map_err(|_| fail());
-    }
-    if v.is_instance_of::<PyString>() {
-        return v
-            .extract::<String>()
-            .map(toml::Value::String)
-            .map_err(|_| fail());
-    }
-    if v.is_instance_of::<PyDict>() {
-        return to_table(v, key).map(toml::Value::Table);
-    }
-    if let Ok(i) = v.extract::<i64>() {
-        return Ok(toml::Value::Integer(i));
-    }
-    if let Ok(x) = v.extract::<f64>() {
-        return Ok(toml::Value::Float(x));
-    }
-    let items = v.try_iter().map_err(|_| fail())?;
-    let mut out = Vec::new();
-    for (k, item) in items.enumerate() {
-        let item = item.map_err(|_| fail())?;
-        out.push(to_toml(&item, &format!("{key}[{}]", k + 1))?);
-    }
-    Ok(toml::Value::Array(out))
+mod convert;
+
+/// A dict as a TOML table under the conversion limits ([`convert`]); `key` prefixes the paths.
+fn to_table(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Table> {
+    convert::Converter::default().table(v, key)
 }
 
-fn type_name(v: &Bound<'_, PyAny>) -> String {
-    v.get_type()
-        .name()
-        .map(|n| n.to_string())
-        .unwrap_or_else(|_| "value".into())
-}
-
-fn to_table(v: &Bound<'_, PyAny>, key: &str) -> Result<toml::Table, Error> {
-    let d: Bound<'_, PyDict> = v.extract().map_err(|_| bad(key, "expected a dict"))?;
-    let mut t = toml::Table::new();
-    for (k, val) in d.iter() {
-        let k: String = k
-            .extract()
-            .map_err(|_| bad(key, "dict keys must be strings"))?;
-        let sub = if key.is_empty() {
-            k.clone()
-        } else {
-            format!("{key}.{k}")
-        };
-        t.insert(k, to_toml(&val, &sub)?);
-    }
-    Ok(t)
+/// `e` as a Python exception (needs the GIL, which every caller holds).
+fn raise(e: Error) -> PyErr {
+    Python::attach(|py| py_err(py, e))
 }
 
 /// A scenario given as a path or as a dict with the scenario file's structure.
-fn scenario_arg(v: &Bound<'_, PyAny>) -> Result<Scenario, Error> {
+fn scenario_arg(v: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     if v.is_instance_of::<PyDict>() {
-        return Scenario::from_table(to_table(v, "")?, "scenario");
+        return Scenario::from_table(to_table(v, "")?, "scenario").map_err(raise);
     }
-    let path: PathBuf = v
-        .extract()
-        .map_err(|_| bad("scenario", "expected a path or a dict"))?;
-    Scenario::load(path)
+    let path: PathBuf = v.extract().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err("arguments: scenario: expected a path or a dict")
+    })?;
+    Scenario::load(path).map_err(raise)
 }
 
 /// A method: a built-in name (`methods/NAME.toml`), a path to a method file, or a dict of
 /// method-file fields.
-fn method_arg(v: &Bound<'_, PyAny>) -> Result<MethodConfig, Error> {
+fn method_arg(v: &Bound<'_, PyAny>) -> PyResult<MethodConfig> {
     if v.is_instance_of::<PyDict>() {
         let t = to_table(v, "method")?;
         let stem = match t.get("integrator").and_then(|i| i.as_str()) {
             Some(i) => i.to_string(),
             None => "method".to_string(),
         };
-        return method_from_table(t, "method", &stem);
+        return method_from_table(t, "method", &stem).map_err(raise);
     }
-    let name: String = v
-        .extract()
-        .map_err(|_| bad("method", "expected a name, a path or a dict"))?;
+    let name: String = v.extract().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(
+            "arguments: method: expected a name, a path or a dict",
+        )
+    })?;
+    method_named(&name).map_err(raise)
+}
+
+/// A built-in method name or a path to a method file.
+fn method_named(name: &str) -> Result<MethodConfig, Error> {
+    let name = name.to_string();
     if let Some((n, text)) = METHODS.iter().find(|m| m.0 == name) {
         return parse_method(text, &format!("methods/{n}.toml"), n);
     }
@@ -227,6 +179,7 @@ struct Overrides {
     order: Order,
     t_end: Option<f64>,
     samples: Option<usize>,
+    max_seconds: Option<f64>,
 }
 
 /// Apply `rtol`, `atol`, `dt` to `method` and `order`, `t_end`, `samples` to `o`.
@@ -240,9 +193,13 @@ fn apply_overrides(
         let key: String = k
             .extract()
             .map_err(|_| bad("overrides", "non-string key"))?;
-        let float = || {
-            v.extract::<f64>()
-                .map_err(|_| bad(&key, format!("expected a number, got {v}")))
+        let float = || match v.extract::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            Ok(x) => Err(bad(&key, format!("must be finite, got {x}"))),
+            Err(_) => Err(bad(
+                &key,
+                format!("expected a number, got {}", v.get_type()),
+            )),
         };
         match key.as_str() {
             "rtol" => method.rtol = Some(float()?),
@@ -256,6 +213,10 @@ fn apply_overrides(
                 }
                 o.t_end = Some(t);
             }
+            "max_seconds" => {
+                let s = harness::limits::check_max_seconds("arguments", &key, float()?)?;
+                o.max_seconds = Some(s);
+            }
             "samples" => {
                 let max = harness::scenario::MAX_SAMPLES;
                 match v.extract::<usize>() {
@@ -266,7 +227,7 @@ fn apply_overrides(
             _ => {
                 return Err(bad(
                     &key,
-                    "unknown keyword argument (known: rtol, atol, dt, order, t_end, samples)",
+                    "unknown keyword argument (known: rtol, atol, dt, order, t_end, samples, max_seconds)",
                 ))
             }
         }
@@ -286,9 +247,20 @@ fn build_spec(
     added_mass: Option<String>,
     locked_momentum: &str,
     overrides: Option<&Bound<'_, PyDict>>,
-) -> Result<RunSpec, Error> {
+) -> PyResult<RunSpec> {
     let sc = scenario_arg(scenario)?;
-    let mut method = method_arg(method)?;
+    let method = method_arg(method)?;
+    build_rest(sc, method, variant, added_mass, locked_momentum, overrides).map_err(raise)
+}
+
+fn build_rest(
+    sc: Scenario,
+    mut method: MethodConfig,
+    variant: &str,
+    added_mass: Option<String>,
+    locked_momentum: &str,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> Result<RunSpec, Error> {
     let model = model_arg(&sc, added_mass)?;
     let variant = Variant::parse(variant).ok_or_else(|| {
         bad(
@@ -306,6 +278,7 @@ fn build_spec(
         order: sc.order,
         t_end: None,
         samples: None,
+        max_seconds: None,
     };
     apply_overrides(&mut method, &mut o, overrides)?;
     let mut spec = RunSpec::new(sc, method, variant);
@@ -313,6 +286,7 @@ fn build_spec(
     spec.locked_momentum = locked;
     spec.t_end = o.t_end.unwrap_or(spec.t_end);
     spec.samples = o.samples.unwrap_or(spec.samples);
+    spec.max_seconds = o.max_seconds;
     Ok(spec)
 }
 
@@ -331,18 +305,18 @@ fn run<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let default = PyString::new(py, "rk45").into_any();
     let method = method.unwrap_or(&default);
-    let spec = build_spec(
+    let mut spec = build_spec(
         scenario,
         method,
         variant,
         added_mass,
         locked_momentum,
         overrides,
-    )
-    .map_err(|e| py_err(py, e))?;
-    let result = py
-        .detach(|| harness::execute(&spec))
-        .map_err(|e| py_err(py, e))?;
+    )?;
+    let cancel = Cancel::default();
+    spec.cancel = Some(cancel.clone());
+    let result =
+        interruptible(py, &cancel, || harness::execute(&spec))?.map_err(|e| py_err(py, e))?;
     let ring = &result.spec.scenario.ring;
     let columns = harness::run::csv_columns(ring.kind, ring.n);
     let samples = &result.output.samples;
@@ -397,8 +371,8 @@ fn mass<'py>(
     added_mass: Option<String>,
     order: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let sc = scenario_arg(scenario)?;
     let compute = || {
-        let sc = scenario_arg(scenario)?;
         let model = model_arg(&sc, added_mass)?;
         let order = order.map(parse_order).transpose()?.unwrap_or(sc.order);
         harness::run::initial_matrices(&sc, &model.build(order))
@@ -443,6 +417,41 @@ fn sweep_point(py: Python<'_>, sweep: PathBuf, i: usize) -> PyResult<String> {
     Ok(py.detach(|| s.run_point(i).csv_line()))
 }
 
+/// `(header, points, text)`: a sweep file read once ([`Sweep::ship`]: its description,
+/// scenario, method and axes as one text) for workers that must not read the files again.
+#[pyfunction]
+fn sweep_ship(py: Python<'_>, sweep: PathBuf) -> PyResult<(String, usize, String)> {
+    let s = Sweep::load(&sweep).map_err(|e| py_err(py, e))?;
+    Ok((s.header(), s.len(), s.ship()))
+}
+
+/// The `points.csv` records of points `start..end` of a shipped sweep (runs them, one after
+/// the other; Ctrl-C stops them).
+#[pyfunction]
+fn sweep_points_shipped(
+    py: Python<'_>,
+    text: &str,
+    start: usize,
+    end: usize,
+) -> PyResult<Vec<String>> {
+    let mut s = Sweep::unship(text).map_err(|e| py_err(py, e))?;
+    if start >= end || end > s.len() {
+        let e = bad(
+            "points",
+            format!("{start}..{end} is not a range of the {} points", s.len()),
+        );
+        return Err(py_err(py, e));
+    }
+    let cancel = Cancel::default();
+    s.cancel = Some(cancel.clone());
+    let lines = interruptible(py, &cancel, || {
+        (start..end)
+            .map(|i| s.run_point(i).csv_line())
+            .collect::<Vec<_>>()
+    })?;
+    Ok(lines)
+}
+
 /// Run a sweep on all local cores (`shard` = "K/N" for a slice); write its outputs to `out` if
 /// given; returns the `points.csv` text.
 #[pyfunction]
@@ -453,19 +462,72 @@ fn sweep_local(
     out: Option<PathBuf>,
     shard: Option<String>,
 ) -> PyResult<String> {
-    let work = || -> Result<String, Error> {
+    let load = || -> Result<(Sweep, Option<Shard>), Error> {
+        let s = Sweep::load(&sweep)?;
         let shard = shard
             .as_deref()
-            .map(|s| Shard::parse(s, "arguments", "shard"))
+            .map(|k| Shard::parse(k, "arguments", "shard"))
             .transpose()?;
-        let s = Sweep::load(&sweep)?;
+        if let Some(k) = shard {
+            k.check(s.len(), "arguments", "shard")?;
+        }
+        if let Some(dir) = &out {
+            ps::check_out(dir)?;
+        }
+        Ok((s, shard))
+    };
+    let (mut s, shard) = load().map_err(|e| py_err(py, e))?;
+    let cancel = Cancel::default();
+    s.cancel = Some(cancel.clone());
+    let work = || -> Result<String, Error> {
         let rows = s.run(shard, false)?;
         if let Some(dir) = &out {
             ps::write_outputs(dir, &s.description, &s.header(), &rows, shard)?;
         }
         Ok(ps::points_csv(&s.header(), &rows))
     };
-    py.detach(work).map_err(|e| py_err(py, e))
+    interruptible(py, &cancel, work)?.map_err(|e| py_err(py, e))
+}
+
+/// Run `work` on a thread of its own while this thread, without the GIL, checks for Python
+/// signals every 20 ms: on one (Ctrl-C), `cancel` is set, the work stops after its current step
+/// ([`Cancel`], an observer of every run) and the signal's exception (KeyboardInterrupt) is
+/// raised once the work has stopped.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    cancel: &Cancel,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    let (out, signal) = py.detach(|| {
+        std::thread::scope(|scope| {
+            let h = std::thread::Builder::new()
+                .stack_size(8 << 20)
+                .spawn_scoped(scope, work)
+                .map_err(|e| PyRuntimeError::new_err(format!("cannot start a thread: {e}")));
+            let h = match h {
+                Ok(h) => h,
+                Err(e) => return (Err(e), None),
+            };
+            let mut signal = None;
+            while !h.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                if signal.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        cancel.cancel();
+                        signal = Some(e);
+                    }
+                }
+            }
+            let out = h
+                .join()
+                .map_err(|_| PyRuntimeError::new_err("the computation panicked"));
+            (out, signal)
+        })
+    });
+    match signal {
+        Some(e) => Err(e),
+        None => out,
+    }
 }
 
 #[pymodule]
@@ -479,5 +541,9 @@ fn _hydroring(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_plan, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_point, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_local, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_ship, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_points_shipped, m)?)?;
+    m.add("MAX_DEPTH", convert::MAX_DEPTH)?;
+    m.add("MAX_ITEMS", convert::MAX_ITEMS)?;
     Ok(())
 }

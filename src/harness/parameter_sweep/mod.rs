@@ -27,6 +27,7 @@ pub mod output;
 pub mod plot;
 pub mod points;
 pub mod shard;
+pub mod ship;
 
 pub use axes::{Axis, AxisInfo, Target};
 pub use output::{check_out, points_csv, write_outputs, MeasureRange, SweepSummary};
@@ -108,6 +109,8 @@ pub struct Sweep {
     /// The base scenario's table with its `base` chain merged.
     scenario: toml::Table,
     method: toml::Table,
+    /// Stops every point's runs when set ([`crate::harness::limits::Cancel`]).
+    pub cancel: Option<crate::harness::limits::Cancel>,
 }
 
 fn relative(to: &Path, p: &str) -> PathBuf {
@@ -196,6 +199,7 @@ impl Sweep {
             scenario_path,
             scenario,
             method,
+            cancel: None,
         })
     }
 
@@ -230,7 +234,9 @@ impl Sweep {
         }
         let scenario = Scenario::from_table(sc, &self.scenario_path)?;
         let method = method_of(me, &self.description.sweep)?;
-        Ok(RunSpec::new(scenario, method, self.variant))
+        let mut spec = RunSpec::new(scenario, method, self.variant);
+        spec.cancel = self.cancel.clone();
+        Ok(spec)
     }
 
     /// The cells of point `i`'s axis values.
@@ -277,6 +283,13 @@ impl Sweep {
     }
 
     fn measure_point(&self, i: usize, cost: &mut Cost) -> Result<Vec<f64>> {
+        if self.cancel.as_ref().is_some_and(|c| c.is_cancelled()) {
+            return Err(Error::Stopped {
+                t: 0.0,
+                t_end: f64::NAN,
+                reason: "interrupted before the point started".into(),
+            });
+        }
         let spec = self.spec(i)?;
         let run = execute(&spec)?;
         cost.add(&run);

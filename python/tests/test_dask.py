@@ -1,0 +1,80 @@
+"""hydroring.dask under change and faults (issue 24, items 5 and 6): the sweep is read once on
+the client and shipped, so files edited during the sweep change nothing; submission is in
+bounded chunks; a worker process killed mid-sweep costs nothing but time (its chunks are run
+again) and the table equals the local sweep."""
+
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import hydroring
+import hydroring.dask
+from hydroring import _hydroring as _rs
+
+REPO = Path(__file__).resolve().parents[2]
+FIG = REPO / "validation" / "figures"
+
+
+def make_sweep(tmp_path, t_end, steps):
+    sc = (FIG / "fig05.toml").read_text().replace("t_end = 100", f"t_end = {t_end}")
+    (tmp_path / "base.toml").write_text(sc)
+    f = tmp_path / "sweep.toml"
+    f.write_text(
+        'scenario = "base.toml"\nmeasures = ["net_displacement", "max_energy_error"]\n'
+        f"[axes]\nsystem.epsilon = {{ from = 0.4, to = 0.5, steps = {steps} }}\n"
+    )
+    return f
+
+
+def table(df):
+    return df.drop(columns=["wall_seconds"]).reset_index(drop=True)
+
+
+def test_output_a_shipped_sweep_ignores_files_edited_after_it_was_read(tmp_path):
+    f = make_sweep(tmp_path, 5, 4)
+    before = table(hydroring.sweep(f))
+    header, n, shipped = _rs.sweep_ship(str(f))
+    # Edit the scenario and the sweep file after the sweep was read.
+    base = tmp_path / "base.toml"
+    base.write_text(base.read_text().replace("springs = [1, 30, 1]", "springs = [1, 3, 1]"))
+    f.write_text(f.read_text().replace("from = 0.4", "from = 0.3"))
+    lines = _rs.sweep_points_shipped(shipped, 0, n)
+    remote = table(hydroring.read_points(header + "\n" + "".join(x + "\n" for x in lines)))
+    pd.testing.assert_frame_equal(remote, before, check_exact=True)
+    after = table(hydroring.sweep(f))
+    assert not after.equals(before), "the edit changes a fresh sweep"
+
+
+def test_output_dask_sweep_in_bounded_chunks_equals_the_local_sweep(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    f = make_sweep(tmp_path, 2, 30)
+    local = table(hydroring.sweep(f))
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+        remote = hydroring.dask.sweep(f, client, chunk=4, max_in_flight=2)
+    pd.testing.assert_frame_equal(table(remote), local, check_exact=True)
+
+
+def test_output_dask_sweep_survives_a_killed_worker(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    f = make_sweep(tmp_path, 600, 12)
+    local = table(hydroring.sweep(f))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+        out = {}
+        t = threading.Thread(target=lambda: out.setdefault("df", hydroring.dask.sweep(f, client, chunk=1, max_in_flight=2)))
+        t0 = time.perf_counter()
+        t.start()
+        time.sleep(1.5)
+        assert t.is_alive(), "the sweep finished before the kill"
+        os.kill(pids[0], signal.SIGKILL)
+        t.join(timeout=600)
+        sys.stderr.write(f"\ndask: 12-point sweep with a worker killed at 1.5 s in {time.perf_counter() - t0:.1f} s\n")
+    pd.testing.assert_frame_equal(table(out["df"]), local, check_exact=True)
