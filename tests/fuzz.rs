@@ -398,3 +398,291 @@ fn fuzz_generator_makes_valid_scenarios() {
         hydroring::harness::execute(&spec).unwrap_or_else(|e| panic!("{edits:?}: {e}"));
     }
 }
+
+// Sweep files, shard directories and stability options (issue 24, item 9).
+
+/// Axis keys of a sweep (the scenario's and the method's, indexed, misspelt), with
+/// `run.max_steps` left out: every point stays under the base scenario's small budget.
+const AXIS_KEYS: [&str; 14] = [
+    "system.epsilon",
+    "system.springs",
+    "\"system.springs[2]\"",
+    "\"system.springs[02]\"",
+    "\"system.springs[0]\"",
+    "\"system.springs[18446744073709551616]\"",
+    "system.n",
+    "initial.theta",
+    "\"initial.theta[1]\"",
+    "run.t_end",
+    "run.samples",
+    "method.rtol",
+    "method.integrator",
+    "sytem.bogus",
+];
+
+/// An axis: a list of generated values, or a range of generated ends and steps.
+fn axis() -> impl Strategy<Value = String> {
+    let list = prop::collection::vec(value(), 0..4).prop_map(|v| format!("[{}]", v.join(", ")));
+    let range = (value(), value(), value())
+        .prop_map(|(a, b, s)| format!("{{ from = {a}, to = {b}, steps = {s} }}"));
+    prop_oneof![list, range, value()]
+}
+
+fn sweep_text(axes: &[(usize, String)], measures: &str, extra: &str) -> String {
+    let mut s = format!("scenario = \"base.toml\"\nmeasures = {measures}\n{extra}\n[axes]\n");
+    for (k, v) in axes {
+        s += &format!("{} = {v}\n", AXIS_KEYS[k % AXIS_KEYS.len()]);
+    }
+    s
+}
+
+fn measures() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("[\"net_rotation\"]".to_string()),
+        Just("[\"max_energy_error\", \"net_displacement\"]".to_string()),
+        Just("[\"shape_displacement\"]".to_string()),
+        Just("[]".to_string()),
+        Just("[\"speed\"]".to_string()),
+        value(),
+    ]
+}
+
+fn shard() -> impl Strategy<Value = Option<String>> {
+    prop::option::of(prop_oneof![
+        Just("1/1".to_string()),
+        Just("2/3".to_string()),
+        Just("1/18446744073709551615".to_string()),
+        Just("0/2".to_string()),
+        "[0-9]{1,3}/[0-9]{1,3}",
+    ])
+}
+
+proptest! {
+    #![proptest_config(config(64))]
+
+    #[test]
+    fn fuzz_sweep_files(
+        axes in prop::collection::vec((0usize..64, axis()), 0..4),
+        m in measures(),
+        variant in prop::option::of(prop_oneof![Just("\"locked\""), Just("\"rigid\""), Just("1")]),
+        sh in shard(),
+    ) {
+        use hydroring::harness::parameter_sweep::{Shard, Sweep};
+        let d = tmp("sweep");
+        std::fs::write(d.join("base.toml"), scenario_text(&[(18, "2000".into())])).unwrap();
+        let extra = variant.map(|v| format!("variant = {v}")).unwrap_or_default();
+        let f = d.join("s.toml");
+        std::fs::write(&f, sweep_text(&axes, &m, &extra)).unwrap();
+        let file = f.display().to_string();
+        let loaded = catch_unwind(AssertUnwindSafe(|| Sweep::load(&f))).expect("Sweep::load must not panic");
+        let s = match loaded {
+            Ok(s) => s,
+            Err(e) => return { check_error(&e, &file); Ok(()) },
+        };
+        let shard = match sh.as_deref().map(|x| Shard::parse(x, "command line", "--shard")) {
+            Some(Err(e)) => return { check_error(&e, &file); Ok(()) },
+            Some(Ok(k)) => Some(k),
+            None => None,
+        };
+        if s.len() > 64 {
+            return Ok(()); // loaded and bounded; running 10^7 points is not the point here
+        }
+        let out = d.join("out");
+        let _ = std::fs::remove_dir_all(&out);
+        let r = catch_unwind(AssertUnwindSafe(|| s.run_into(&out, shard, false)))
+            .expect("a sweep must not panic");
+        match r {
+            Ok(summary) => prop_assert!(out.join("points.csv").exists() && summary.rows > 0),
+            Err(e) => {
+                check_error(&e, &file);
+                prop_assert!(!out.join("points.csv").exists(), "files on failure");
+            }
+        }
+    }
+}
+
+/// Two shard directories (1/2, 2/2) of a three-point sweep, made once.
+fn shard_dirs() -> &'static [PathBuf; 2] {
+    static DIRS: std::sync::OnceLock<[PathBuf; 2]> = std::sync::OnceLock::new();
+    DIRS.get_or_init(|| {
+        use hydroring::harness::parameter_sweep::{Shard, Sweep};
+        let d = tmp("shards");
+        std::fs::write(d.join("base.toml"), scenario_text(&[])).unwrap();
+        let f = d.join("s.toml");
+        let text = sweep_text(&[(0, "[0.4, 0.45, 0.5]".into())], "[\"net_rotation\"]", "");
+        std::fs::write(&f, text).unwrap();
+        let s = Sweep::load(&f).unwrap();
+        let dirs = [d.join("k1"), d.join("k2")];
+        for (k, dir) in dirs.iter().enumerate() {
+            let _ = std::fs::remove_dir_all(dir);
+            s.run_into(dir, Some(Shard { k: k + 1, n: 2 }), false)
+                .unwrap();
+        }
+        dirs
+    })
+}
+
+/// Hostile JSON values for a shard's `summary.json`.
+fn json_value() -> impl Strategy<Value = serde_json::Value> {
+    use serde_json::json;
+    prop_oneof![
+        Just(json!(0)),
+        Just(json!(-1)),
+        Just(json!(1_000_000_000_000_000_000u64)),
+        Just(json!(u64::MAX)),
+        Just(json!("1/18446744073709551615")),
+        Just(json!("0/2")),
+        Just(json!("2/2")),
+        Just(json!("1/3")),
+        Just(json!(null)),
+        Just(json!([])),
+        Just(json!({})),
+        Just(json!("ffffffffffffffff")),
+        "[a-z0-9/\",\n]{0,12}".prop_map(|s| json!(s)),
+    ]
+}
+
+const SUMMARY_FIELDS: [&str; 9] = [
+    "/rows",
+    "/shard",
+    "/description/points",
+    "/description/inputs",
+    "/description/axes/0/cells",
+    "/description/axes/0/key",
+    "/description/measures",
+    "/description/axes",
+    "/status",
+];
+
+proptest! {
+    #![proptest_config(config(64))]
+
+    #[test]
+    fn fuzz_shard_directories(
+        which in 0usize..2,
+        edits in prop::collection::vec((0usize..9, json_value()), 0..3),
+        lines in prop::collection::vec((0usize..4, 0usize..4, "[a-z0-9.,\"\n-]{0,16}"), 0..3),
+        special in 0usize..8,
+    ) {
+        use hydroring::harness::parameter_sweep::merge::merge;
+        let [a, b] = shard_dirs();
+        let d = tmp("mutated");
+        let _ = std::fs::remove_dir_all(&d);
+        let dirs = [d.join("k1"), d.join("k2")];
+        for (src, dst) in [a, b].iter().zip(&dirs) {
+            std::fs::create_dir_all(dst).unwrap();
+            for n in ["summary.json", "points.csv"] {
+                std::fs::copy(src.join(n), dst.join(n)).unwrap();
+            }
+        }
+        let target = &dirs[which];
+        let sp = target.join("summary.json");
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sp).unwrap()).unwrap();
+        for (k, val) in edits {
+            if let Some(slot) = v.pointer_mut(SUMMARY_FIELDS[k]) {
+                *slot = val;
+            }
+        }
+        std::fs::write(&sp, serde_json::to_string(&v).unwrap()).unwrap();
+        let cp = target.join("points.csv");
+        let mut csv: Vec<String> = std::fs::read_to_string(&cp).unwrap().lines().map(String::from).collect();
+        for (line, action, text) in lines {
+            let i = line % csv.len().max(1);
+            match action {
+                0 if !csv.is_empty() => { csv.remove(i); }
+                1 if !csv.is_empty() => { let l = csv[i].clone(); csv.insert(i, l); }
+                2 if !csv.is_empty() => csv[i] = text,
+                _ => csv.push(text),
+            }
+        }
+        std::fs::write(&cp, csv.join("\n") + "\n").unwrap();
+        match special {
+            0 => { let _ = std::fs::remove_file(&sp); std::os::unix::fs::symlink("/dev/zero", &sp).unwrap(); }
+            1 => { let _ = std::fs::remove_file(&cp); std::fs::create_dir(&cp).unwrap(); }
+            _ => {}
+        }
+        let out = d.join("out");
+        let args = [dirs[0].clone(), dirs[1].clone(), dirs[which].clone()];
+        let n = if special == 2 { 3 } else { 2 };
+        let r = catch_unwind(AssertUnwindSafe(|| merge(&args[..n], &out))).expect("merge must not panic");
+        if let Err(e) = r {
+            prop_assert_eq!(e.exit_code(), 2, "{}", e);
+            let m = e.to_string();
+            prop_assert!(m.contains(&d.display().to_string()) || m.starts_with("command line"), "{}", m);
+            prop_assert!(!out.join("points.csv").exists(), "files on failure");
+        }
+    }
+}
+
+/// Flags of `stability` and generated values for them.
+fn stability_flag() -> impl Strategy<Value = Vec<String>> {
+    let name = prop_oneof![
+        Just("--lyapunov-t"),
+        Just("--section-t"),
+        Just("--long-t-end"),
+        Just("--window"),
+        Just("--max-steps"),
+        Just("--order"),
+        Just("--section"),
+        Just("--section-where"),
+        Just("--long-methods"),
+        Just("--added-mass"),
+    ];
+    let arg = prop_oneof![
+        Just("0".to_string()),
+        Just("-1".to_string()),
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("1e300".to_string()),
+        Just("1e-300".to_string()),
+        Just("1e-9".to_string()),
+        Just("1e7".to_string()),
+        Just("2".to_string()),
+        Just("10".to_string()),
+        Just("gamma2_dot".to_string()),
+        Just("multipole".to_string()),
+        Just("gauss4,bogus".to_string()),
+        "[a-z0-9._*()-]{0,12}",
+    ];
+    (name, arg).prop_map(|(n, a)| vec![format!("{n}={a}")])
+}
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    #[test]
+    fn fuzz_stability_options(
+        long in any::<bool>(),
+        flags in prop::collection::vec(stability_flag(), 0..4),
+    ) {
+        let d = tmp("stability");
+        let f = d.join("s.toml");
+        std::fs::write(&f, scenario_text(&[])).unwrap();
+        let parent = d.join(format!("p{}", flags.len()));
+        let _ = std::fs::remove_dir_all(&parent);
+        std::fs::create_dir_all(&parent).unwrap();
+        let out = parent.join("out");
+        let mut args: Vec<String> = vec!["stability".into(), f.display().to_string()];
+        if long {
+            args.push("--long".into());
+        }
+        args.extend(flags.into_iter().flatten());
+        // Last, so it wins: every integration under a small budget.
+        args.extend(["--max-steps".into(), "3000".into(), "--out".into(), out.display().to_string()]);
+        let o = std::process::Command::new(common::bin())
+            .args(&args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        prop_assert!(!e.contains("panicked"), "{args:?}: {e}");
+        let c = o.status.code();
+        prop_assert!(matches!(c, Some(0..=2)), "{args:?}: status {c:?}: {e}");
+        let left: Vec<String> = std::fs::read_dir(&parent)
+            .unwrap()
+            .map(|x| x.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "out")
+            .collect();
+        prop_assert!(left.is_empty(), "{args:?}: left behind {left:?}");
+    }
+}
