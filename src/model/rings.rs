@@ -63,10 +63,11 @@ pub(crate) struct Workspace {
     pub(crate) centres: Vec<[f64; 2]>,
     pub(crate) tangents: Vec<[f64; 2]>,
     pub(crate) madd: DMatrix<f64>,
-    /// `G = M_cyl + M_add`.
-    g: DMatrix<f64>,
+    /// Nonzero entries of each cylinder's block row of `J` (at most 3: free ring).
+    cols: Vec<([(usize, [f64; 2]); 3], usize)>,
     pub(crate) jac: DMatrix<f64>,
-    gj: DMatrix<f64>,
+    /// Cholesky factor of `M` (column-major, lower triangle used).
+    chol: Vec<f64>,
     pub(crate) mfull: DMatrix<f64>,
     pub(crate) xdot: Vec<f64>,
     pub(crate) gxdot: Vec<f64>,
@@ -115,9 +116,9 @@ impl Rings {
             centres: vec![[0.0; 2]; n],
             tangents: vec![[0.0; 2]; n],
             madd: DMatrix::zeros(2 * n, 2 * n),
-            g: DMatrix::zeros(2 * n, 2 * n),
+            cols: vec![([(0, [0.0; 2]); 3], 0); n],
             jac: DMatrix::zeros(2 * n, d),
-            gj: DMatrix::zeros(2 * n, d),
+            chol: vec![0.0; d * d],
             mfull: DMatrix::zeros(d, d),
             xdot: vec![0.0; 2 * n],
             gxdot: vec![0.0; 2 * n],
@@ -219,25 +220,70 @@ impl Rings {
         }
     }
 
-    /// `ws.mfull = Jᵀ G J` with `G = M_cyl + M_add` (`fluid = false`: `M_cyl` alone).
+    /// The nonzero entries of `J`'s block row of every cylinder, `(column, ∂r_i/∂q_column)`:
+    /// `(x_O, e_x)`, `(y_O, e_y)` (free ring) and `(Θ_m, t_m)`, from `ws.tangents`.
+    fn columns(&self, ws: &mut Workspace) {
+        for p in &self.parts {
+            let o = p.ring.offset();
+            for m in 0..p.ring.n {
+                let k = p.c0 + m;
+                let c = &mut ws.cols[k];
+                c.1 = 0;
+                if o == 2 {
+                    c.0[0] = (p.q0, [1.0, 0.0]);
+                    c.0[1] = (p.q0 + 1, [0.0, 1.0]);
+                    c.1 = 2;
+                }
+                c.0[c.1] = (p.q0 + o + m, ws.tangents[k]);
+                c.1 += 1;
+            }
+        }
+    }
+
+    /// `ws.mfull = Jᵀ G J` with `G = M_cyl + M_add` (`fluid = false`: `M_cyl` alone), summed
+    /// over the 2 × 2 blocks `G_ij`, `i ≤ j` (`G_ji = G_ijᵀ` gives the mirrored entries), and the
+    /// nonzero entries of `J` ([`Rings::columns`]).
     fn assemble(&self, ws: &mut Workspace, fluid: bool) {
-        if fluid {
-            ws.g.copy_from(&ws.madd);
-        } else {
-            ws.g.fill(0.0);
+        self.columns(ws);
+        let (n, d) = (self.radii.len(), ws.mfull.nrows());
+        let m = ws.mfull.as_mut_slice();
+        m.fill(0.0);
+        for j in 0..n {
+            let (cj, lj) = ws.cols[j];
+            for i in 0..=j {
+                let mut b = match fluid {
+                    true => [
+                        [ws.madd[(2 * i, 2 * j)], ws.madd[(2 * i, 2 * j + 1)]],
+                        [ws.madd[(2 * i + 1, 2 * j)], ws.madd[(2 * i + 1, 2 * j + 1)]],
+                    ],
+                    false => [[0.0; 2]; 2],
+                };
+                if i == j {
+                    let a2 = self.radii[i] * self.radii[i];
+                    b[0][0] += a2;
+                    b[1][1] += a2;
+                }
+                let (ci, li) = ws.cols[i];
+                for &(col, u) in &cj[..lj] {
+                    let bu = [
+                        b[0][0] * u[0] + b[0][1] * u[1],
+                        b[1][0] * u[0] + b[1][1] * u[1],
+                    ];
+                    for &(row, w) in &ci[..li] {
+                        let x = w[0] * bu[0] + w[1] * bu[1];
+                        m[row + col * d] += x;
+                        if i != j {
+                            m[col + row * d] += x;
+                        }
+                    }
+                }
+            }
         }
-        for (i, a) in self.radii.iter().enumerate() {
-            ws.g[(2 * i, 2 * i)] += a * a;
-            ws.g[(2 * i + 1, 2 * i + 1)] += a * a;
-        }
-        ws.g.mul_to(&ws.jac, &mut ws.gj);
-        ws.jac.tr_mul_to(&ws.gj, &mut ws.mfull);
     }
 
     /// Kinematics, `J`, `M_add` and `M` at `q` into the workspace.
     pub(crate) fn prepare(&self, ws: &mut Workspace, q: &[f64]) -> Result<()> {
         self.kinematics(q, &mut ws.centres, &mut ws.tangents);
-        self.jacobian(ws);
         self.added_mass
             .matrix(&ws.centres, &self.radii, &mut ws.madd)?;
         self.assemble(ws, true);
@@ -255,7 +301,6 @@ impl Rings {
     pub fn body_mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
         let ws = &mut *self.ws.borrow_mut();
         self.kinematics(q, &mut ws.centres, &mut ws.tangents);
-        self.jacobian(ws);
         self.assemble(ws, false);
         ws.mfull.clone()
     }
@@ -276,21 +321,31 @@ impl Rings {
             .sum()
     }
 
-    /// Cholesky solve `M ws.v = ws.v` of the assembled `ws.mfull`.
+    /// Cholesky solve `M ws.v = ws.v` of the assembled `ws.mfull` (`M = L Lᵀ` in a reused
+    /// buffer, column-major lower triangle; dense, d ≤ a few tens).
     fn solve_mass(&self, ws: &mut Workspace) -> Result<()> {
-        match Cholesky::<f64, Dyn>::new(ws.mfull.clone()) {
-            Some(ch) => {
-                ch.solve_mut(&mut ws.v);
-                Ok(())
-            }
-            None => Err(Error::NotPositiveDefinite {
+        let d = ws.mfull.nrows();
+        ws.chol.clear();
+        ws.chol.extend_from_slice(ws.mfull.as_slice());
+        if !cholesky_in_place(&mut ws.chol, d) {
+            return Err(Error::NotPositiveDefinite {
                 t: None,
                 which: "mass",
                 model: self.added_mass.name().to_string(),
                 min_eigenvalue: ws.mfull.clone().symmetric_eigenvalues().min(),
                 centres: ws.centres.clone(),
-            }),
+            });
         }
+        let (l, x) = (&ws.chol, ws.v.as_mut_slice());
+        for k in 0..d {
+            let s: f64 = (0..k).map(|c| l[k + c * d] * x[c]).sum();
+            x[k] = (x[k] - s) / l[k + k * d];
+        }
+        for k in (0..d).rev() {
+            let s: f64 = (k + 1..d).map(|r| l[r + k * d] * x[r]).sum();
+            x[k] = (x[k] - s) / l[k + k * d];
+        }
+        Ok(())
     }
 
     /// `ws.v = q̇ = M⁻¹p` at `q`, with `ws.xdot = Ẋ`, `ws.gxdot = GẊ` and (if `gradient`)
@@ -354,9 +409,14 @@ impl Rings {
     /// `ws.xdot = J q̇`, `ws.gxdot = G Ẋ` from `ws.madd` and (if `gradient`) `ws.grad`.
     fn products_from_matrix(&self, ws: &mut Workspace, qdot: &[f64], gradient: bool) -> Result<()> {
         self.cartesian_velocity(qdot, &ws.tangents, &mut ws.xdot);
-        let x = DVector::from_column_slice(&ws.xdot);
-        let g = &ws.madd * &x;
-        ws.gxdot.copy_from_slice(g.as_slice());
+        for (r, g) in ws.gxdot.iter_mut().enumerate() {
+            *g = ws
+                .xdot
+                .iter()
+                .enumerate()
+                .map(|(c, x)| ws.madd[(r, c)] * x)
+                .sum();
+        }
         self.add_body_momenta(ws);
         if gradient {
             self.added_mass
@@ -504,4 +564,28 @@ impl Rings {
             centres: ws.centres.clone(),
         })
     }
+}
+
+/// `a = L Lᵀ` in place (column-major `d × d`, the lower triangle becomes `L`); `false` when a
+/// pivot is not positive (or not finite): `a` is not positive definite.
+fn cholesky_in_place(a: &mut [f64], d: usize) -> bool {
+    for k in 0..d {
+        let mut p = a[k + k * d];
+        for c in 0..k {
+            p -= a[k + c * d] * a[k + c * d];
+        }
+        if !(p > 0.0 && p.is_finite()) {
+            return false;
+        }
+        let lkk = p.sqrt();
+        a[k + k * d] = lkk;
+        for r in k + 1..d {
+            let mut s = a[r + k * d];
+            for c in 0..k {
+                s -= a[r + c * d] * a[k + c * d];
+            }
+            a[r + k * d] = s / lkk;
+        }
+    }
+    true
 }
