@@ -57,6 +57,10 @@ impl Placed {
     }
 }
 
+/// The nonzero entries `(column, ∂r_i/∂q_column)` of one cylinder's block row of `J` (at most
+/// 3: a free ring's `x_O`, `y_O` and the cylinder's `Θ`) and how many there are.
+type JacobianRow = ([(usize, [f64; 2]); 3], usize);
+
 /// Scratch space of one evaluation.
 #[derive(Debug, Clone)]
 pub(crate) struct Workspace {
@@ -64,7 +68,7 @@ pub(crate) struct Workspace {
     pub(crate) tangents: Vec<[f64; 2]>,
     pub(crate) madd: DMatrix<f64>,
     /// Nonzero entries of each cylinder's block row of `J` (at most 3: free ring).
-    cols: Vec<([(usize, [f64; 2]); 3], usize)>,
+    cols: Vec<JacobianRow>,
     pub(crate) jac: DMatrix<f64>,
     /// Cholesky factor of `M` (column-major, lower triangle used).
     chol: Vec<f64>,
