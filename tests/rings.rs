@@ -420,3 +420,41 @@ fn contact_during_a_run_stops_it_naming_the_rings() {
         "{e}"
     );
 }
+
+#[test]
+fn measures_of_two_linear_oscillators_far_apart() {
+    use hydroring::harness::rings_measures as rm;
+    // Decoupled fixed rings are linear (Γ̈ + λΓ = 0, docs/model.md §6): ring 1 starts at Γ2 = 0
+    // moving (Γ2 = A sin ωt), ring 2 displaced at rest (Γ2 = B cos ωt, a quarter period ahead):
+    // its upward crossings come T/4 earlier, a relative phase of −π/2 at every crossing.
+    let far = 1e6;
+    let sc = scenario(
+        &[
+            entry(FIG02, [0.0, 0.0], FIG02_INITIAL),
+            entry(FIG02, [far, 0.0], "gamma = [0, 1, 0]"),
+        ],
+        "far-field",
+        60.0,
+    );
+    let mut sc = sc;
+    sc.samples = 6001;
+    let mut spec = RunSpec::new(sc, common::rk45(1e-10, 1e-12), Variant::Decoupled);
+    spec.added_mass = Model::FarField.build(Order::Auto);
+    let r = execute(&spec).unwrap();
+    let phases = rm::relative_phase(&r, 0, 1, 2).unwrap();
+    assert!(phases.len() >= 5, "{phases:?}");
+    for (t, ph) in &phases {
+        let d = ph + std::f64::consts::FRAC_PI_2;
+        assert!(d.abs() < 1e-3, "t = {t}: phase {ph}");
+    }
+    let dist = rm::centre_distance(&r, 0, 1).unwrap();
+    assert!(dist.iter().all(|(_, d)| *d == far));
+    // Nearest cylinders: ring 1's at angle 0, ring 2's at ±2π/3 (ring radius 10, radius 1):
+    // gap √((10⁶ − 15)² + 75) − 2 ≈ 10⁶ − 17, moved a little by the oscillation.
+    let (_, gap) = rm::closest_approach(&r, 0, 1).unwrap();
+    assert!(gap > far - 30.0 && gap < far - 10.0, "gap {gap}");
+    // No coupling (decoupled): nothing passes between the rings.
+    let (_, gain) = rm::energy_transfer(&r, 0, 1).unwrap();
+    assert!(gain.abs() < 1e-9, "gain {gain:e}");
+    assert!(rm::relative_phase(&r, 0, 0, 2).is_err() && rm::energy_transfer(&r, 0, 5).is_err());
+}

@@ -30,6 +30,7 @@ pub mod parameter_sweep;
 pub mod plots;
 pub mod publish;
 pub mod report;
+pub mod rings_measures;
 pub mod run;
 pub mod scenario;
 pub mod stability;
