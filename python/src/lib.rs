@@ -36,7 +36,7 @@ macro_rules! builtin_methods {
 
 /// The repository's method files (`methods/NAME.toml`, every one: a Python test compares the
 /// list with the directory).
-const METHODS: [(&str, &str); 19] = builtin_methods![
+const METHODS: [(&str, &str); 20] = builtin_methods![
     "rk45",
     "rk45-tight",
     "rk45-loose",
@@ -56,6 +56,7 @@ const METHODS: [(&str, &str); 19] = builtin_methods![
     "kahan-li9",
     "discrete-gradient",
     "energy-momentum",
+    "adaptive-gauss4",
 ];
 
 /// The Python exception for `e`.

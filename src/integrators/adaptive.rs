@@ -7,18 +7,25 @@
 //! With a fictive time `τ`, `dt/dτ = g(y)`, Hamilton's equations `ẏ = f(y)` become
 //!
 //! ```text
-//! y' = g(y) f(y),     t' = g(y),     g(y) = (1 + |ṗ(y)|²)^(−1/2)
+//! y' = g(y) f(y),     t' = g(y),     g(y) = (1 + |ṗ(y) + ∇U(q)|² / (2H(y))²)^(−1/2)
 //! ```
 //!
 //! and the base method takes **equal** steps `Δτ = tol^(1/p)` (`p` the base's order) of this
-//! system; the physical steps are `Δt = ∫ g dτ`, small where the generalised forces `ṗ` are large
-//! (close approaches of the cylinders, stretched stiff springs) and about `Δτ` where they are small.
+//! system; the physical steps are `Δt = ∫ g dτ`, small where the force of the fluid,
+//! `ṗ + ∇U = ½ q̇ᵀ(∂M/∂q)q̇`, is large against the force scale of the motion, `2H/a` (`a = 1`, the
+//! cylinder radius) — at close approaches of the cylinders — and about `Δτ` elsewhere. The
+//! spring forces are left out on purpose: on a harmonic oscillation the local error of a
+//! fixed step is the same in every phase, so a density that shrinks the steps at the turning
+//! points (large spring force) and stretches them at the equilibrium crossings loses (measured
+//! on fig. 5: 130× the error of a fixed step at the same number of steps, docs/methods.md).
+//! Dividing by `H` makes `g` independent of the energy level (the fluid force is quadratic in
+//! the velocities).
 //! The time `t` rides along as one extra state component integrated by the base (its increment
 //! over the step, from 0, so it does not enter the Newton tolerance's scale `‖y0‖∞`).
 //!
 //! **Why it stays geometric.** The step density is a function of the state that is
 //!
-//! - even in `p` (`ṗ` is quadratic in `p`): with the momentum flip `ρ(q, p) = (q, −p)`,
+//! - even in `p` (`ṗ` and `H` are quadratic in `p`): with the momentum flip `ρ(q, p) = (q, −p)`,
 //!   `g(ρy) = g(y)`, so the transformed field is `ρ`-reversible like `f`, and a symmetric base
 //!   (Gauss, Lobatto IIIA–IIIB) gives a reversible map: `ρ Φ_Δτ ρ = Φ_Δτ⁻¹` (HLW Theorem V.1.5).
 //!   On the reversible near-integrable dynamics of the ring the energy error then stays bounded
@@ -44,6 +51,7 @@ use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::dynamics::{Invariants, Mechanical, Observation, VectorField};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
+use std::cell::RefCell;
 use std::sync::Arc;
 
 /// Kind name in `methods/*.toml`.
@@ -81,8 +89,8 @@ impl Adaptive {
             y_prev: y.clone(),
             y_next: vec![0.0; m + 1],
             y,
-            f0: vec![0.0; m],
-            f1: vec![0.0; m],
+            slopes: RefCell::new(None),
+            steps: 0,
         }
     }
 }
@@ -94,10 +102,34 @@ impl Integrator for Adaptive {
     }
 }
 
-/// The step density `g = (1 + |ṗ|²)^(−1/2)` of the rates `f = (q̇, ṗ)` (module doc).
-pub fn density(dof: usize, f: &[f64]) -> f64 {
-    let p2: f64 = f[dof..2 * dof].iter().map(|v| v * v).sum();
-    1.0 / (1.0 + p2).sqrt()
+/// Step of the central differences of `U` in the step density (fixed, so that the density is a
+/// smooth function of `q`; its rounding, `ε U / δ`, stays near 1e-14 relative).
+const POTENTIAL_STEP: f64 = 1e-2;
+
+/// The step density `g = (1 + |ṗ + ∇U|²/(2H)²)^(−1/2)` of the state `y` and its rates
+/// `f = (q̇, ṗ)`, `H = ½ q̇·p + U(t, q)`: `ṗ + ∇U = ½ q̇ᵀ(∂M/∂q)q̇` is the force of the fluid (and of
+/// the configuration-dependent mass), `∇U` by central differences (module doc; `g = 1` where it
+/// vanishes).
+pub fn density(sys: &dyn Mechanical, t: f64, y: &[f64], f: &[f64]) -> f64 {
+    let dof = sys.dof();
+    let mut q = y[..dof].to_vec();
+    let mut fluid2 = 0.0;
+    for i in 0..dof {
+        let qi = q[i];
+        q[i] = qi + POTENTIAL_STEP;
+        let up = sys.potential(t, &q);
+        q[i] = qi - POTENTIAL_STEP;
+        let um = sys.potential(t, &q);
+        q[i] = qi;
+        let force = f[dof + i] + (up - um) / (2.0 * POTENTIAL_STEP);
+        fluid2 += force * force;
+    }
+    if fluid2 == 0.0 {
+        return 1.0;
+    }
+    let kinetic: f64 = 0.5 * (0..dof).map(|i| f[i] * y[dof + i]).sum::<f64>();
+    let scale = 2.0 * (kinetic + sys.potential(t, &q));
+    1.0 / (1.0 + fluid2 / (scale * scale).max(f64::MIN_POSITIVE)).sqrt()
 }
 
 /// The Sundman-transformed system `(y, s)' = g(y) (f(t0 + s, y), 1)` of one step that starts at
@@ -115,8 +147,9 @@ impl VectorField for Sundman<'_> {
 
     fn rhs(&self, _tau: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
         let m = self.sys.state_len();
-        self.sys.rhs(self.t0 + y[m], &y[..m], &mut dy[..m])?;
-        let g = density(self.sys.dof(), dy);
+        let t = self.t0 + y[m];
+        self.sys.rhs(t, &y[..m], &mut dy[..m])?;
+        let g = density(self.sys, t, y, dy);
         dy[..m].iter_mut().for_each(|v| *v *= g);
         dy[m] = g;
         Ok(())
@@ -168,8 +201,10 @@ pub struct AdaptiveStepper {
     y: Vec<f64>,
     y_prev: Vec<f64>,
     y_next: Vec<f64>,
-    f0: Vec<f64>,
-    f1: Vec<f64>,
+    /// `f(y0)`, `f(y1)` of step `.0` for the dense output (computed once per step that holds a
+    /// sample).
+    slopes: RefCell<Option<(usize, Vec<f64>, Vec<f64>)>>,
+    steps: usize,
 }
 
 impl AdaptiveStepper {
@@ -233,6 +268,7 @@ impl Stepper for AdaptiveStepper {
         std::mem::swap(&mut self.y, &mut self.y_next);
         self.t_prev = self.t;
         self.t = if last { self.t_end } else { self.t + dt };
+        self.steps += 1;
         Ok(())
     }
 
@@ -251,9 +287,14 @@ impl Stepper for AdaptiveStepper {
             out.copy_from_slice(&self.y[..m]);
             return Ok(());
         }
-        let (mut f0, mut f1) = (self.f0.clone(), self.f1.clone());
-        sys.rhs(self.t_prev, &self.y_prev[..m], &mut f0)?;
-        sys.rhs(self.t, &self.y[..m], &mut f1)?;
+        let mut cache = self.slopes.borrow_mut();
+        if cache.as_ref().is_none_or(|c| c.0 != self.steps) {
+            let (mut f0, mut f1) = (vec![0.0; m], vec![0.0; m]);
+            sys.rhs(self.t_prev, &self.y_prev[..m], &mut f0)?;
+            sys.rhs(self.t, &self.y[..m], &mut f1)?;
+            *cache = Some((self.steps, f0, f1));
+        }
+        let (_, f0, f1) = cache.as_ref().expect("filled above");
         let s = ((t - self.t_prev) / h).clamp(0.0, 1.0);
         let (s2, s3) = (s * s, s * s * s);
         let (h00, h01) = (2.0 * s3 - 3.0 * s2 + 1.0, -2.0 * s3 + 3.0 * s2);
