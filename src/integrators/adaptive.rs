@@ -190,6 +190,9 @@ impl Mechanical for Sundman<'_> {
     }
 }
 
+/// `(step, f(y0), f(y1))` of one step.
+type Slopes = (usize, Vec<f64>, Vec<f64>);
+
 /// The driver's view of [`Adaptive`]: state `(q, p, s)`, `s` the physical time since the step's
 /// start (0 between steps).
 pub struct AdaptiveStepper {
@@ -203,7 +206,7 @@ pub struct AdaptiveStepper {
     y_next: Vec<f64>,
     /// `f(y0)`, `f(y1)` of step `.0` for the dense output (computed once per step that holds a
     /// sample).
-    slopes: RefCell<Option<(usize, Vec<f64>, Vec<f64>)>>,
+    slopes: RefCell<Option<Slopes>>,
     steps: usize,
 }
 
