@@ -57,6 +57,12 @@ use std::sync::Arc;
 /// Kind name in `methods/*.toml`.
 pub const KIND: &str = "adaptive";
 
+/// The smallest `tol` the harness's sweeps ask for ([`crate::integrators::Method::with_control`]
+/// refuses smaller ones; a method file may still set any): `tol^(1/4) = 5.6e-3` for a Gauss4
+/// base, 4.4·10⁵ steps on the report's longest run (fig. 4a, t = 2500), about 10 s; each decade
+/// below costs `10^(1/4) = 1.8` times more.
+pub const SWEEP_TOL_MIN: f64 = 1e-9;
+
 /// A symmetric base on the Sundman-transformed system with fixed `Δτ` (module doc).
 #[derive(Clone)]
 pub struct Adaptive {

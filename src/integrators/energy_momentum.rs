@@ -38,6 +38,11 @@
 //! same iteration matrix), which is why it is the one built here (docs/methods.md).
 //!
 //! A system that declares no momentum maps gets the plain discrete gradient (energy only).
+//!
+//! Limit: where the configuration space is the symmetry group itself (the locked ring,
+//! `(x0, y0, Θ)`), `PΔy` is small against `Δy` and `κ'` amplifies the rounding of the energy
+//! defect; the Newton residual then stalls above its tolerance and the run fails with
+//! `Error::Newton` (docs/methods.md).
 
 use super::discrete_gradient::DgScheme;
 use super::fixed_step::{require_dt, FixedStepMethod, FixedStepper};

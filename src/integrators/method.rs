@@ -111,7 +111,9 @@ impl Method for MethodConfig {
         }
     }
 
-    /// A fixed step for a method with `dt`, tolerances for one without (other changes: `None`).
+    /// A fixed step for a method with `dt`, tolerances for one without (other changes: `None`);
+    /// `integrator = "adaptive"` takes `rtol` as its `tol`, down to
+    /// [`super::adaptive::SWEEP_TOL_MIN`].
     fn with_control(&self, name: &str, control: StepControl) -> Option<Arc<dyn Method>> {
         let mut m = MethodConfig {
             name: name.to_string(),
@@ -119,6 +121,9 @@ impl Method for MethodConfig {
         };
         match (control, self.dt) {
             (StepControl::Adaptive { rtol, .. }, _) if self.integrator == super::Kind::Adaptive => {
+                if rtol < super::adaptive::SWEEP_TOL_MIN {
+                    return None;
+                }
                 m.tol = Some(rtol)
             }
             (StepControl::Fixed { dt }, Some(_)) => m.dt = Some(dt),
