@@ -89,7 +89,8 @@ impl Observation {
 
 /// A mechanical system with configuration-dependent mass in canonical coordinates
 /// `y = (q, p)`, `q` and `p` of length [`Mechanical::dof`] (the state may carry further
-/// components after them, which [`VectorField::rhs`] integrates too).
+/// components after them, which [`VectorField::rhs`] integrates too: quadratures such as a
+/// gait's work `W`, whose rates depend on `(t, q, p)` only and never feed back into `(q, p)`).
 ///
 /// Contract: `rhs` is Hamilton's equations `(q̇, ṗ) = (M⁻¹p, ∂L/∂q(t, q, M⁻¹p))` of the
 /// Lagrangian `L = ½ q̇ᵀ M(t, q) q̇ − U(t, q)`; [`Mechanical::velocity`] and
@@ -125,4 +126,25 @@ pub trait Mechanical: VectorField {
 
     /// Invariants and diagnostics of the state `y` (what the driver samples).
     fn observe(&self, t: f64, y: &[f64]) -> Result<Observation>;
+
+    /// Whether part of the motion is prescribed in time (a gait, docs/model.md §8): then the
+    /// Lagrangian has terms linear in `q̇`, the momentum is affine, `p = M(t, q) q̇ + b(t, q)`,
+    /// and the energy `H` is not conserved (the actuator does work). Methods that assume
+    /// `p = M q̇` or a conserved `H` must use [`Mechanical::momentum`] or refuse. Default `false`.
+    fn prescribed_motion(&self) -> bool {
+        false
+    }
+
+    /// The scale of the implicit methods' Newton tolerance at the state `y` (their residuals are
+    /// rounded to `c · scale`). Default `‖y‖∞` ([`sup_norm`]); a system whose state can be small
+    /// while it moves (a gait started at rest at the origin, driven by its shape) returns the
+    /// scale of what drives it too.
+    fn tolerance_scale(&self, _t: f64, y: &[f64]) -> f64 {
+        sup_norm(y)
+    }
+}
+
+/// `‖y‖∞`.
+pub fn sup_norm(y: &[f64]) -> f64 {
+    y.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
 }

@@ -2,6 +2,12 @@
 //! numbers, `pi`, `+ - * / ^`, parentheses and the functions
 //! `sin cos tan sec csc cot asin acos atan sqrt exp ln abs`.
 //! `^` binds tighter than unary minus and is right-associative (`-2^2 = -4`, `2^3^2 = 512`).
+//! One parser evaluates in `f64` ([`eval`], [`eval_with`]) or in second-order jets
+//! ([`eval_jet`], [`jet`]: value, first and second derivative by forward-mode differentiation).
+
+pub mod jet;
+
+pub use jet::Jet;
 
 /// Evaluate `src`. The error says what is wrong and at which character.
 pub fn eval(src: &str) -> Result<f64, String> {
@@ -29,6 +35,27 @@ fn shown(src: &str) -> String {
 /// Evaluate `src` with named variables (`vars(name)`, consulted before the built-in names;
 /// names may contain `_`), e.g. a Poincaré section condition `gamma2_dot`.
 pub fn eval_with(src: &str, vars: &dyn Fn(&str) -> Option<f64>) -> Result<f64, String> {
+    eval_generic(src, vars)
+}
+
+/// Evaluate `src`, an expression of the variable `var`, with its value and first two time
+/// derivatives at `t` ([`Jet`], forward-mode differentiation: `var` is the jet `(t, 1, 0)`);
+/// exact to round-off, no finite differences. E.g. a gait `Γ(t) = 0.2 sin(t)` gives
+/// `(0.2 sin t, 0.2 cos t, −0.2 sin t)`.
+pub fn eval_jet(src: &str, var: &str, t: f64) -> Result<Jet, String> {
+    let j = eval_generic(src, &|name| (name == var).then_some(Jet::variable(t)))?;
+    if !(j.d1.is_finite() && j.d2.is_finite()) {
+        return Err(format!(
+            "the derivatives of {} are not finite at {var} = {t} ({}, {})",
+            shown(src),
+            j.d1,
+            j.d2
+        ));
+    }
+    Ok(j)
+}
+
+fn eval_generic<T: Scalar>(src: &str, vars: &dyn Fn(&str) -> Option<T>) -> Result<T, String> {
     if src.len() > MAX_LEN {
         return Err(format!(
             "expression {} is longer than {MAX_LEN} bytes",
@@ -46,21 +73,25 @@ pub fn eval_with(src: &str, vars: &dyn Fn(&str) -> Option<f64>) -> Result<f64, S
     if p.i < p.s.len() {
         return Err(p.err("unexpected character"));
     }
-    if !v.is_finite() {
-        return Err(format!("expression {} is not finite ({v})", shown(src)));
+    if !v.value().is_finite() {
+        return Err(format!(
+            "expression {} is not finite ({})",
+            shown(src),
+            v.value()
+        ));
     }
     Ok(v)
 }
 
-struct Parser<'a> {
+struct Parser<'a, T> {
     s: &'a [u8],
     i: usize,
     /// Current nesting (see [`MAX_NESTING`]).
     depth: usize,
-    vars: &'a dyn Fn(&str) -> Option<f64>,
+    vars: &'a dyn Fn(&str) -> Option<T>,
 }
 
-impl Parser<'_> {
+impl<T: Scalar> Parser<'_, T> {
     /// Enter one nesting level of [`MAX_NESTING`].
     fn enter(&mut self) -> Result<(), String> {
         self.depth += 1;
@@ -94,33 +125,33 @@ impl Parser<'_> {
         }
     }
 
-    fn sum(&mut self) -> Result<f64, String> {
+    fn sum(&mut self) -> Result<T, String> {
         let mut v = self.product()?;
         loop {
             if self.eat(b'+') {
-                v += self.product()?;
+                v = v + self.product()?;
             } else if self.eat(b'-') {
-                v -= self.product()?;
+                v = v - self.product()?;
             } else {
                 return Ok(v);
             }
         }
     }
 
-    fn product(&mut self) -> Result<f64, String> {
+    fn product(&mut self) -> Result<T, String> {
         let mut v = self.unary()?;
         loop {
             if self.eat(b'*') {
-                v *= self.unary()?;
+                v = v * self.unary()?;
             } else if self.eat(b'/') {
-                v /= self.unary()?;
+                v = v / self.unary()?;
             } else {
                 return Ok(v);
             }
         }
     }
 
-    fn unary(&mut self) -> Result<f64, String> {
+    fn unary(&mut self) -> Result<T, String> {
         self.enter()?;
         let v = if self.eat(b'-') {
             -self.unary()?
@@ -133,17 +164,17 @@ impl Parser<'_> {
         Ok(v)
     }
 
-    fn power(&mut self) -> Result<f64, String> {
+    fn power(&mut self) -> Result<T, String> {
         let base = self.atom()?;
         if self.eat(b'^') {
             let exp = self.unary()?;
-            Ok(base.powf(exp))
+            Ok(base.pow(exp))
         } else {
             Ok(base)
         }
     }
 
-    fn atom(&mut self) -> Result<f64, String> {
+    fn atom(&mut self) -> Result<T, String> {
         self.ws();
         let start = self.i;
         match self.s.get(self.i) {
@@ -162,7 +193,7 @@ impl Parser<'_> {
     }
 
     /// A number literal starting at `start`: digits and '.', an optional exponent.
-    fn number(&mut self, start: usize) -> Result<f64, String> {
+    fn number(&mut self, start: usize) -> Result<T, String> {
         while self.i < self.s.len() && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.') {
             self.i += 1;
         }
@@ -181,14 +212,14 @@ impl Parser<'_> {
             }
         }
         let text = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-        text.parse::<f64>().map_err(|_| {
+        text.parse::<f64>().map(T::constant).map_err(|_| {
             self.i = start;
             self.err("bad number")
         })
     }
 
     /// A variable, `pi`, or a function of [`FUNCTIONS`] applied to a parenthesised sum.
-    fn name(&mut self, start: usize) -> Result<f64, String> {
+    fn name(&mut self, start: usize) -> Result<T, String> {
         while self.i < self.s.len()
             && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_')
         {
@@ -199,9 +230,9 @@ impl Parser<'_> {
             return Ok(v);
         }
         if name == "pi" {
-            return Ok(std::f64::consts::PI);
+            return Ok(T::constant(std::f64::consts::PI));
         }
-        let Some(&(_, f)) = FUNCTIONS.iter().find(|(n, _)| *n == name) else {
+        let Some(k) = FUNCTIONS.iter().position(|(n, _)| *n == name) else {
             self.i = start;
             let known: Vec<&str> = FUNCTIONS.iter().map(|(n, _)| *n).collect();
             return Err(format!(
@@ -219,15 +250,49 @@ impl Parser<'_> {
         if !self.eat(b')') {
             return Err(self.err("expected ')'"));
         }
-        Ok(f(v))
+        Ok(v.apply(k))
     }
 }
 
 /// A named function of one argument.
 type Function = (&'static str, fn(f64) -> f64);
 
+/// The numbers an expression evaluates in: `f64`, or a [`Jet`] carrying two time derivatives.
+pub trait Scalar:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+{
+    /// A constant.
+    fn constant(x: f64) -> Self;
+    /// The value.
+    fn value(self) -> f64;
+    /// `self ^ e`.
+    fn pow(self, e: Self) -> Self;
+    /// Function `k` of [`FUNCTIONS`] applied to `self`.
+    fn apply(self, k: usize) -> Self;
+}
+
+impl Scalar for f64 {
+    fn constant(x: f64) -> f64 {
+        x
+    }
+    fn value(self) -> f64 {
+        self
+    }
+    fn pow(self, e: f64) -> f64 {
+        self.powf(e)
+    }
+    fn apply(self, k: usize) -> f64 {
+        (FUNCTIONS[k].1)(self)
+    }
+}
+
 /// The functions an expression may call, by name.
-const FUNCTIONS: [Function; 13] = [
+pub(crate) const FUNCTIONS: [Function; 13] = [
     ("sin", f64::sin),
     ("cos", f64::cos),
     ("tan", f64::tan),

@@ -23,6 +23,8 @@
 //! `O(h²)`, where the symplectic methods keep them to round-off. That is the trade-off the
 //! report shows.
 //!
+//! A system with a prescribed motion (a gait) is refused: its energy is not conserved.
+//!
 //! ## Nonlinear solve
 //!
 //! Unknown `Δy`; simplified Newton ([`super::newton::Newton`]) with the midpoint rule's iteration
@@ -31,11 +33,11 @@
 //! one evaluation of `f` and one of `H` (a mass-matrix solve). Dense output: the shared cubic
 //! Hermite interpolant ([`super::fixed_step`]).
 
-use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
+use super::fixed_step::{require_dt, FixedStepMethod, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
 use crate::dynamics::Mechanical;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
 /// Kind name in `methods/*.toml`.
@@ -156,6 +158,7 @@ impl OneStep for DgScheme {
         y0: &[f64],
         y1: &mut [f64],
     ) -> Result<()> {
+        refuse_prescribed(sys, t)?;
         let m = y0.len();
         if self.predictor.predict(&mut self.d) {
             if !nominal {
@@ -180,7 +183,7 @@ impl OneStep for DgScheme {
         self.newton.solve(
             t,
             KIND,
-            state_scale(y0),
+            sys.tolerance_scale(t, y0),
             &mut self.d,
             |d, g| residual(sys, (t, h), y0, h0, d, w, f, g),
             |d| {
@@ -206,6 +209,23 @@ impl OneStep for DgScheme {
     fn newton_iterations(&self) -> usize {
         self.newton.iterations()
     }
+}
+
+/// The method conserves `H = ½ q̇·p + U`, which a system with a prescribed motion (a gait,
+/// [`Mechanical::prescribed_motion`]) neither has (its momentum is affine in `q̇`) nor conserves
+/// (the actuator does work): such a system is refused rather than given wrong numbers.
+fn refuse_prescribed(sys: &dyn Mechanical, t: f64) -> Result<()> {
+    if !sys.prescribed_motion() {
+        return Ok(());
+    }
+    Err(Error::Integrator {
+        t,
+        method: KIND.into(),
+        reason: "the discrete gradient method conserves the energy H, which a system with a \
+                 prescribed motion (a gait) does not: use a variational, implicit Runge-Kutta \
+                 or explicit method"
+            .into(),
+    })
 }
 
 /// `I − c J`.

@@ -287,9 +287,10 @@ impl<S: OneStep> Stepper for FixedStepper<S> {
     }
 }
 
-/// `‖y‖∞`, the scale of the Newton tolerance.
+/// `‖y‖∞`, the scale of the Newton tolerance (the default of
+/// [`Mechanical::tolerance_scale`]).
 pub fn state_scale(y: &[f64]) -> f64 {
-    y.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+    crate::dynamics::sup_norm(y)
 }
 
 /// The step `dt` of a fixed-step kind: required, finite and > 0 (an input error naming `dt`).

@@ -47,11 +47,21 @@
 //! `M(q0 + h v_guess/2)` for the midpoint). The neglected terms are `O(h |v| |∂M/∂q|)`. The first
 //! guess extrapolates `v` from the previous steps (`M(q0)⁻¹ p0` at the start).
 //!
+//! ## Prescribed motion
+//!
+//! For a system with a prescribed motion (a gait, [`Mechanical::prescribed_motion`]) the
+//! Lagrangian depends on `t` and has terms linear in `q̇`, so the momentum is affine,
+//! `∂L/∂q̇ = M v + b(t, q)`: the trapezoid then takes `∂L/∂q̇ (t0, q0, v)` from
+//! [`Mechanical::momentum`] instead of `M(q0) v`, and both rules evaluate `L` at the times of
+//! their nodes (`t0`, `t1`; `t0 + h/2`). The discrete Lagrangians stay invariant under the
+//! translations and rotations, so `p_x, p_y, h` are still conserved to round-off. Components of
+//! the state after `(q, p)` (the gait's work) are integrated by the trapezoidal rule.
+//!
 //! These schemes evaluate `F` and `M v`, not Hamilton's equations, so `System::rhs` (and the
 //! `rhs_evals` statistic) is used only by the dense output: cubic Hermite on `y0, y1, f(y0),
 //! f(y1)` (see [`super::newton`]).
 
-use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
+use super::fixed_step::{require_dt, FixedStepMethod, OneStep};
 use super::newton::{Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
 use crate::dynamics::Mechanical;
@@ -139,6 +149,28 @@ impl VariationalScheme {
     }
 }
 
+/// The components of the state after `(q, p)` (quadratures such as a gait's work `W`, whose
+/// rates depend on `(t, q, p)` only, [`Mechanical`]): the trapezoidal rule
+/// `w1 = w0 + (h/2) [ẇ(t, y0) + ẇ(t + h, y1)]`, of order 2 like the step and symmetric, so
+/// that compositions raise its order with the step's.
+fn extra_components(
+    sys: &dyn Mechanical,
+    t: f64,
+    h: f64,
+    y0: &[f64],
+    y1: &mut [f64],
+) -> Result<()> {
+    let (m, d2) = (y0.len(), 2 * sys.dof());
+    let (mut f0, mut f1) = (vec![0.0; m], vec![0.0; m]);
+    y1[d2..].copy_from_slice(&y0[d2..]);
+    sys.rhs(t, y0, &mut f0)?;
+    sys.rhs(t + h, y1, &mut f1)?;
+    for i in d2..m {
+        y1[i] = y0[i] + 0.5 * h * (f0[i] + f1[i]);
+    }
+    Ok(())
+}
+
 fn mat_vec(m: &DMatrix<f64>, v: &[f64]) -> DVector<f64> {
     m * DVector::from_column_slice(v)
 }
@@ -156,9 +188,10 @@ impl VariationalScheme {
     ) -> Result<()> {
         let d = sys.dof();
         let (q0, p0) = y0.split_at(d);
-        let (kind, scale) = (self.rule.kind(), state_scale(y0));
+        let (kind, scale) = (self.rule.kind(), sys.tolerance_scale(t, y0));
         let (q, force) = (&mut self.q, &mut self.force);
         let t1 = t + h;
+        let affine = sys.prescribed_motion();
         let m0 = sys.mass_matrix(t, q0)?;
         self.newton.set_matrix(m0.clone());
         self.newton.solve(
@@ -170,7 +203,11 @@ impl VariationalScheme {
                 for i in 0..d {
                     q[i] = q0[i] + h * v[i];
                 }
-                let a = mat_vec(&m0, v);
+                let a = if affine {
+                    DVector::from_vec(sys.momentum(t, q0, v)?)
+                } else {
+                    mat_vec(&m0, v)
+                };
                 let b = sys.momentum(t1, q, v)?;
                 sys.lagrangian_force(t, q0, v, force)?;
                 for i in 0..d {
@@ -207,7 +244,7 @@ impl VariationalScheme {
     ) -> Result<()> {
         let d = sys.dof();
         let (q0, p0) = y0.split_at(d);
-        let (kind, scale) = (self.rule.kind(), state_scale(y0));
+        let (kind, scale) = (self.rule.kind(), sys.tolerance_scale(t, y0));
         let (q, force) = (&mut self.q, &mut self.force);
         let tm = t + 0.5 * h;
         let qbar = |v: &[f64], q: &mut [f64]| {
@@ -268,6 +305,9 @@ impl OneStep for VariationalScheme {
         match self.rule {
             Rule::Trapezoidal => self.trapezoidal(sys, t, h, y0, y1)?,
             Rule::Midpoint => self.midpoint(sys, t, h, y0, y1)?,
+        }
+        if y0.len() > 2 * d {
+            extra_components(sys, t, h, y0, y1)?;
         }
         if nominal {
             self.predictor.push(&self.v);

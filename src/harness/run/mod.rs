@@ -2,6 +2,7 @@
 //! (`hydroring run`, `docs/interface.md`). Output files are written whole or not at all.
 
 pub mod csv;
+pub mod gait;
 pub mod output;
 pub mod progress;
 
@@ -110,6 +111,9 @@ pub struct Summary {
     pub body: BodySummary,
     /// Work done.
     pub stats: Stats,
+    /// The swimming measures of a run with a gait ([`gait::GaitSummary`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gait: Option<gait::GaitSummary>,
 }
 
 /// The state at `t_end`.
@@ -170,6 +174,8 @@ pub struct RunResult {
     pub output: RunOutput,
     /// `summary.json`.
     pub summary: Summary,
+    /// What a run with a gait records besides the samples (`None` without a gait).
+    pub gait: Option<gait::GaitRun>,
 }
 
 /// Run `spec`.
@@ -217,6 +223,9 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
 
 /// Run `spec` with extra observers of the driver (progress, monitors).
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
+    if let Some(g) = &spec.scenario.gait {
+        return gait::execute(spec, g, observers);
+    }
     check_budget(spec)?;
     let sc = &spec.scenario;
     let model = spec.fresh_model();
@@ -239,6 +248,7 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
         spec: spec.clone(),
         output: out,
         summary,
+        gait: None,
     })
 }
 
@@ -303,5 +313,6 @@ pub fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summa
             last: out.last.body,
         },
         stats: out.stats,
+        gait: None,
     }
 }

@@ -52,13 +52,18 @@ fn observation_values(t: f64, o: &Observation) -> impl Iterator<Item = f64> + '_
 /// The trajectory as CSV text (header row, one row per sample).
 pub fn trajectory_csv(r: &RunResult) -> String {
     let ring = &r.spec.scenario.ring;
-    let header = csv_columns(ring.kind, ring.n);
+    let mut header = csv_columns(ring.kind, ring.n);
+    let work = r.gait.as_ref().map(|g| &g.work);
+    if work.is_some() {
+        header.push("W".into());
+    }
     // At most 24 bytes a field (shortest round-trip form, sign, exponent, comma): one allocation.
     let mut s = String::with_capacity((r.output.samples.len() + 1) * header.len() * 24);
     s.push_str(&header.join(","));
     s.push('\n');
-    for smp in &r.output.samples {
-        super::csv::push_row(&mut s, observation_values(smp.t, &smp.obs));
+    for (k, smp) in r.output.samples.iter().enumerate() {
+        let w = work.map(|w| w[k.min(w.len() - 1)]);
+        super::csv::push_row(&mut s, observation_values(smp.t, &smp.obs).chain(w));
     }
     s
 }

@@ -22,6 +22,14 @@ pub(super) struct RawScenario {
     pub compare: Option<RawCompare>,
     pub check: Option<Vec<toml::Table>>,
     pub panels: Option<Vec<String>>,
+    pub gait: Option<RawGait>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawGait {
+    pub gamma: Option<Vec<Num>>,
+    pub period: Option<Num>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]

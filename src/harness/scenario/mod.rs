@@ -15,11 +15,14 @@
 //!   ([`zero_momentum_velocity`]);
 //! - `[system] added_mass`, `order`: the scenario's default added-mass model;
 //! - `[compare] locked_momentum = ["total", "bodies"]`: which locked mappings the report shows;
+//! - `[gait]`: the shape prescribed in time, `gamma = ["…", …]` (Γ2 … Γn) and `period`
+//!   ([`gait`]);
 //! - `[[check]]`: the claim ([`checks`], with [`measures`]); `panels = [...]`: the figure's panels
 //!   ([`panels::Panel`]); the claims and the plots evaluate and draw these declarations.
 
 pub mod checks;
 mod file;
+pub mod gait;
 pub mod measures;
 pub mod panels;
 pub mod values;
@@ -97,6 +100,8 @@ pub struct Scenario {
     pub checks: Vec<Check>,
     /// Panels of the figure.
     pub panels: Vec<Panel>,
+    /// `[gait]`: the shape prescribed in time ([`gait`]), `None` for a free oscillation.
+    pub gait: Option<gait::ScenarioGait>,
 }
 
 fn ring_of(v: &FileValues, sys: &RawSystem) -> Result<Ring> {
@@ -321,7 +326,7 @@ impl Scenario {
         let ring = ring_of(&v, &sys)?;
         let (added_mass, order) = model_of(&v, &sys)?;
         let ini = raw.initial.clone().unwrap_or_default();
-        let initial = initial_of(&v, &ini, &ring)?;
+        let mut initial = initial_of(&v, &ini, &ring)?;
         let energy_from = energy_source(&v, path, &ini, &initial.qdot, chain)?;
         let zero_momentum = ini.zero_momentum.unwrap_or(false);
         if zero_momentum && ring.kind == RingKind::Fixed {
@@ -333,6 +338,10 @@ impl Scenario {
         let (t_end, samples, max_steps, long_t_end) = run_of(&v, &raw)?;
         let cmp = raw.compare.clone().unwrap_or_default();
         let variants = cmp.variants.unwrap_or_else(|| vec![Variant::Coupled]);
+        let gait = match &raw.gait {
+            Some(g) => Some(gait::gait_of(&v, g, &ini, &ring, &mut initial, &variants)?),
+            None => None,
+        };
         let locked_momentum = cmp
             .locked_momentum
             .unwrap_or_else(|| vec![LockedMomentum::Total, LockedMomentum::Bodies]);
@@ -381,6 +390,7 @@ impl Scenario {
             locked_momentum,
             checks,
             panels,
+            gait,
         })
     }
 

@@ -34,7 +34,7 @@ pub mod lobatto;
 pub mod radau;
 pub mod tableau;
 
-use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep, StepEnds};
+use super::fixed_step::{require_dt, FixedStepMethod, OneStep, StepEnds};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
 use crate::dynamics::Mechanical;
@@ -207,7 +207,7 @@ impl OneStep for RkScheme {
         self.newton.solve(
             t,
             &tab.name,
-            state_scale(y0),
+            sys.tolerance_scale(t, y0),
             &mut self.z,
             |z, g| {
                 for st in 0..s {
