@@ -162,9 +162,13 @@ mod tests {
         assert!(g(&["0.2*sin(t)", "0.2*cos(t)"], 2.0 * std::f64::consts::PI).is_ok());
         let e = g(&["0.2*sin(t)"], 1.0).unwrap_err().to_string();
         assert!(e.contains("gamma") && e.contains("expected 2"), "{e}");
-        let e = g(&["0.2*sin(t)", "t"], 7.0).unwrap_err().to_string();
+        let e = g(&["0.2*sin(t)", "t"], std::f64::consts::TAU)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("gamma[2]") && e.contains("not periodic"), "{e}");
-        let e = g(&["0.2*sin(t)", "1/sin(t)"], 7.0).unwrap_err().to_string();
+        let e = g(&["0.2*sin(t)", "1/sin(t)"], std::f64::consts::TAU)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("gamma[2]") && e.contains("not finite"), "{e}");
         let e = g(&["0", "0"], 0.0).unwrap_err().to_string();
         assert!(e.contains("period"), "{e}");
