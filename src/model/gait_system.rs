@@ -16,7 +16,9 @@
 //! bodies + fluid and `p_Γ1 = ΣP_Θ/√n`, so `h = √n p_Γ1/ε + x0 p_y − y0 p_x`; they are
 //! conserved because the actuation is internal (`L_s` is invariant under translations and
 //! rotations). `λ` is the constraint force the actuators exert on the shape, `W = ∫ λ·Γ̇_s dt`
-//! their work, and `E(t) − E(0) = W(t)` for the exact motion. The state is `y = (s, p_s, W)`.
+//! their work, and `E(t) − E(0) = W(t)` for the exact motion. The state is
+//! `y = (s, p_s, W, W⁺)`, `Ẇ⁺ = max(P, 0)` the work the actuators put in (what a drive that
+//! cannot recover energy spends).
 
 use super::gait::{Gait, Shape};
 use super::System;
@@ -178,14 +180,14 @@ impl GaitSystem {
         self.power(&fr, &qd, &f)
     }
 
-    /// The initial state `(s, p_s, W = 0)` from the free coordinates `s` (the shape is the
+    /// The initial state `(s, p_s, W = 0, W⁺ = 0)` from the free coordinates `s` (the shape is the
     /// gait's at t = 0) and their rates `sdot` (`None`: zero total momentum, `p_s = 0`).
     pub fn initial_state(&self, s: &[f64], sdot: Option<&[f64]>) -> Result<Vec<f64>> {
         let p = match sdot {
             None => vec![0.0; s.len()],
             Some(v) => Mechanical::momentum(self, 0.0, s, v)?,
         };
-        Ok([s.to_vec(), p, vec![0.0]].concat())
+        Ok([s.to_vec(), p, vec![0.0, 0.0]].concat())
     }
 
     /// Full coordinates and momenta `(Q, M Q̇)` of the state `y` at `t`, and `Q̇`.
@@ -207,10 +209,10 @@ impl GaitSystem {
 
 impl VectorField for GaitSystem {
     fn state_len(&self) -> usize {
-        2 * self.free_dof() + 1
+        2 * self.free_dof() + 2
     }
 
-    /// `(ṡ, ṗ_s, Ẇ)` (module doc).
+    /// `(ṡ, ṗ_s, Ẇ, Ẇ⁺)` (module doc).
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
         self.count();
         let ns = self.free_dof();
@@ -221,7 +223,9 @@ impl VectorField for GaitSystem {
         let fs = self.b.transpose() * DVector::from_column_slice(&f);
         dy[..ns].copy_from_slice(&sd);
         dy[ns..2 * ns].copy_from_slice(fs.as_slice());
-        dy[2 * ns] = self.power(&fr, &qd, &f)?;
+        let power = self.power(&fr, &qd, &f)?;
+        dy[2 * ns] = power;
+        dy[2 * ns + 1] = power.max(0.0);
         Ok(())
     }
 

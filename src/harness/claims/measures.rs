@@ -58,7 +58,38 @@ pub fn evaluate(
             let p = &r.output.initial.total;
             p.px.unwrap_or(0.0).hypot(p.py.unwrap_or(0.0))
         }
+        DisplacementPerCycle | RotationPerCycle | WorkPerCycle | PositiveWorkPerCycle
+        | SwimmingEfficiency | EnergyBalanceError => per_cycle(m, a, r)?,
     })
+}
+
+/// The gait measures (`docs/model.md` §8) from the run's gait summary.
+fn per_cycle(m: Measure, a: &MeasureArgs, r: &RunResult) -> R<f64> {
+    use super::super::scenario::measures::PathPoint;
+    let g = r
+        .summary
+        .gait
+        .as_ref()
+        .ok_or("a gait measure needs a scenario with a [gait]")?;
+    let none = || format!("no whole cycle of the gait (T = {}) in the run", g.period);
+    let d = match a.point {
+        PathPoint::CentreOfMass => g.displacement_per_cycle,
+        PathPoint::RingCentre => g.ring_displacement_per_cycle,
+    };
+    let dist = d.map(|d| d[0].hypot(d[1]));
+    let v = match m {
+        Measure::DisplacementPerCycle => dist,
+        Measure::RotationPerCycle => g.rotation_per_cycle,
+        Measure::WorkPerCycle => g.work_per_cycle,
+        Measure::PositiveWorkPerCycle => g.positive_work_per_cycle,
+        Measure::SwimmingEfficiency => match (dist, g.positive_work_per_cycle) {
+            (Some(x), Some(w)) if w > 0.0 => Some(x / w),
+            (Some(_), Some(_)) => Some(f64::NAN),
+            _ => None,
+        },
+        _ => Some(g.energy_balance_error),
+    };
+    v.ok_or_else(none)
 }
 
 /// Mean of `y` over `[a, b] · t_end`.

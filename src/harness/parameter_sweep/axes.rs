@@ -7,7 +7,7 @@
 //! - a list `initial.theta_dot = [[0, 1, -1], [0, 2, -2]]` or `method.dt = [0.02, 0.01]`: any
 //!   TOML values the key accepts (numbers, expression strings, lists).
 //!
-//! Keys start with `system.`, `initial.` or `run.` (scenario file) or `method.` (method fields);
+//! Keys start with `system.`, `initial.`, `run.` or `gait.` (scenario file) or `method.` (method fields);
 //! a segment may index a list, 1-based: `"system.springs[2]"` is the second spring constant.
 
 use crate::error::{Error, Result};
@@ -27,7 +27,7 @@ struct Segment {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Target {
-    /// A key of the base scenario (`system.`, `initial.`, `run.`).
+    /// A key of the base scenario (`system.`, `initial.`, `run.`, `gait.`).
     Scenario,
     /// A field of the method (`method.`).
     Method,
@@ -72,7 +72,7 @@ impl KeyPath {
             });
         }
         let target = match segments[0].key.as_str() {
-            "system" | "initial" | "run" => Target::Scenario,
+            "system" | "initial" | "run" | "gait" => Target::Scenario,
             "method" => Target::Method,
             other => {
                 return Err(bad(format!(

@@ -30,16 +30,29 @@ pub enum Measure {
     MaxEnergyError,
     /// `max |h − h0|` over every accepted step (the claims' `total_deviation` of `h`).
     MaxAngularMomentumDrift,
+    /// `|X_com(kT) − X_com(0)|/k` of a gait (the claims' `displacement_per_cycle`).
+    DisplacementPerCycle,
+    /// `ε (Θ̄(kT) − Θ̄(0))/k` of a gait, signed (the claims' `rotation_per_cycle`).
+    RotationPerCycle,
+    /// Net actuator work per cycle of a gait (the claims' `work_per_cycle`).
+    WorkPerCycle,
+    /// Displacement per cycle over the work put in per cycle (the claims'
+    /// `swimming_efficiency`).
+    SwimmingEfficiency,
 }
 
 impl Measure {
     /// Every measure, in documentation order.
-    pub const ALL: [Measure; 5] = [
+    pub const ALL: [Measure; 9] = [
         Measure::ShapeDisplacement,
         Measure::NetDisplacement,
         Measure::NetRotation,
         Measure::MaxEnergyError,
         Measure::MaxAngularMomentumDrift,
+        Measure::DisplacementPerCycle,
+        Measure::RotationPerCycle,
+        Measure::WorkPerCycle,
+        Measure::SwimmingEfficiency,
     ];
 
     /// The column name (the name in sweep files).
@@ -50,6 +63,10 @@ impl Measure {
             Measure::NetRotation => "net_rotation",
             Measure::MaxEnergyError => "max_energy_error",
             Measure::MaxAngularMomentumDrift => "max_angular_momentum_drift",
+            Measure::DisplacementPerCycle => "displacement_per_cycle",
+            Measure::RotationPerCycle => "rotation_per_cycle",
+            Measure::WorkPerCycle => "work_per_cycle",
+            Measure::SwimmingEfficiency => "swimming_efficiency",
         }
     }
 
@@ -61,6 +78,10 @@ impl Measure {
             Measure::NetRotation => "net rotation (rad)",
             Measure::MaxEnergyError => "max |ΔE|/E0",
             Measure::MaxAngularMomentumDrift => "max |Δh|",
+            Measure::DisplacementPerCycle => "displacement per cycle (a)",
+            Measure::RotationPerCycle => "rotation per cycle (rad)",
+            Measure::WorkPerCycle => "net work per cycle",
+            Measure::SwimmingEfficiency => "displacement per cycle / work put in per cycle",
         }
     }
 
@@ -90,6 +111,10 @@ impl Measure {
             Measure::NetRotation => Some((C::NetRotation, args(None))),
             Measure::MaxEnergyError => Some((C::TotalDeviation, args(Some(Quantity::Energy)))),
             Measure::MaxAngularMomentumDrift => Some((C::TotalDeviation, args(Some(Quantity::H)))),
+            Measure::DisplacementPerCycle => Some((C::DisplacementPerCycle, args(None))),
+            Measure::RotationPerCycle => Some((C::RotationPerCycle, args(None))),
+            Measure::WorkPerCycle => Some((C::WorkPerCycle, args(None))),
+            Measure::SwimmingEfficiency => Some((C::SwimmingEfficiency, args(None))),
         }
     }
 

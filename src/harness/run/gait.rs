@@ -6,6 +6,8 @@
 //! displacement_per_cycle = (X(kT) − X(0)) / k        X: centre of mass of the cylinders
 //! rotation_per_cycle     = ε (Θ̄(kT) − Θ̄(0)) / k      Θ̄ = mean Θ_i (radians)
 //! work_per_cycle         = (W(kT) − W(0)) / k         k = ⌊t_end / T⌋ whole cycles
+//! positive_work_per_cycle = (W⁺(kT) − W⁺(0)) / k      W⁺ = ∫ max(P, 0) dt, the actuators' input
+//! efficiency             = |displacement_per_cycle| / positive_work_per_cycle
 //! energy_balance_error   = max_steps |E − E0 − W| / max(max |W|, |E0|)
 //! ```
 //!
@@ -33,8 +35,13 @@ pub struct GaitSummary {
     pub ring_displacement_per_cycle: Option<[f64; 2]>,
     /// Change of the ring's mean angle per cycle, `ε (Θ̄(kT) − Θ̄(0))/k` (radians).
     pub rotation_per_cycle: Option<f64>,
-    /// `(W(kT) − W(0))/k`, the actuators' work per cycle (units ρπa⁴ω_n²).
+    /// `(W(kT) − W(0))/k`, the actuators' net work per cycle (units ρπa⁴ω_n²).
     pub work_per_cycle: Option<f64>,
+    /// `(W⁺(kT) − W⁺(0))/k`, the work the actuators put in per cycle (`W⁺ = ∫ max(P, 0) dt`).
+    pub positive_work_per_cycle: Option<f64>,
+    /// Swimming efficiency `|displacement_per_cycle| / positive_work_per_cycle` (units a per
+    /// ρπa⁴ω_n²); `None` without a whole cycle or without input work.
+    pub efficiency: Option<f64>,
     /// `max |E − E0 − W| / max(max |W|, |E0|)` over every accepted step.
     pub energy_balance_error: f64,
 }
@@ -52,6 +59,7 @@ pub struct GaitRun {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Probe {
     work: f64,
+    input: f64,
     com: [f64; 2],
     ring: [f64; 2],
     angle: f64,
@@ -77,6 +85,7 @@ impl GaitObserver {
         let th = &o.q[o.q.len() - n..];
         Ok(Probe {
             work: y[2 * self.ns],
+            input: y[2 * self.ns + 1],
             com: o.centre_of_mass,
             ring: o.ring_centre,
             angle: self.epsilon * th.iter().sum::<f64>() / n as f64,
@@ -204,8 +213,10 @@ fn finish(
             [(pk.ring[0] - p0.ring[0]) / k, (pk.ring[1] - p0.ring[1]) / k],
             (pk.angle - p0.angle) / k,
             (pk.work - p0.work) / k,
+            (pk.input - p0.input) / k,
         )
     });
+    let efficiency = per.and_then(|p| (p.4 > 0.0).then(|| p.0[0].hypot(p.0[1]) / p.4));
     let scale = obs.max_work.max(obs.e0.abs());
     GaitRun {
         work,
@@ -216,6 +227,8 @@ fn finish(
             ring_displacement_per_cycle: per.map(|p| p.1),
             rotation_per_cycle: per.map(|p| p.2),
             work_per_cycle: per.map(|p| p.3),
+            positive_work_per_cycle: per.map(|p| p.4),
+            efficiency,
             energy_balance_error: if scale > 0.0 {
                 obs.max_balance / scale
             } else {

@@ -65,6 +65,18 @@ pub enum Measure {
     P0,
     /// The total `quantity` at t = 0.
     InitialValue,
+    /// `|X(kT) − X(0)|/k` of `point` over the whole cycles of a gait.
+    DisplacementPerCycle,
+    /// `ε (Θ̄(kT) − Θ̄(0))/k` of a gait (signed, radians).
+    RotationPerCycle,
+    /// `(W(kT) − W(0))/k` of a gait.
+    WorkPerCycle,
+    /// `(W⁺(kT) − W⁺(0))/k` of a gait.
+    PositiveWorkPerCycle,
+    /// `displacement_per_cycle / positive_work_per_cycle` of a gait.
+    SwimmingEfficiency,
+    /// `max |E − E0 − W| / max(max |W|, |E0|)` of a gait.
+    EnergyBalanceError,
 }
 
 /// A parameter a measure reads.
@@ -160,7 +172,8 @@ impl Measure {
     pub fn params(self) -> &'static [Param] {
         use Measure::*;
         match self {
-            Displacement | Turning | PathLength | XDrift | XFitR2 => &[Param::Point],
+            Displacement | Turning | PathLength | XDrift | XFitR2 | DisplacementPerCycle
+            | SwimmingEfficiency => &[Param::Point],
             PathDifference => &[Param::Point, Param::Against],
             GammaLast | GammaGrowth | GammaDrift | GammaRange | GammaMaxAbs => &[Param::Mode],
             HRotSignFraction | HRotRunningMean => &[Param::Window],
@@ -198,6 +211,12 @@ impl Measure {
             BodyDifference => "largest difference of the body-only `quantity` between this variant and `against` at equal times, divided by this variant's scale",
             P0 => "|p(0)| of fluid + bodies (units ρπa³ω_n)",
             InitialValue => "the total (fluid + bodies) `quantity` at t = 0",
+            DisplacementPerCycle => "|X(kT) − X(0)| / k of `point` over the k = ⌊t_end/T⌋ whole cycles of the gait (units a; docs/model.md §8)",
+            RotationPerCycle => "change of the ring's mean angle per cycle of the gait, ε (Θ̄(kT) − Θ̄(0)) / k (signed, radians)",
+            WorkPerCycle => "net work of the actuators per cycle of the gait, (W(kT) − W(0)) / k (units ρπa⁴ω_n²; zero for a periodic gait from rest in an ideal fluid)",
+            PositiveWorkPerCycle => "work the actuators put in per cycle, (W⁺(kT) − W⁺(0)) / k with W⁺ = ∫ max(P, 0) dt (units ρπa⁴ω_n²)",
+            SwimmingEfficiency => "displacement of `point` per cycle over the work put in per cycle (units a per ρπa⁴ω_n²)",
+            EnergyBalanceError => "max |E − E0 − W| / max(max |W|, |E0|) over every accepted step of a gait run",
         }
     }
 
@@ -231,6 +250,12 @@ impl Measure {
             BodyDifference => format!("max |Δ body {q}| / scale"),
             P0 => "|p(0)|".into(),
             InitialValue => format!("{q}(0)"),
+            DisplacementPerCycle => "|ΔX| / cycle".into(),
+            RotationPerCycle => "Δθ / cycle (rad)".into(),
+            WorkPerCycle => "W / cycle".into(),
+            PositiveWorkPerCycle => "W⁺ / cycle".into(),
+            SwimmingEfficiency => "|ΔX| / W⁺".into(),
+            EnergyBalanceError => "max |E − E₀ − W| / scale".into(),
         }
     }
 }
