@@ -60,8 +60,15 @@ impl RunCache {
         self.dir.join(format!("{:016x}.run", hash(&key)))
     }
 
+    /// Whether runs of `spec` are cached: not those with a gait, whose result holds the gait's
+    /// work and swimming measures besides the driver's output.
+    fn caches(spec: &RunSpec) -> bool {
+        spec.scenario.gait.is_none()
+    }
+
     /// The cached result of `spec`, if a valid entry exists.
     pub fn get(&self, spec: &RunSpec) -> Option<RunResult> {
+        Self::caches(spec).then_some(())?;
         let fp = spec.fingerprint();
         let bytes = std::fs::read(self.path(&fp)).ok()?;
         let payload = self.check(&bytes, &fp)?;
@@ -76,6 +83,7 @@ impl RunCache {
             spec: spec.clone(),
             output,
             summary,
+            gait: None,
         })
     }
 
@@ -91,6 +99,9 @@ impl RunCache {
 
     /// Store `result` (of `spec`); a failure to write only means the run is not cached.
     pub fn put(&self, spec: &RunSpec, result: &RunResult) {
+        if !Self::caches(spec) || result.gait.is_some() {
+            return;
+        }
         let fp = spec.fingerprint();
         let mut payload = Writer::default();
         payload.output(&result.output);

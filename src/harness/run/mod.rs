@@ -2,6 +2,7 @@
 //! (`hydroring run`, `docs/interface.md`). Output files are written whole or not at all.
 
 pub mod csv;
+pub mod gait;
 pub mod output;
 pub mod progress;
 pub mod rings_output;
@@ -104,9 +105,10 @@ impl RunSpec {
             .map(|s| format!("{:?}|{:?}|{}", s.ring, s.initial, s.zero_momentum));
         let locked = (self.variant == Variant::Locked).then_some(self.locked_momentum);
         format!(
-            "{:?}|{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}|{}",
+            "{:?}|{:?}|{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}|{}",
             sc.ring,
             sc.rings,
+            sc.gait,
             sc.initial,
             energy_from,
             sc.zero_momentum,
@@ -150,6 +152,9 @@ pub struct Summary {
     pub body: BodySummary,
     /// Work done.
     pub stats: Stats,
+    /// The swimming measures of a run with a gait ([`gait::GaitSummary`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gait: Option<gait::GaitSummary>,
 }
 
 /// The state at `t_end`.
@@ -213,6 +218,8 @@ pub struct RunResult {
     pub output: RunOutput,
     /// `summary.json`.
     pub summary: Summary,
+    /// What a run with a gait records besides the samples (`None` without a gait).
+    pub gait: Option<gait::GaitRun>,
 }
 
 /// Run `spec`.
@@ -260,6 +267,9 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
 
 /// Run `spec` with extra observers of the driver (progress, monitors).
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
+    if let Some(g) = &spec.scenario.gait {
+        return gait::execute(spec, g, observers);
+    }
     check_budget(spec)?;
     let built = system::build(spec)?;
     let integrator = spec.method.integrator()?;
@@ -281,6 +291,7 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
         spec: spec.clone(),
         output: out,
         summary,
+        gait: None,
     })
 }
 
@@ -349,5 +360,6 @@ pub fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summa
             last: out.last.body,
         },
         stats: out.stats,
+        gait: None,
     }
 }

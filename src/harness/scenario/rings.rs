@@ -148,6 +148,9 @@ impl Scenario {
         if raw.panels.is_some() {
             return Err(v.err("panels", unsupported));
         }
+        if raw.gait.is_some() {
+            return Err(v.err("gait", unsupported));
+        }
         let stem = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -177,6 +180,7 @@ impl Scenario {
             checks: Vec::new(),
             panels: Vec::new(),
             rings,
+            gait: None,
         })
     }
 
