@@ -9,6 +9,8 @@
 //! - `p0`: `|p(0)|` of fluid + bodies (fig. 11's convention check);
 //! - `closed_form`: `max_k max_i |Γ_i(t_k) − Γ_i^exact(t_k)|` for the decoupled fixed ring with equal
 //!   radii and uniform springs (`Γ̈_i + λ_i Γ_i = 0`, docs/model.md);
+//! - `energy_balance`: a gait's `max |E − E0 − W| / max(max |W|, |E0|)` over every step
+//!   (docs/model.md §8; undefined without a gait);
 //! - `steps`, `rhs_evals`, `newton_iterations`: cost.
 
 use crate::harness::analysis;
@@ -46,6 +48,8 @@ pub enum Metric {
     P0,
     /// Error against the closed form of the decoupled fixed ring.
     ClosedForm,
+    /// A gait's energy balance `max |E − E0 − W| / scale`.
+    EnergyBalance,
     /// Accepted steps.
     Steps,
     /// Right-hand side evaluations.
@@ -56,7 +60,7 @@ pub enum Metric {
 
 impl Metric {
     /// Every metric, in table order.
-    pub const ALL: [Metric; 10] = [
+    pub const ALL: [Metric; 11] = [
         Metric::EnergyRel,
         Metric::EnergyGrowth,
         Metric::H,
@@ -64,6 +68,7 @@ impl Metric {
         Metric::Py,
         Metric::P0,
         Metric::ClosedForm,
+        Metric::EnergyBalance,
         Metric::Steps,
         Metric::RhsEvals,
         Metric::NewtonIterations,
@@ -79,6 +84,7 @@ impl Metric {
             Metric::Py => "py",
             Metric::P0 => "p0",
             Metric::ClosedForm => "closed_form",
+            Metric::EnergyBalance => "energy_balance",
             Metric::Steps => "steps",
             Metric::RhsEvals => "rhs_evals",
             Metric::NewtonIterations => "newton_iterations",
@@ -113,6 +119,7 @@ impl Metric {
                 p.px?.hypot(p.py?)
             }
             Metric::ClosedForm => closed_form_error(r),
+            Metric::EnergyBalance => s.gait.as_ref()?.energy_balance_error,
             Metric::Steps => s.stats.steps as f64,
             Metric::RhsEvals => s.stats.rhs_evals as f64,
             Metric::NewtonIterations => s.stats.newton_iterations as f64,
