@@ -35,12 +35,28 @@ pub fn check_max_seconds(file: &str, key: &str, s: f64) -> Result<f64> {
     }
 }
 
-/// Stops a run after `max_seconds` of wall-clock time.
+/// Stops a run after `max_seconds` of wall-clock time. The clock is read every `every` steps:
+/// reading it at every step cost 1–2 % of a fig. 5 DOP853 run (~2.5 µs a step), so `every`
+/// doubles (up to [`MAX_EVERY`]) while the steps between two readings took less than
+/// [`CHEAP`], and falls back to 1 otherwise: cheap steps are checked every ~0.1–0.6 ms, costly
+/// ones (a multipole series at a high order, seconds a step) at every step.
 #[derive(Debug)]
 pub struct Deadline {
     start: Instant,
     max_seconds: f64,
+    /// Steps between clock readings.
+    every: u32,
+    /// Steps since the last reading.
+    since: u32,
+    /// Seconds since `start` at the last reading.
+    last: f64,
 }
+
+/// Largest number of steps between two clock readings.
+const MAX_EVERY: u32 = 256;
+
+/// Below this interval between readings (seconds) the next interval doubles.
+const CHEAP: f64 = 1e-4;
 
 impl Deadline {
     /// From now on, `max_seconds`.
@@ -48,13 +64,25 @@ impl Deadline {
         Deadline {
             start: Instant::now(),
             max_seconds,
+            every: 1,
+            since: 0,
+            last: 0.0,
         }
     }
 }
 
 impl Observer for Deadline {
     fn observe(&mut self, step: &StepView) -> Result<()> {
+        self.since += 1;
+        if self.since < self.every {
+            return Ok(());
+        }
         let used = self.start.elapsed().as_secs_f64();
+        self.every = match used - self.last < CHEAP {
+            true => (2 * self.every).min(MAX_EVERY),
+            false => 1,
+        };
+        (self.since, self.last) = (0, used);
         if used > self.max_seconds {
             return Err(Error::Stopped {
                 t: step.t,
