@@ -72,16 +72,20 @@ impl KeyPath {
             });
         }
         let target = match segments[0].key.as_str() {
-            "system" | "initial" | "run" => Target::Scenario,
+            "system" | "initial" | "run" | "fluid" | "rings" => Target::Scenario,
             "method" => Target::Method,
             other => {
                 return Err(bad(format!(
-                    "unknown section {other:?} (known: system, initial, run, method)"
+                    "unknown section {other:?} (known: system, initial, run, fluid, rings, method)"
                 )))
             }
         };
-        if segments.len() < 2 || segments[0].index.is_some() {
-            return Err(bad("need SECTION.KEY".into()));
+        // `rings[k]` is the one indexed section (an entry of `[[rings]]`).
+        let indexed = segments[0].key == "rings";
+        if segments.len() < 2 || segments[0].index.is_some() != indexed {
+            return Err(bad(
+                "need SECTION.KEY (an entry of [[rings]]: rings[k].KEY)".into(),
+            ));
         }
         if target == Target::Method {
             segments.remove(0);

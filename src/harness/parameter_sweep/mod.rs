@@ -141,8 +141,6 @@ impl Sweep {
         let scenario_path = relative(path, &raw.scenario);
         let base = Scenario::load(&scenario_path)
             .map_err(|e| Error::input(&file, "scenario", e.to_string()))?;
-        base.require_one_ring("a sweep")
-            .map_err(|e| Error::input(&file, "scenario", e.to_string()))?;
         let mut scenario = super::scenario::read_resolved(&scenario_path)?;
         scenario.remove("base");
         let method = method_table(raw.method, path, &file)?;

@@ -30,16 +30,27 @@ pub enum Measure {
     MaxEnergyError,
     /// `max |h − h0|` over every accepted step (the claims' `total_deviation` of `h`).
     MaxAngularMomentumDrift,
+    /// Several rings: the largest share of ring 1's initial energy that ring 2 has gained,
+    /// `max_t (E_2(t) − E_2(0)) / E_1(0)` (`harness::rings_measures::energy_transfer`).
+    EnergyTransfer,
+    /// Several rings: the smallest gap between cylinders of rings 1 and 2 over the samples (a).
+    ClosestApproach,
+    /// Several rings: how far the centres of rings 1 and 2 have moved apart, `d(t_end) − d(0)`
+    /// (a; negative: drawn together).
+    CentreDistanceChange,
 }
 
 impl Measure {
     /// Every measure, in documentation order.
-    pub const ALL: [Measure; 5] = [
+    pub const ALL: [Measure; 8] = [
         Measure::ShapeDisplacement,
         Measure::NetDisplacement,
         Measure::NetRotation,
         Measure::MaxEnergyError,
         Measure::MaxAngularMomentumDrift,
+        Measure::EnergyTransfer,
+        Measure::ClosestApproach,
+        Measure::CentreDistanceChange,
     ];
 
     /// The column name (the name in sweep files).
@@ -50,6 +61,9 @@ impl Measure {
             Measure::NetRotation => "net_rotation",
             Measure::MaxEnergyError => "max_energy_error",
             Measure::MaxAngularMomentumDrift => "max_angular_momentum_drift",
+            Measure::EnergyTransfer => "energy_transfer",
+            Measure::ClosestApproach => "closest_approach",
+            Measure::CentreDistanceChange => "centre_distance_change",
         }
     }
 
@@ -61,6 +75,9 @@ impl Measure {
             Measure::NetRotation => "net rotation (rad)",
             Measure::MaxEnergyError => "max |ΔE|/E0",
             Measure::MaxAngularMomentumDrift => "max |Δh|",
+            Measure::EnergyTransfer => "energy passed from ring 1 to ring 2 (fraction)",
+            Measure::ClosestApproach => "closest gap between rings 1 and 2 (a)",
+            Measure::CentreDistanceChange => "change of the centre distance d(t_end) − d(0) (a)",
         }
     }
 
@@ -85,7 +102,10 @@ impl Measure {
         };
         use declared::Measure as C;
         match self {
-            Measure::ShapeDisplacement => None,
+            Measure::ShapeDisplacement
+            | Measure::EnergyTransfer
+            | Measure::ClosestApproach
+            | Measure::CentreDistanceChange => None,
             Measure::NetDisplacement => Some((C::Displacement, args(None))),
             Measure::NetRotation => Some((C::NetRotation, args(None))),
             Measure::MaxEnergyError => Some((C::TotalDeviation, args(Some(Quantity::Energy)))),
@@ -96,6 +116,21 @@ impl Measure {
     /// The value on a point's run (and its locked run, when [`Measure::needs_locked`]); NaN
     /// when it cannot be computed.
     pub fn value(self, run: &RunResult, locked: Option<&RunResult>) -> f64 {
+        use super::super::rings_measures as rm;
+        let second = |r: crate::error::Result<(f64, f64)>| r.map_or(f64::NAN, |x| x.1);
+        match self {
+            Measure::EnergyTransfer => return second(rm::energy_transfer(run, 0, 1)),
+            Measure::ClosestApproach => return second(rm::closest_approach(run, 0, 1)),
+            Measure::CentreDistanceChange => {
+                return rm::centre_distance(run, 0, 1)
+                    .ok()
+                    .and_then(|d| Some(d.last()?.1 - d.first()?.1))
+                    .unwrap_or(f64::NAN)
+            }
+            // The claims' net rotation reads one ring's Θ.
+            Measure::NetRotation if run.spec.scenario.has_rings() => return f64::NAN,
+            _ => {}
+        }
         let Some((m, args)) = self.claim() else {
             return locked.map_or(f64::NAN, |l| {
                 super::super::analysis::shape_driven_displacement(run, l)
@@ -152,7 +187,7 @@ impl Status {
     pub fn of(e: &Error) -> Status {
         match e {
             _ if e.exit_code() == 2 => Status::Invalid,
-            Error::Overlap { .. } => Status::Collision,
+            Error::Overlap { .. } | Error::Contact { .. } => Status::Collision,
             Error::NotPositiveDefinite { .. } => Status::NotPositiveDefinite,
             _ => Status::Failed,
         }
