@@ -115,7 +115,8 @@ impl Observation {
 
 /// A mechanical system with configuration-dependent mass in canonical coordinates
 /// `y = (q, p)`, `q` and `p` of length [`Mechanical::dof`] (the state may carry further
-/// components after them, which [`VectorField::rhs`] integrates too).
+/// components after them, which [`VectorField::rhs`] integrates too: quadratures such as a
+/// gait's work `W`, whose rates depend on `(t, q, p)` only and never feed back into `(q, p)`).
 ///
 /// Contract: `rhs` is Hamilton's equations `(q̇, ṗ) = (M⁻¹p, ∂L/∂q(t, q, M⁻¹p))` of the
 /// Lagrangian `L = ½ q̇ᵀ M(t, q) q̇ − U(t, q)`; [`Mechanical::velocity`] and
@@ -151,4 +152,67 @@ pub trait Mechanical: VectorField {
 
     /// Invariants and diagnostics of the state `y` (what the driver samples).
     fn observe(&self, t: f64, y: &[f64]) -> Result<Observation>;
+
+    /// The momentum maps of the system's continuous symmetries as data (a ring: `h`, and
+    /// `p_x`, `p_y` when free, docs/model.md §5), each equal to the corresponding field of
+    /// [`Mechanical::invariants`]. The energy–momentum method keeps them exactly. Default: none
+    /// (then that method keeps the energy only).
+    fn momentum_maps(&self) -> Vec<MomentumMap> {
+        Vec::new()
+    }
+
+    /// Whether part of the motion is prescribed in time (a gait, docs/model.md §9): then the
+    /// Lagrangian has terms linear in `q̇`, the momentum is affine, `p = M(t, q) q̇ + b(t, q)`,
+    /// and the energy `H` is not conserved (the actuator does work). Methods that assume
+    /// `p = M q̇` or a conserved `H` must use [`Mechanical::momentum`] or refuse. Default `false`.
+    fn prescribed_motion(&self) -> bool {
+        false
+    }
+
+    /// The scale of the implicit methods' Newton tolerance at the state `y` (their residuals are
+    /// rounded to `c · scale`). Default `‖y‖∞` ([`sup_norm`]); a system whose state can be small
+    /// while it moves (a gait started at rest at the origin, driven by its shape) returns the
+    /// scale of what drives it too.
+    fn tolerance_scale(&self, _t: f64, y: &[f64]) -> f64 {
+        sup_norm(y)
+    }
+}
+
+/// `‖y‖∞`.
+pub fn sup_norm(y: &[f64]) -> f64 {
+    y.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+}
+
+/// A momentum map quadratic in the state, `J(y) = Σ_k b_k y_{i_k} + Σ_l c_l y_{i_l} y_{j_l}`
+/// (`i_l ≠ j_l`): the angular momentum `h = ε⁻¹ Σ p_Θ + x0 p_y − y0 p_x` and the linear momenta
+/// of a ring are of this form. Its symmetry's generator is `X_J = S ∇J = (∂J/∂p, −∂J/∂q)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MomentumMap {
+    /// The name of the invariant (`"h"`, `"p_x"`, `"p_y"`).
+    pub name: &'static str,
+    /// Linear terms `(i, b)`: `b · y_i`.
+    pub linear: Vec<(usize, f64)>,
+    /// Bilinear terms `(i, j, c)`: `c · y_i · y_j`, `i ≠ j`.
+    pub bilinear: Vec<(usize, usize, f64)>,
+}
+
+impl MomentumMap {
+    /// `J(y)`.
+    pub fn value(&self, y: &[f64]) -> f64 {
+        let lin: f64 = self.linear.iter().map(|&(i, b)| b * y[i]).sum();
+        let bil: f64 = self.bilinear.iter().map(|&(i, j, c)| c * y[i] * y[j]).sum();
+        lin + bil
+    }
+
+    /// `∇J(y)` into `out` (length of `y`).
+    pub fn gradient(&self, y: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for &(i, b) in &self.linear {
+            out[i] += b;
+        }
+        for &(i, j, c) in &self.bilinear {
+            out[i] += c * y[j];
+            out[j] += c * y[i];
+        }
+    }
 }

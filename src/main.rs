@@ -70,6 +70,13 @@ struct ReportArgs {
     /// Short runs with coarse tolerances (checks the machinery, not the paper).
     #[arg(long)]
     quick: bool,
+    /// Compute every run, neither reading nor writing the run cache.
+    #[arg(long)]
+    no_cache: bool,
+    /// Run cache: a run whose inputs (scenario after `base`, method, model, order, variant,
+    /// times) and binary are unchanged is read back from here instead of recomputed.
+    #[arg(long, value_name = "DIR", default_value = harness::cache::DEFAULT_DIR)]
+    cache_dir: PathBuf,
 }
 
 #[derive(Args)]
@@ -180,6 +187,10 @@ struct RunArgs {
     /// Work budget in accepted steps (overrides run.max_steps; default 10000000, 500000 under the multipole model).
     #[arg(long, value_name = "N")]
     max_steps: Option<usize>,
+    /// Wall-clock limit of the run in seconds [default: 3600]; a run that reaches it stops
+    /// with exit 1 naming t and writes nothing.
+    #[arg(long, value_name = "S")]
+    max_seconds: Option<f64>,
     /// Output directory [default: runs/SCENARIO-VARIANT].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -305,6 +316,10 @@ fn run_spec(a: &RunArgs) -> Result<RunSpec> {
         }
         spec.max_steps = Some(m);
     }
+    if let Some(s) = a.max_seconds {
+        let s = harness::limits::check_max_seconds("command line", "--max-seconds", s)?;
+        spec.max_seconds = Some(s);
+    }
     Ok(spec)
 }
 
@@ -409,6 +424,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         settings: a.settings.clone(),
         quick: a.quick,
         progress: true,
+        cache: (!a.no_cache).then(|| a.cache_dir.clone()),
     })?;
     let counts = s.lines();
     stderr(&format!(
@@ -469,9 +485,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
                 .out
                 .clone()
                 .unwrap_or_else(|| Path::new("sweeps").join(stem.as_ref()));
-            let rows = sweep.run(shard, true)?;
-            let s = ps::write_outputs(&out, &sweep.description, &sweep.header(), &rows, shard)?;
-            (s, out)
+            (sweep.run_into(&out, shard, true)?, out)
         }
         (None, None) => return Err(usage("SWEEP", "missing sweep file")),
     };

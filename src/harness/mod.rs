@@ -17,6 +17,7 @@
 //! [`files`] holds the shared file input and output.
 
 pub mod analysis;
+pub mod cache;
 pub mod claims;
 pub mod compare;
 pub mod execute;
@@ -24,6 +25,7 @@ pub mod files;
 pub mod gate;
 pub mod layout;
 pub mod library;
+pub mod limits;
 pub mod long_time;
 pub mod method;
 pub mod parameter_sweep;

@@ -23,6 +23,8 @@
 //! `O(h²)`, where the symplectic methods keep them to round-off. That is the trade-off the
 //! report shows.
 //!
+//! A system with a prescribed motion (a gait) is refused: its energy is not conserved.
+//!
 //! ## Nonlinear solve
 //!
 //! Unknown `Δy`; simplified Newton ([`super::newton::Newton`]) with the midpoint rule's iteration
@@ -31,11 +33,12 @@
 //! one evaluation of `f` and one of `H` (a mass-matrix solve). Dense output: the shared cubic
 //! Hermite interpolant ([`super::fixed_step`]).
 
-use super::fixed_step::{require_dt, state_scale, FixedStepMethod, OneStep};
+use super::energy_momentum::Orbit;
+use super::fixed_step::{require_dt, FixedStepMethod, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
-use crate::dynamics::Mechanical;
-use crate::error::Result;
+use crate::dynamics::{Mechanical, MomentumMap};
+use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
 /// Kind name in `methods/*.toml`.
@@ -68,23 +71,15 @@ impl FixedStepMethod for DiscreteGradient {
     }
 
     fn scheme(&self, sys: &dyn Mechanical) -> DgScheme {
-        let m = sys.state_len();
-        DgScheme {
-            newton: Newton::new(self.newton, sys.dof(), m),
-            predictor: Predictor::new(self.newton.predictor_points),
-            jac: None,
-            h_matrix: f64::NAN,
-            h_nom: f64::NAN,
-            d: vec![0.0; m],
-            w: vec![0.0; m],
-            f: vec![0.0; m],
-        }
+        DgScheme::new(sys, self.newton, KIND, Vec::new())
     }
 }
 
-/// One discrete-gradient step (see the module doc).
+/// One discrete-gradient step (see the module doc); with momentum maps, the energy–momentum
+/// step of [`super::energy_momentum`].
 #[derive(Debug, Clone)]
 pub struct DgScheme {
+    kind: &'static str,
     newton: Newton,
     predictor: Predictor,
     jac: Option<DMatrix<f64>>,
@@ -94,6 +89,33 @@ pub struct DgScheme {
     d: Vec<f64>,
     w: Vec<f64>,
     f: Vec<f64>,
+    /// The momentum maps whose symmetry directions the correction avoids (none: Gonzalez's
+    /// midpoint discrete gradient).
+    orbit: Orbit,
+}
+
+impl DgScheme {
+    /// A step of kind `kind` for `sys`, keeping the momentum maps `maps` (none: energy only).
+    pub fn new(
+        sys: &dyn Mechanical,
+        options: NewtonOptions,
+        kind: &'static str,
+        maps: Vec<MomentumMap>,
+    ) -> DgScheme {
+        let m = sys.state_len();
+        DgScheme {
+            kind,
+            newton: Newton::new(options, sys.dof(), m),
+            predictor: Predictor::new(options.predictor_points),
+            jac: None,
+            h_matrix: f64::NAN,
+            h_nom: f64::NAN,
+            d: vec![0.0; m],
+            w: vec![0.0; m],
+            f: vec![0.0; m],
+            orbit: Orbit::new(maps, m),
+        }
+    }
 }
 
 /// `H(t, q, p) = ½ q̇·p + U(t, q)`, `q̇ = M(t, q)⁻¹p`; `qdot` is scratch of length `dof`.
@@ -104,7 +126,9 @@ pub fn hamiltonian(sys: &dyn Mechanical, t: f64, y: &[f64], qdot: &mut [f64]) ->
     Ok(0.5 * kinetic + sys.potential(t, q))
 }
 
-/// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc); `w`, `f` scratch of the state's length.
+/// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc), or with momentum maps
+/// `G(Δ) = Δ − h [f(ȳ) + κ' S PΔ]` ([`super::energy_momentum`]); `w`, `f` scratch of the
+/// state's length.
 #[allow(clippy::too_many_arguments)]
 fn residual(
     sys: &dyn Mechanical,
@@ -112,8 +136,7 @@ fn residual(
     y0: &[f64],
     h0: f64,
     d: &[f64],
-    w: &mut [f64],
-    f: &mut [f64],
+    (w, f, orbit): (&mut [f64], &mut [f64], &mut Orbit),
     g: &mut [f64],
 ) -> Result<()> {
     let (m, dof) = (y0.len(), sys.dof());
@@ -129,6 +152,16 @@ fn residual(
     let grad_dot: f64 = (0..dof)
         .map(|i| -f[dof + i] * d[i] + f[i] * d[dof + i])
         .sum();
+    if !orbit.is_empty() {
+        orbit.complement(dof, w, d);
+        let kappa = orbit.coefficient(h1 - h0 - grad_dot, d);
+        let u = orbit.projected();
+        for i in 0..dof {
+            g[i] = d[i] - h * (f[i] + kappa * u[dof + i]);
+            g[dof + i] = d[dof + i] - h * (f[dof + i] - kappa * u[i]);
+        }
+        return Ok(());
+    }
     let norm2: f64 = d.iter().map(|x| x * x).sum();
     let kappa = if norm2 > 0.0 {
         (h1 - h0 - grad_dot) / norm2
@@ -144,7 +177,7 @@ fn residual(
 
 impl OneStep for DgScheme {
     fn name(&self) -> &'static str {
-        KIND
+        self.kind
     }
 
     fn advance(
@@ -156,6 +189,7 @@ impl OneStep for DgScheme {
         y0: &[f64],
         y1: &mut [f64],
     ) -> Result<()> {
+        refuse_prescribed(sys, t, self.kind)?;
         let m = y0.len();
         if self.predictor.predict(&mut self.d) {
             if !nominal {
@@ -177,12 +211,13 @@ impl OneStep for DgScheme {
         }
         let h0 = hamiltonian(sys, t, y0, &mut self.w[..sys.dof()])?;
         let (w, f, jac) = (&mut self.w, &mut self.f, &mut self.jac);
+        let orbit = &mut self.orbit;
         self.newton.solve(
             t,
-            KIND,
-            state_scale(y0),
+            self.kind,
+            sys.tolerance_scale(t, y0),
             &mut self.d,
-            |d, g| residual(sys, (t, h), y0, h0, d, w, f, g),
+            |d, g| residual(sys, (t, h), y0, h0, d, (w, f, orbit), g),
             |d| {
                 let ym: Vec<f64> = (0..m).map(|i| y0[i] + 0.5 * d[i]).collect();
                 let mut fm = vec![0.0; m];
@@ -206,6 +241,24 @@ impl OneStep for DgScheme {
     fn newton_iterations(&self) -> usize {
         self.newton.iterations()
     }
+}
+
+/// The method (and the energy–momentum method built on it, `kind`) conserves `H = ½ q̇·p + U`,
+/// which a system with a prescribed motion (a gait, [`Mechanical::prescribed_motion`]) neither
+/// has (its momentum is affine in `q̇`) nor conserves (the actuator does work): such a system
+/// is refused rather than given wrong numbers.
+fn refuse_prescribed(sys: &dyn Mechanical, t: f64, kind: &str) -> Result<()> {
+    if !sys.prescribed_motion() {
+        return Ok(());
+    }
+    Err(Error::Integrator {
+        t,
+        method: kind.into(),
+        reason: "this method conserves the energy H, which a system with a \
+                 prescribed motion (a gait) does not: use a variational, implicit Runge-Kutta \
+                 or explicit method"
+            .into(),
+    })
 }
 
 /// `I − c J`.

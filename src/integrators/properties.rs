@@ -116,8 +116,13 @@ impl MethodConfig {
             Kind::Radau5 => tab(radau::radau5())?,
             Kind::Lobatto3ab => tab(lobatto::tableau())?,
             Kind::Variational | Kind::VariationalMidpoint => Properties::known(Some(2), true),
-            Kind::DiscreteGradient => Properties::known(Some(2), false),
+            Kind::DiscreteGradient | Kind::EnergyMomentum => Properties::known(Some(2), false),
             Kind::Compose => self.composition_properties()?,
+            Kind::Adaptive => {
+                let base = self.base.unwrap_or(Kind::ImplicitMidpoint);
+                let order = MethodConfig::of_kind(base).properties()?.order;
+                Properties::known(order, false)
+            }
         })
     }
 

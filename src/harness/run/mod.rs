@@ -2,6 +2,7 @@
 //! (`hydroring run`, `docs/interface.md`). Output files are written whole or not at all.
 
 pub mod csv;
+pub mod gait;
 pub mod output;
 pub mod progress;
 pub mod rings_output;
@@ -42,6 +43,11 @@ pub struct RunSpec {
     /// Work budget in accepted steps ([`RunConfig::max_steps`]); `None`: the model's default
     /// ([`RunSpec::budget`]).
     pub max_steps: Option<usize>,
+    /// Wall-clock limit in seconds (`--max-seconds`); `None`:
+    /// [`super::limits::DEFAULT_MAX_SECONDS`].
+    pub max_seconds: Option<f64>,
+    /// Stops the run when set ([`super::limits::Cancel`]; the Python package's Ctrl-C).
+    pub cancel: Option<super::limits::Cancel>,
 }
 
 impl RunSpec {
@@ -58,6 +64,8 @@ impl RunSpec {
             t_end: scenario.t_end,
             samples: scenario.samples,
             max_steps: scenario.max_steps,
+            max_seconds: None,
+            cancel: None,
             scenario,
             variant,
             locked_momentum: LockedMomentum::Total,
@@ -83,6 +91,36 @@ impl RunSpec {
     /// of its samples): [`AddedMass::fresh`], else the model itself.
     pub fn fresh_model(&self) -> Arc<dyn AddedMass> {
         fresh(&self.added_mass)
+    }
+
+    /// Everything that determines the numbers of a run (not the names it is filed under).
+    pub fn fingerprint(&self) -> String {
+        let sc = &self.scenario;
+        let model = self.model_used();
+        // The contents the initial energy is taken from (not the file's name: the run cache must
+        // miss when that file changes).
+        let energy_from = sc
+            .energy_from
+            .as_ref()
+            .map(|s| format!("{:?}|{:?}|{}", s.ring, s.initial, s.zero_momentum));
+        let locked = (self.variant == Variant::Locked).then_some(self.locked_momentum);
+        format!(
+            "{:?}|{:?}|{:?}|{:?}|{:?}|{}|{}|{:?}|{}|{:?}|{:?}|{:016x}|{}|{}",
+            sc.ring,
+            sc.rings,
+            sc.gait,
+            sc.initial,
+            energy_from,
+            sc.zero_momentum,
+            model.name(),
+            model,
+            self.method.fingerprint(),
+            self.variant,
+            locked,
+            self.t_end.to_bits(),
+            self.samples,
+            self.budget()
+        )
     }
 }
 
@@ -114,6 +152,9 @@ pub struct Summary {
     pub body: BodySummary,
     /// Work done.
     pub stats: Stats,
+    /// The swimming measures of a run with a gait ([`gait::GaitSummary`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gait: Option<gait::GaitSummary>,
 }
 
 /// The state at `t_end`.
@@ -177,6 +218,8 @@ pub struct RunResult {
     pub output: RunOutput,
     /// `summary.json`.
     pub summary: Summary,
+    /// What a run with a gait records besides the samples (`None` without a gait).
+    pub gait: Option<gait::GaitRun>,
 }
 
 /// Run `spec`.
@@ -224,18 +267,31 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
 
 /// Run `spec` with extra observers of the driver (progress, monitors).
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
+    if let Some(g) = &spec.scenario.gait {
+        return gait::execute(spec, g, observers);
+    }
     check_budget(spec)?;
     let built = system::build(spec)?;
     let integrator = spec.method.integrator()?;
     let mut cfg = RunConfig::new(spec.t_end, spec.samples);
     cfg.max_steps = spec.budget();
-    cfg.observers.borrow_mut().extend(observers);
+    let limit = spec
+        .max_seconds
+        .unwrap_or(super::limits::DEFAULT_MAX_SECONDS);
+    let mut deadline = super::limits::Deadline::new(limit);
+    let mut cancel = spec.cancel.clone().unwrap_or_default();
+    let mut all: Vec<&mut dyn Observer> = vec![&mut deadline, &mut cancel];
+    for o in observers {
+        all.push(o);
+    }
+    cfg.observers.borrow_mut().extend(all);
     let out = integrator.integrate(&*built.sys, &built.y0, &cfg)?;
     let summary = summarise(spec, &out, built.order);
     Ok(RunResult {
         spec: spec.clone(),
         output: out,
         summary,
+        gait: None,
     })
 }
 
@@ -304,5 +360,6 @@ pub fn summarise(spec: &RunSpec, out: &RunOutput, order: Option<usize>) -> Summa
             last: out.last.body,
         },
         stats: out.stats,
+        gait: None,
     }
 }
