@@ -30,6 +30,14 @@ pub enum Measure {
     MaxEnergyError,
     /// `max |h − h0|` over every accepted step (the claims' `total_deviation` of `h`).
     MaxAngularMomentumDrift,
+    /// Several rings: the largest share of ring 1's initial energy that ring 2 has gained,
+    /// `max_t (E_2(t) − E_2(0)) / E_1(0)` (`harness::rings_measures::energy_transfer`).
+    EnergyTransfer,
+    /// Several rings: the smallest gap between cylinders of rings 1 and 2 over the samples (a).
+    ClosestApproach,
+    /// Several rings: how far the centres of rings 1 and 2 have moved apart, `d(t_end) − d(0)`
+    /// (a; negative: drawn together).
+    CentreDistanceChange,
     /// `|X_com(kT) − X_com(0)|/k` of a gait (the claims' `displacement_per_cycle`).
     DisplacementPerCycle,
     /// `ε (Θ̄(kT) − Θ̄(0))/k` of a gait, signed (the claims' `rotation_per_cycle`).
@@ -43,12 +51,15 @@ pub enum Measure {
 
 impl Measure {
     /// Every measure, in documentation order.
-    pub const ALL: [Measure; 9] = [
+    pub const ALL: [Measure; 12] = [
         Measure::ShapeDisplacement,
         Measure::NetDisplacement,
         Measure::NetRotation,
         Measure::MaxEnergyError,
         Measure::MaxAngularMomentumDrift,
+        Measure::EnergyTransfer,
+        Measure::ClosestApproach,
+        Measure::CentreDistanceChange,
         Measure::DisplacementPerCycle,
         Measure::RotationPerCycle,
         Measure::WorkPerCycle,
@@ -63,6 +74,9 @@ impl Measure {
             Measure::NetRotation => "net_rotation",
             Measure::MaxEnergyError => "max_energy_error",
             Measure::MaxAngularMomentumDrift => "max_angular_momentum_drift",
+            Measure::EnergyTransfer => "energy_transfer",
+            Measure::ClosestApproach => "closest_approach",
+            Measure::CentreDistanceChange => "centre_distance_change",
             Measure::DisplacementPerCycle => "displacement_per_cycle",
             Measure::RotationPerCycle => "rotation_per_cycle",
             Measure::WorkPerCycle => "work_per_cycle",
@@ -78,6 +92,9 @@ impl Measure {
             Measure::NetRotation => "net rotation (rad)",
             Measure::MaxEnergyError => "max |ΔE|/E0",
             Measure::MaxAngularMomentumDrift => "max |Δh|",
+            Measure::EnergyTransfer => "energy passed from ring 1 to ring 2 (fraction)",
+            Measure::ClosestApproach => "closest gap between rings 1 and 2 (a)",
+            Measure::CentreDistanceChange => "change of the centre distance d(t_end) − d(0) (a)",
             Measure::DisplacementPerCycle => "displacement per cycle (a)",
             Measure::RotationPerCycle => "rotation per cycle (rad)",
             Measure::WorkPerCycle => "net work per cycle",
@@ -106,7 +123,10 @@ impl Measure {
         };
         use declared::Measure as C;
         match self {
-            Measure::ShapeDisplacement => None,
+            Measure::ShapeDisplacement
+            | Measure::EnergyTransfer
+            | Measure::ClosestApproach
+            | Measure::CentreDistanceChange => None,
             Measure::NetDisplacement => Some((C::Displacement, args(None))),
             Measure::NetRotation => Some((C::NetRotation, args(None))),
             Measure::MaxEnergyError => Some((C::TotalDeviation, args(Some(Quantity::Energy)))),
@@ -121,6 +141,21 @@ impl Measure {
     /// The value on a point's run (and its locked run, when [`Measure::needs_locked`]); NaN
     /// when it cannot be computed.
     pub fn value(self, run: &RunResult, locked: Option<&RunResult>) -> f64 {
+        use super::super::rings_measures as rm;
+        let second = |r: crate::error::Result<(f64, f64)>| r.map_or(f64::NAN, |x| x.1);
+        match self {
+            Measure::EnergyTransfer => return second(rm::energy_transfer(run, 0, 1)),
+            Measure::ClosestApproach => return second(rm::closest_approach(run, 0, 1)),
+            Measure::CentreDistanceChange => {
+                return rm::centre_distance(run, 0, 1)
+                    .ok()
+                    .and_then(|d| Some(d.last()?.1 - d.first()?.1))
+                    .unwrap_or(f64::NAN)
+            }
+            // The claims' net rotation reads one ring's Θ.
+            Measure::NetRotation if run.spec.scenario.has_rings() => return f64::NAN,
+            _ => {}
+        }
         let Some((m, args)) = self.claim() else {
             return locked.map_or(f64::NAN, |l| {
                 super::super::analysis::shape_driven_displacement(run, l)
@@ -177,7 +212,7 @@ impl Status {
     pub fn of(e: &Error) -> Status {
         match e {
             _ if e.exit_code() == 2 => Status::Invalid,
-            Error::Overlap { .. } => Status::Collision,
+            Error::Overlap { .. } | Error::Contact { .. } => Status::Collision,
             Error::NotPositiveDefinite { .. } => Status::NotPositiveDefinite,
             _ => Status::Failed,
         }
