@@ -68,3 +68,29 @@ fn hang_time_limits_out_of_range_exit_2() {
         assert!(c == 2 && e.contains("--max-seconds"), "{s}: {e}");
     }
 }
+
+/// A run with a `[gait]` goes through its own path (the gait system, its work observer): the
+/// wall-clock limit watches it too (it did not after the merge of gaits and the limit).
+#[test]
+fn hang_gait_runs_stop_at_the_time_limit() {
+    let d = tmp("gait");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let t0 = Instant::now();
+    let o = Command::new(common::bin())
+        .arg("run")
+        .arg(root.join("validation/gaits/loop-free.toml"))
+        .args(["--t-end", "1e6", "--max-seconds", "0.5", "--out"])
+        .arg(d.join("out"))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let took = t0.elapsed();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("at t = ") && e.contains("time limit of 0.5 s"),
+        "{e}"
+    );
+    assert!(took < Duration::from_secs(20), "{took:?}");
+    assert!(!d.join("out").exists(), "nothing partial is written");
+}

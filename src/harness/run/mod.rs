@@ -267,14 +267,7 @@ pub fn check_budget(spec: &RunSpec) -> Result<()> {
 
 /// Run `spec` with extra observers of the driver (progress, monitors).
 pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Result<RunResult> {
-    if let Some(g) = &spec.scenario.gait {
-        return gait::execute(spec, g, observers);
-    }
-    check_budget(spec)?;
-    let built = system::build(spec)?;
-    let integrator = spec.method.integrator()?;
-    let mut cfg = RunConfig::new(spec.t_end, spec.samples);
-    cfg.max_steps = spec.budget();
+    // The wall-clock limit and the cancellation flag watch every run, a gait's too.
     let limit = spec
         .max_seconds
         .unwrap_or(super::limits::DEFAULT_MAX_SECONDS);
@@ -284,6 +277,14 @@ pub fn execute_observed(spec: &RunSpec, observers: Vec<&mut dyn Observer>) -> Re
     for o in observers {
         all.push(o);
     }
+    if let Some(g) = &spec.scenario.gait {
+        return gait::execute(spec, g, all);
+    }
+    check_budget(spec)?;
+    let built = system::build(spec)?;
+    let integrator = spec.method.integrator()?;
+    let mut cfg = RunConfig::new(spec.t_end, spec.samples);
+    cfg.max_steps = spec.budget();
     cfg.observers.borrow_mut().extend(all);
     let out = integrator.integrate(&*built.sys, &built.y0, &cfg)?;
     let summary = summarise(spec, &out, built.order);
