@@ -64,17 +64,27 @@ def test_output_dask_sweep_in_bounded_chunks_equals_the_local_sweep(tmp_path):
 def test_output_dask_sweep_survives_a_killed_worker(tmp_path):
     from dask.distributed import Client, LocalCluster
 
-    f = make_sweep(tmp_path, 600, 12)
+    # Long enough (~0.7 s a point at t_end = 3000 on a quiet core, so ~9 s on two workers) that
+    # the kill at 1.5 s falls mid-sweep on a fast machine too: at t_end = 600 a quiet machine
+    # finished the whole sweep before the kill.
+    f = make_sweep(tmp_path, 6000, 12)
     local = table(hydroring.sweep(f))
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
         pids = list(client.run(os.getpid).values())
         out = {}
-        t = threading.Thread(target=lambda: out.setdefault("df", hydroring.dask.sweep(f, client, chunk=1, max_in_flight=2)))
+        def sweep():
+            try:
+                out["df"] = hydroring.dask.sweep(f, client, chunk=1, max_in_flight=2)
+            except Exception as e:  # reported by the assertions below
+                out["error"] = e
+
+        t = threading.Thread(target=sweep)
         t0 = time.perf_counter()
         t.start()
         time.sleep(1.5)
-        assert t.is_alive(), "the sweep finished before the kill"
+        assert t.is_alive(), f"the sweep finished before the kill: {out.get('error')}"
         os.kill(pids[0], signal.SIGKILL)
         t.join(timeout=600)
         sys.stderr.write(f"\ndask: 12-point sweep with a worker killed at 1.5 s in {time.perf_counter() - t0:.1f} s\n")
+    assert "error" not in out, out.get("error")
     pd.testing.assert_frame_equal(table(out["df"]), local, check_exact=True)
