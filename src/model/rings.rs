@@ -385,10 +385,9 @@ impl Rings {
         self.kinematics(q, &mut ws.centres, &mut ws.tangents);
         self.jacobian(ws);
         self.assemble(ws, false);
-        let base = ws.mfull.clone();
         let problem = VelocityProblem {
             jacobian: &ws.jac,
-            base: &base,
+            base: &ws.mfull,
             p,
         };
         let out = VelocityOutput {
