@@ -120,9 +120,6 @@ fn affine_weights(
             sol += v * (v.dot(&atb) / l);
         }
     }
-    if std::env::var_os("MPDBG").is_some() {
-        eprintln!("SOL {:?} {:?}", sol.as_slice(), eig.eigenvalues.as_slice());
-    }
     if sol.iter().any(|v| !v.is_finite() || v.abs() > 4.0) {
         return w;
     }
@@ -170,13 +167,6 @@ impl Workspace {
             return;
         }
         let weights = affine_weights(centres, &self.recent, &fits);
-        if std::env::var_os("MPDBG").is_some() {
-            eprintln!(
-                "GUESS {:?} {:?}",
-                weights,
-                fits.iter().map(|f| f.1).collect::<Vec<_>>()
-            );
-        }
         let mut rot = Vec::with_capacity(self.coupling.nmax);
         let (xs, tmp) = (&mut self.all.x, &mut self.all.tmp);
         xs.fill(0.0);

@@ -189,16 +189,6 @@ impl Workspace {
             let r = max_abs(&cols.r);
             let floor = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&cols.x);
             let stalled = r > 0.5 * prev;
-            if std::env::var_os("MPDBG").is_some() {
-                eprintln!(
-                    "DBG {} {} {:e} {:e} {:e}",
-                    block == Block::All,
-                    it,
-                    r,
-                    floor,
-                    goal
-                );
-            }
             if r <= floor.max(goal) || (stalled && r <= 64.0 * floor) {
                 return Some(it);
             }
