@@ -361,9 +361,12 @@ impl AddedMass for Multipole {
         radii: &[f64],
         v: &[f64],
         madd_v: &mut [f64],
-        gradient: Option<&mut [f64]>,
+        mut gradient: Option<&mut [f64]>,
     ) -> Option<Result<()>> {
         Some(self.with_orders(centres, radii, |ws| {
+            if ws.repeat_products(centres, radii, v, madd_v, gradient.as_deref_mut()) {
+                return Ok(());
+            }
             ws.products(&self.reuse, centres, radii, v, madd_v, gradient)
         }))
     }

@@ -7,7 +7,7 @@ use super::coupling::Coupling;
 use super::frames::{pair_change, rotate_modes, rotate_pairs, rotation_powers};
 use super::reuse::Reuse;
 use super::solve::unscale;
-use super::workspace::{Block, Workspace, RECENT};
+use super::workspace::{Block, LastProducts, Workspace, RECENT, RECENT_PRODUCTS};
 use crate::added_mass::{VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
 use faer::linalg::matmul::matmul;
@@ -218,10 +218,55 @@ impl Workspace {
             *m = 2.0 * *m - a * a * vr[i];
         }
         rotate_pairs(u, madd_v, false);
+        let mut last = if self.last_products.len() >= RECENT_PRODUCTS {
+            self.last_products.pop_front().expect("non-empty")
+        } else {
+            LastProducts::default()
+        };
+        last.gradient.resize(v.len(), 0.0);
+        self.one_gradient(u, &mut last.gradient);
         if let Some(g) = gradient {
-            self.one_gradient(u, g);
+            g.copy_from_slice(&last.gradient);
         }
+        for (to, from) in [(&mut last.v, v), (&mut last.madd_v, &*madd_v), (&mut last.radii, radii)] {
+            to.clear();
+            to.extend_from_slice(from);
+        }
+        last.centres.clear();
+        last.centres.extend_from_slice(centres);
+        self.last_products.push_back(last);
         Ok(())
+    }
+
+    /// The outputs of a recent velocity products call if this one repeats its inputs bit for bit
+    /// (the Lagrangian methods ask for `M_add V` and then for the kinetic gradient at the same
+    /// `(q, q̇)`: docs/added_mass.md §4d); `false` otherwise. The gradient is always kept,
+    /// since it costs a small part of a solve (the contraction of §2).
+    pub(super) fn repeat_products(
+        &self,
+        centres: &[[f64; 2]],
+        radii: &[f64],
+        v: &[f64],
+        madd_v: &mut [f64],
+        gradient: Option<&mut [f64]>,
+    ) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        let hit = self.last_products.iter().rev().find(|last| {
+            last.centres.len() == centres.len()
+                && last.centres.iter().zip(centres).all(|(a, b)| same(a, b))
+                && same(&last.radii, radii)
+                && same(&last.v, v)
+        });
+        let Some(last) = hit else {
+            return false;
+        };
+        madd_v.copy_from_slice(&last.madd_v);
+        if let Some(g) = gradient {
+            g.copy_from_slice(&last.gradient);
+        }
+        true
     }
 
     /// The recent velocity solve to start from, if one is so close (configuration change

@@ -89,7 +89,25 @@ pub(super) struct Workspace {
     /// Kinetic-gradient scratch: `c(V)`, length `ΣN`, and `pj[m] c_jm` of one pair.
     pub(super) cv: Vec<c64>,
     pub(super) q: Vec<c64>,
+    /// The last [`RECENT_PRODUCTS`] velocity products, inputs and outputs, oldest first
+    /// ([`Workspace::repeat_products`]).
+    pub(super) last_products: std::collections::VecDeque<LastProducts>,
     pub(super) stats: ReuseStats,
+}
+
+/// Velocity products remembered for repeats: two, since the trapezoidal variational rule
+/// alternates `M(q1) v` and `F(q0, v)` and then asks for `F(q1, v)`.
+pub(super) const RECENT_PRODUCTS: usize = 2;
+
+/// The inputs (centres, radii, `V`) and outputs (`M_add V`, kinetic gradient) of one velocity
+/// products call.
+#[derive(Default)]
+pub(super) struct LastProducts {
+    pub(super) centres: Vec<[f64; 2]>,
+    pub(super) radii: Vec<f64>,
+    pub(super) v: Vec<f64>,
+    pub(super) madd_v: Vec<f64>,
+    pub(super) gradient: Vec<f64>,
 }
 
 impl std::fmt::Debug for Workspace {
@@ -144,6 +162,7 @@ impl Default for Workspace {
             w: Mat::zeros(0, 0),
             cv: Vec::new(),
             q: Vec::new(),
+            last_products: Default::default(),
             stats: ReuseStats::default(),
         }
     }
