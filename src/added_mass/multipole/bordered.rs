@@ -140,6 +140,75 @@ impl Workspace {
         });
     }
 
+    /// Where each mode of the low-order preconditioner sits in the current layout, into
+    /// `index` (`usize::MAX`: a mode the current orders lack).
+    pub(super) fn low_order_index(&self, index: &mut Vec<usize>) {
+        let cp = &self.coupling;
+        index.clear();
+        for (k, &l) in self.pre_orders.iter().enumerate() {
+            for p in 0..l {
+                for a in 0..2 {
+                    let inside = p < cp.orders[k];
+                    let at = 2 * (cp.offsets[k] + p) + a;
+                    index.push(if inside { at } else { usize::MAX });
+                }
+            }
+        }
+    }
+
+    /// `one.tmp = P one.r` with the low-order preconditioner `P`: the inverse of `B_ref` on the
+    /// modes of [`Self::low_order_index`] (`bd.index`), in single precision, and the identity on
+    /// the others.
+    pub(super) fn low_order_precondition(&mut self, bd: &mut Bordered) {
+        let z = self.one.tmp.col_as_slice_mut(0);
+        let r = self.one.r.col_as_slice(0);
+        z.copy_from_slice(r);
+        let r32 = bd.r32.col_as_slice_mut(0);
+        for (a, &i) in r32.iter_mut().zip(&bd.index) {
+            *a = if i == usize::MAX { 0.0 } else { r[i] as f32 };
+        }
+        let (zv, p, r) = (bd.z32.as_mut(), self.pre32.as_ref(), bd.r32.as_ref());
+        matmul(zv, Accum::Replace, p, r, 1.0, Par::Seq);
+        for (b, &i) in bd.z32.col_as_slice(0).iter().zip(&bd.index) {
+            if i != usize::MAX {
+                z[i] = f64::from(*b);
+            }
+        }
+    }
+
+    /// Iterative refinement of the one-column system (`one`: `B x = rhs` from the `x` it holds)
+    /// with the low-order preconditioner ([`Self::low_order_precondition`]), to the round-off
+    /// floor `8 ε ‖B_ref‖∞ ‖x‖∞` or stalled within 64 times of it, like [`Self::refine`] (no
+    /// rotation: the problem is in the reference frame). `Some(iterations)`, or `None` after
+    /// `max_iterations` corrections or a stall above that.
+    pub(super) fn refine_low(&mut self, max_iterations: usize) -> Option<usize> {
+        let mut bd = std::mem::take(&mut self.bordered);
+        ensure32(&mut bd.r32, self.pre32.nrows());
+        ensure32(&mut bd.z32, self.pre32.nrows());
+        self.low_order_index(&mut bd.index);
+        let mut prev = f64::INFINITY;
+        let mut done = None;
+        for it in 0..=max_iterations {
+            self.one.residual(&self.coupling, &mut self.t, &mut self.s);
+            let r = max_abs(&self.one.r);
+            let floor = 8.0 * f64::EPSILON * self.ref_norm * max_abs(&self.one.x);
+            let stalled = r > 0.5 * prev;
+            if r <= floor || (stalled && r <= 64.0 * floor) {
+                done = Some(it);
+                break;
+            }
+            if stalled || it == max_iterations || !r.is_finite() {
+                break;
+            }
+            prev = r;
+            self.low_order_precondition(&mut bd);
+            let (x, z) = (self.one.x.col_as_slice_mut(0), self.one.tmp.col_as_slice(0));
+            x.iter_mut().zip(z).for_each(|(x, z)| *x += z);
+        }
+        self.bordered = bd;
+        done
+    }
+
     /// The bordered system `B y = R J' v`, `(base − J'ᵀ a² J') v + 2 J'ᵀ Rᵀ y = p` (its Schur
     /// complement in `v` is the mass matrix) by defect correction with the block factorisation
     /// that has `B_ref` in place of `B(X')` (module doc): from zero until both residuals reach
@@ -156,17 +225,7 @@ impl Workspace {
     ) -> Option<usize> {
         let (n2, d) = (2 * self.coupling.n, prob.p.len());
         bd.shape(d, n2, self.pre32.nrows());
-        bd.index.clear();
-        let cp = &self.coupling;
-        for (k, &l) in self.pre_orders.iter().enumerate() {
-            for p in 0..l {
-                for a in 0..2 {
-                    let inside = p < cp.orders[k];
-                    let at = 2 * (cp.offsets[k] + p) + a;
-                    bd.index.push(if inside { at } else { usize::MAX });
-                }
-            }
-        }
+        self.low_order_index(&mut bd.index);
         let mref = nalgebra::DMatrixView::from_slice(&self.m_ref, n2, n2);
         bd.mj.resize_mut(n2, d, 0.0);
         bd.mj.gemm(1.0, &mref, &bd.jacobian, 0.0);
@@ -249,26 +308,13 @@ impl Workspace {
         chol: &nalgebra::Cholesky<f64, nalgebra::Dyn>,
         zero_r1: bool,
     ) {
-        let cp = &self.coupling;
-        let z = self.one.tmp.col_as_slice_mut(0);
         if zero_r1 {
-            z.fill(0.0);
+            self.one.tmp.col_as_slice_mut(0).fill(0.0);
         } else {
-            // The identity on the modes outside the preconditioner, its inverse on those inside.
-            let r = self.one.r.col_as_slice(0);
-            z.copy_from_slice(r);
-            let r32 = bd.r32.col_as_slice_mut(0);
-            for (a, &i) in r32.iter_mut().zip(&bd.index) {
-                *a = if i == usize::MAX { 0.0 } else { r[i] as f32 };
-            }
-            let (zv, p, r) = (bd.z32.as_mut(), self.pre32.as_ref(), bd.r32.as_ref());
-            matmul(zv, Accum::Replace, p, r, 1.0, Par::Seq);
-            for (b, &i) in bd.z32.col_as_slice(0).iter().zip(&bd.index) {
-                if i != usize::MAX {
-                    z[i] = f64::from(*b);
-                }
-            }
+            self.low_order_precondition(bd);
         }
+        let cp = &self.coupling;
+        let z = self.one.tmp.col_as_slice(0);
         mode1_dot(cp, radii, z, bd.small.as_mut_slice());
         bd.jt.gemv_tr(2.0, &bd.jacobian, &bd.small, 0.0);
         bd.dv.copy_from(&bd.r2);

@@ -7,7 +7,7 @@ use super::coupling::Coupling;
 use super::frames::{pair_change, rotate_modes, rotate_pairs, rotation_powers};
 use super::reuse::Reuse;
 use super::solve::unscale;
-use super::workspace::{Block, LastProducts, Workspace, RECENT, RECENT_PRODUCTS};
+use super::workspace::{LastProducts, Workspace, RECENT, RECENT_PRODUCTS};
 use crate::added_mass::{VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
 use faer::linalg::matmul::matmul;
@@ -38,6 +38,11 @@ impl Default for Warm {
 /// Estimated relative error below which a recent velocity solve is a better start than zero
 /// (the zeroth-order start reaches about 1e-4 after its first correction, measured on fig. 7).
 const WARM: f64 = 1e-6;
+
+/// Whether two slices hold the same numbers bit for bit.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
 
 /// `out_(lβ) = (Rᵀ y)_(lβ) = −a_l y_(l,1,β)`: the mode-1 entries of one column, scaled.
 pub(super) fn mode1_dot(cp: &Coupling, radii: &[f64], y: &[f64], out: &mut [f64]) {
@@ -182,24 +187,13 @@ impl Workspace {
         let mut vr = v.to_vec();
         rotate_pairs(u, &mut vr, true);
         set_mode1(&self.coupling, radii, &vr, self.one.rhs.col_as_slice_mut(0));
-        let start = |ws: &mut Workspace| {
-            let vv = MatRef::from_column_major_slice(&vr, vr.len(), 1);
-            matmul(
-                ws.one.x.as_mut(),
-                Accum::Replace,
-                ws.w_ref.as_ref(),
-                vv,
-                1.0,
-                Par::Seq,
-            );
-        };
-        start(self);
+        self.products_start(centres, radii, u, &vr);
         let limit = 2 * reuse.max_iterations;
-        let mut done = self.refine(Block::One, 0.0, limit);
+        let mut done = self.refine_low(limit);
         if done.is_none() && near.is_some() {
             self.factorise(&rotated, radii)?;
-            start(self);
-            done = self.refine(Block::One, 0.0, limit);
+            self.products_start(centres, radii, u, &vr);
+            done = self.refine_low(limit);
         }
         let it = done.ok_or_else(|| Error::Model {
             t: None,
@@ -228,14 +222,55 @@ impl Workspace {
         if let Some(g) = gradient {
             g.copy_from_slice(&last.gradient);
         }
-        for (to, from) in [(&mut last.v, v), (&mut last.madd_v, &*madd_v), (&mut last.radii, radii)] {
+        let y = self.one.x.col_as_slice(0);
+        let inputs = [(&mut last.v, v), (&mut last.vr, &vr[..]), (&mut last.y, y)];
+        let outputs = [(&mut last.madd_v, &*madd_v), (&mut last.radii, radii)];
+        for (to, from) in inputs.into_iter().chain(outputs) {
             to.clear();
             to.extend_from_slice(from);
         }
+        last.u = u;
         last.centres.clear();
         last.centres.extend_from_slice(centres);
         self.last_products.push_back(last);
         Ok(())
+    }
+
+    /// The start of [`Self::products`]' refinement: `x = W V'` (`V'` = `vr`, the velocity in
+    /// the reference frame), or, when a recent products call had these centres and radii in the
+    /// same frame `u`, its solution corrected by `W (V' − V'_old)`: the system is linear in `V`,
+    /// and the Newton iterates of the trapezoidal variational rule ask at `q0` with ever closer
+    /// velocities (docs/added_mass.md §4d).
+    fn products_start(&mut self, centres: &[[f64; 2]], radii: &[f64], u: c64, vr: &[f64]) {
+        let Workspace {
+            last_products,
+            one,
+            w_ref,
+            ..
+        } = self;
+        let warm = last_products.iter().rev().find(|l| {
+            l.u == u && l.y.len() == one.x.nrows() && same_bits(&l.radii, radii) && {
+                let flat = |c: &[[f64; 2]]| c.iter().flatten().copied().collect::<Vec<f64>>();
+                same_bits(&flat(&l.centres), &flat(centres))
+            }
+        });
+        let mut dv = vr.to_vec();
+        if let Some(l) = warm {
+            dv.iter_mut().zip(&l.vr).for_each(|(d, o)| *d -= o);
+        }
+        let dvm = MatRef::from_column_major_slice(&dv, dv.len(), 1);
+        matmul(
+            one.x.as_mut(),
+            Accum::Replace,
+            w_ref.as_ref(),
+            dvm,
+            1.0,
+            Par::Seq,
+        );
+        if let Some(l) = warm {
+            let x = one.x.col_as_slice_mut(0);
+            x.iter_mut().zip(&l.y).for_each(|(x, y)| *x += y);
+        }
     }
 
     /// The outputs of a recent velocity products call if this one repeats its inputs bit for bit
@@ -250,14 +285,15 @@ impl Workspace {
         madd_v: &mut [f64],
         gradient: Option<&mut [f64]>,
     ) -> bool {
-        let same = |a: &[f64], b: &[f64]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-        };
         let hit = self.last_products.iter().rev().find(|last| {
             last.centres.len() == centres.len()
-                && last.centres.iter().zip(centres).all(|(a, b)| same(a, b))
-                && same(&last.radii, radii)
-                && same(&last.v, v)
+                && last
+                    .centres
+                    .iter()
+                    .zip(centres)
+                    .all(|(a, b)| same_bits(a, b))
+                && same_bits(&last.radii, radii)
+                && same_bits(&last.v, v)
         });
         let Some(last) = hit else {
             return false;

@@ -106,6 +106,10 @@ pub(super) struct LastProducts {
     pub(super) centres: Vec<[f64; 2]>,
     pub(super) radii: Vec<f64>,
     pub(super) v: Vec<f64>,
+    /// The frame of the solve (`u = e^(iφ)`), `V' = R_−φ V` and the solution `y` in it.
+    pub(super) u: c64,
+    pub(super) vr: Vec<f64>,
+    pub(super) y: Vec<f64>,
     pub(super) madd_v: Vec<f64>,
     pub(super) gradient: Vec<f64>,
 }
