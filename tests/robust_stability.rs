@@ -6,33 +6,22 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use common::{hydroring, repo, tmp};
+use std::path::Path;
+use std::process::Output;
 use std::time::{Duration, Instant};
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-rstab-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// `hydroring stability` of fig. 5 into `out` with `args`.
+fn stability_output(out: &Path, args: &[&str]) -> Output {
+    let (fig, methods) = (repo("validation/figures/fig05.toml"), repo("methods"));
+    let mut all = vec!["stability", &fig, "--methods", &methods];
+    all.extend(["--out", out.to_str().unwrap()]);
+    all.extend(args);
+    hydroring(&all)
 }
 
 fn stability(out: &Path, args: &[&str]) -> (i32, String) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o: Output = Command::new(common::bin())
-        .arg("stability")
-        .arg(root.join("validation/figures/fig05.toml"))
-        .arg("--methods")
-        .arg(root.join("methods"))
-        .arg("--out")
-        .arg(out)
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(!e.contains("panicked") && !e.contains("overflow"), "{e}");
-    (o.status.code().expect("exited, not killed by a signal"), e)
+    common::status(&stability_output(out, args))
 }
 
 /// Nothing beside `out` in `dir` but `out` itself (no `.out.…staging`), and `out` absent.
@@ -117,6 +106,58 @@ fn hang_runaway_integrations_stop_at_the_budget_naming_t() {
         );
         assert!(t0.elapsed() < Duration::from_secs(60), "{args:?}");
         // The section and the long study write through a staging directory: gone.
+        assert_nothing_left(&d);
+    }
+}
+
+/// The wall-clock limit (issue 24, items 3 and 8): every stability integration is under the
+/// command's `--max-seconds` (default 3600 s), not only the step budget, which counts steps and
+/// not their cost (at multipole order 200 a step of the tangent dynamics costs seconds). Each
+/// case stops in the integration named by its horizon (`t_end` in the message): exit 1 naming
+/// t and the limit, nothing printed, no staging directory.
+#[test]
+fn hang_stability_integrations_stop_at_the_time_limit_naming_t() {
+    let d = tmp("seconds");
+    let cases: [(&[&str], &str); 4] = [
+        (&["--lyapunov-t", "1e6"], "1e6"),
+        (
+            &[
+                "--lyapunov-t",
+                "0",
+                "--section",
+                "gamma2_dot",
+                "--section-t",
+                "5e6",
+            ],
+            "5e6",
+        ),
+        (
+            &["--lyapunov-t", "0", "--long", "--long-t-end", "2e5"],
+            "2e5",
+        ),
+        // The shooting (its search to t = 200) under the costliest series.
+        (&["--added-mass", "multipole", "--order", "200"], "2e2"),
+    ];
+    for (args, t_end) in cases {
+        let t0 = Instant::now();
+        let all = [args, &["--max-seconds", "0.5", "--json"]].concat();
+        let o = stability_output(&d.join("out"), &all);
+        let (c, e) = common::status(&o);
+        assert_eq!(c, 1, "{args:?}: {e}");
+        assert!(
+            e.contains("at t = ")
+                && e.contains(&format!(
+                    "stopped before t_end = {t_end}: time limit of 0.5 s"
+                )),
+            "{args:?}: {e}"
+        );
+        assert!(o.stdout.is_empty(), "{args:?}: printed a partial result");
+        assert!(t0.elapsed() < Duration::from_secs(30), "{args:?}");
+        assert_nothing_left(&d);
+    }
+    for s in ["0", "nan", "-1", "1e300"] {
+        let (c, e) = stability(&d.join("out"), &[&format!("--max-seconds={s}")]);
+        assert!(c == 2 && e.contains("--max-seconds"), "{s}: {e}");
         assert_nothing_left(&d);
     }
 }

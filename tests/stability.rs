@@ -133,6 +133,7 @@ fn floquet_rate_of_fig04b_matches_the_long_run_within_10_percent() {
         t_end: 12000.0,
         window: 50.0,
         samples_per_unit: 2.0,
+        time_limit: None,
     };
     let s = long_time::study(
         &sc,

@@ -1,19 +1,18 @@
-//! Limits of a run besides its step budget: a wall-clock time limit ([`Deadline`], `--max-seconds`,
-//! default [`DEFAULT_MAX_SECONDS`]) and a cancel flag ([`Cancel`], set by the Python package on
-//! Ctrl-C). Both are observers of the driver, called after every accepted step: a run that
-//! reaches its limit, or is cancelled, stops with [`Error::Stopped`] (exit 1) naming `t` and
-//! the limit; nothing of it is written (outputs are written only for finished runs).
-//!
-//! Why a time limit: the step budget counts steps, not their cost, and inside every documented
-//! limit a step can cost seconds (the multipole series at order 200 on fig. 5, a fixed ring of
-//! 1000 cylinders), so the step budget alone allowed days. The time limit bounds every run,
-//! whatever one of its steps costs, to `max_seconds` plus one step.
+//! Limits of a run besides its step budget: a wall-clock time limit ([`Deadline`], defined with
+//! the integrators so that the stability integrations use it too; `--max-seconds`, default
+//! [`DEFAULT_MAX_SECONDS`]) and a cancel flag ([`Cancel`], set by the Python package on Ctrl-C).
+//! Both are observers of the driver, called after every accepted step: a run that reaches its
+//! limit, or is cancelled, stops with [`Error::Stopped`] (exit 1) naming `t` and the limit;
+//! nothing of it is written (outputs are written only for finished runs). The `stability`
+//! command's integrations (shooting, monodromy, Lyapunov, section, long study) share one limit
+//! counted from the command's start.
 
 use crate::error::{Error, Result};
 use crate::integrators::{Observer, StepView};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Instant;
+
+pub use crate::integrators::deadline::{Deadline, TimeLimit};
 
 /// Default wall-clock limit of one run (seconds): one hour, about 50 times the longest run of
 /// the report (fig. 4 under the multipole series, 250 000 steps, about a minute).
@@ -32,68 +31,6 @@ pub fn check_max_seconds(file: &str, key: &str, s: f64) -> Result<f64> {
             key,
             format!("must be finite, > 0 and at most {MAX_MAX_SECONDS:e} seconds, got {s}"),
         ))
-    }
-}
-
-/// Stops a run after `max_seconds` of wall-clock time. The clock is read every `every` steps:
-/// reading it at every step cost 1–2 % of a fig. 5 DOP853 run (~2.5 µs a step), so `every`
-/// doubles (up to [`MAX_EVERY`]) while the steps between two readings took less than
-/// [`CHEAP`], and falls back to 1 otherwise: cheap steps are checked every ~0.1–0.6 ms, costly
-/// ones (a multipole series at a high order, seconds a step) at every step.
-#[derive(Debug)]
-pub struct Deadline {
-    start: Instant,
-    max_seconds: f64,
-    /// Steps between clock readings.
-    every: u32,
-    /// Steps since the last reading.
-    since: u32,
-    /// Seconds since `start` at the last reading.
-    last: f64,
-}
-
-/// Largest number of steps between two clock readings.
-const MAX_EVERY: u32 = 256;
-
-/// Below this interval between readings (seconds) the next interval doubles.
-const CHEAP: f64 = 1e-4;
-
-impl Deadline {
-    /// From now on, `max_seconds`.
-    pub fn new(max_seconds: f64) -> Deadline {
-        Deadline {
-            start: Instant::now(),
-            max_seconds,
-            every: 1,
-            since: 0,
-            last: 0.0,
-        }
-    }
-}
-
-impl Observer for Deadline {
-    fn observe(&mut self, step: &StepView) -> Result<()> {
-        self.since += 1;
-        if self.since < self.every {
-            return Ok(());
-        }
-        let used = self.start.elapsed().as_secs_f64();
-        self.every = match used - self.last < CHEAP {
-            true => (2 * self.every).min(MAX_EVERY),
-            false => 1,
-        };
-        (self.since, self.last) = (0, used);
-        if used > self.max_seconds {
-            return Err(Error::Stopped {
-                t: step.t,
-                t_end: step.t_end,
-                reason: format!(
-                    "time limit of {} s reached after {used:.1} s (raise --max-seconds)",
-                    self.max_seconds
-                ),
-            });
-        }
-        Ok(())
     }
 }
 

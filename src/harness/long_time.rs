@@ -16,9 +16,10 @@
 //! the means on linear and log axes (`hydroring stability --long` and `hydroring report`).
 
 use super::analysis;
+use super::limits::{Deadline, TimeLimit};
 use super::plots::{palette, render, Chart, Series};
 use super::publish::Staging;
-use super::run::{execute, RunResult, RunSpec};
+use super::run::{execute, execute_observed, RunResult, RunSpec};
 use super::Scenario;
 use crate::added_mass::AddedMass;
 use crate::error::{Error, Result};
@@ -36,6 +37,9 @@ pub struct LongTimeOptions {
     pub window: f64,
     /// Output samples per unit time (default 2).
     pub samples_per_unit: f64,
+    /// Wall-clock limit of every run, started before them (the `stability` command's); `None`:
+    /// each run's own default limit.
+    pub time_limit: Option<TimeLimit>,
 }
 
 /// Fitted exponential growth.
@@ -185,7 +189,11 @@ pub fn study(
     spec.added_mass = added_mass.clone();
     spec.t_end = opts.t_end;
     spec.samples = (opts.t_end * opts.samples_per_unit).ceil() as usize + 1;
-    Ok(series_of(&execute(&spec)?, opts.window))
+    let run = match opts.time_limit {
+        Some(limit) => execute_observed(&spec, vec![&mut Deadline::of(limit)])?,
+        None => execute(&spec)?,
+    };
+    Ok(series_of(&run, opts.window))
 }
 
 /// The two charts of a scenario's long runs: ⟨Γ1⟩ against t (linear) and

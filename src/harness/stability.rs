@@ -3,6 +3,7 @@
 //! study (`--long`). JSON on standard output with `--json` (fields `period`, `residual`,
 //! `multipliers` as `[re, im]`, `growth_rates`, `max_growth_rate`, `lyapunov`, …).
 
+use super::limits::{check_max_seconds, TimeLimit, DEFAULT_MAX_SECONDS};
 use super::long_time::{self, LongTimeOptions};
 use super::method::find_method;
 use super::publish::Staging;
@@ -66,6 +67,11 @@ pub struct StabilityArgs {
     /// the added-mass model's]; the Lyapunov run counts its steps over all its intervals.
     #[arg(long, value_name = "N")]
     pub max_steps: Option<usize>,
+    /// Wall-clock limit of the whole command in seconds (every integration: shooting,
+    /// monodromy, Lyapunov, section, long study) [default: 3600]; reaching it stops with exit 1
+    /// naming t and writes nothing.
+    #[arg(long, value_name = "S")]
+    pub max_seconds: Option<f64>,
     /// Directory of method files.
     #[arg(
         long,
@@ -125,6 +131,9 @@ fn check_options(a: &StabilityArgs, sc: &Scenario) -> Result<()> {
     bounded("--window", Some(a.window), false, MAX_LONG_T_END)?;
     if a.max_steps == Some(0) {
         return Err(usage("--max-steps", "must be at least 1"));
+    }
+    if let Some(s) = a.max_seconds {
+        check_max_seconds("command line", "--max-seconds", s)?;
     }
     if a.section.is_some() && a.section_t.is_none() {
         bounded("run.t_end", Some(sc.t_end), false, MAX_HORIZON)?;
@@ -217,9 +226,9 @@ fn complex_list(v: &[nalgebra::Complex<f64>]) -> Value {
 }
 
 /// Orbit and Floquet fields (or the error of the shooting).
-fn orbit_json(sys: &System, y0: &[f64], max_steps: usize) -> (Value, Option<f64>, Option<Error>) {
+fn orbit_json(sys: &System, y0: &[f64], tol: Tolerances) -> (Value, Option<f64>, Option<Error>) {
     let mut opts = shooting::ShootingOptions::default();
-    opts.tol.max_steps = max_steps;
+    (opts.tol.max_steps, opts.tol.time_limit) = (tol.max_steps, tol.time_limit);
     let clock = Instant::now();
     let r = shooting::find(sys, y0, &opts).and_then(|o| {
         let t_orbit = clock.elapsed().as_secs_f64();
@@ -259,7 +268,7 @@ fn section_json(
     sc: &Scenario,
     sys: &System,
     y0: &[f64],
-    max_steps: usize,
+    limits: Tolerances,
     out: Option<&(Staging, PathBuf)>,
 ) -> Result<Value> {
     let (Some(cond), Some((staging, dir))) = (&a.section, out) else {
@@ -275,10 +284,10 @@ fn section_json(
     let tol = Tolerances {
         rtol: 1e-10,
         atol: 1e-10,
-        max_steps,
+        ..limits
     };
-    let det =
-        poincare::section_run(sys, y0, t, section, &tol).map_err(|e| as_budget(e, max_steps, t))?;
+    let det = poincare::section_run(sys, y0, t, section, &tol)
+        .map_err(|e| as_budget(e, limits.max_steps, t))?;
     staging.write("section.csv", det.csv().as_bytes(), true)?;
     let file = dir.join("section.csv");
     Ok(json!({ "file": file.display().to_string(), "crossings": det.crossings.len(), "t_end": t }))
@@ -289,6 +298,7 @@ fn long_json(
     sc: &Scenario,
     model: &Arc<dyn AddedMass>,
     rate: Option<f64>,
+    limit: TimeLimit,
     out: Option<&(Staging, PathBuf)>,
 ) -> Result<Value> {
     let (true, Some((staging, dir))) = (a.long, out) else {
@@ -298,6 +308,7 @@ fn long_json(
         t_end: a.long_t_end.or(sc.long_t_end).unwrap_or(30000.0),
         window: a.window,
         samples_per_unit: 2.0,
+        time_limit: Some(limit),
     };
     let mut runs = Vec::new();
     for name in a
@@ -331,24 +342,33 @@ const OUTPUT_FILES: [&str; 5] = [
 ];
 
 /// Run the command; the JSON (or a summary) is printed. A failed shooting is reported and
-/// returned as the error after everything else has been computed.
+/// returned as the error after everything else has been computed, except a stop at the time
+/// limit, which ends the command at once (exit 1, nothing printed or written).
 pub fn run(a: &StabilityArgs) -> Result<()> {
+    let limit = TimeLimit::from_now(a.max_seconds.unwrap_or(DEFAULT_MAX_SECONDS));
     bounded("--lyapunov-t", a.lyapunov_t, true, MAX_HORIZON)?;
     let sc = Scenario::load(&a.scenario)?;
     sc.require_one_ring("stability")?;
     check_options(a, &sc)?;
     let (sys, y0, model) = setup(a, &sc)?;
-    let max_steps = budget(a, &sc, &model);
+    let limits = Tolerances {
+        max_steps: budget(a, &sc, &model),
+        time_limit: Some(limit),
+        ..Tolerances::default()
+    };
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(format!("{}-stability", sc.name)));
-    let (mut v, rate, orbit_err) = orbit_json(&sys, &y0, max_steps);
+    let (mut v, rate, orbit_err) = orbit_json(&sys, &y0, limits);
+    if let Some(e @ Error::Stopped { .. }) = orbit_err {
+        return Err(e);
+    }
     let lt = a.lyapunov_t.unwrap_or(sc.t_end.min(1000.0));
     if lt > 0.0 {
         let clock = Instant::now();
         let mut opts = LyapunovOptions::new(lt);
-        opts.tol.max_steps = max_steps;
+        (opts.tol.max_steps, opts.tol.time_limit) = (limits.max_steps, limits.time_limit);
         let l = lyapunov::exponents(&sys, &y0, &opts)?;
         v["lyapunov"] = json!(l.exponents);
         v["lyapunov_std_errors"] = json!(l.std_errors);
@@ -363,8 +383,8 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
     } else {
         None
     };
-    v["section"] = section_json(a, &sc, &sys, &y0, max_steps, files.as_ref())?;
-    v["long_time"] = long_json(a, &sc, &model, rate, files.as_ref())?;
+    v["section"] = section_json(a, &sc, &sys, &y0, limits, files.as_ref())?;
+    v["long_time"] = long_json(a, &sc, &model, rate, limit, files.as_ref())?;
     if let Some((staging, _)) = files {
         staging.publish(&|p| {
             p.file_name()

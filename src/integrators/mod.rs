@@ -8,6 +8,7 @@
 
 pub mod adaptive;
 pub mod composition;
+pub mod deadline;
 pub mod discrete_gradient;
 pub mod driver;
 pub mod energy_momentum;

@@ -70,7 +70,21 @@ fn mean_and_error(x: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
-/// Lyapunov exponents of the run from `y0` over `opts.t_end`.
+/// An error of the interval from `t0` in the run's time (a stop at the time limit names the
+/// time of the whole run, like the work budget's).
+fn at_run_time(e: Error, t0: f64, t_end: f64) -> Error {
+    match e {
+        Error::Stopped { t, reason, .. } => Error::Stopped {
+            t: t0 + t,
+            t_end,
+            reason,
+        },
+        e => e.at_time(t0),
+    }
+}
+
+/// Lyapunov exponents of the run from `y0` over `opts.t_end`; `opts.tol.time_limit` bounds the
+/// whole run.
 pub fn exponents(sys: &System, y0: &[f64], opts: &LyapunovOptions) -> Result<Lyapunov> {
     let n = sys.state_len();
     let bad = |key: &str, reason: String| Error::input("lyapunov", key, reason);
@@ -108,7 +122,7 @@ pub fn exponents(sys: &System, y0: &[f64], opts: &LyapunovOptions) -> Result<Lya
             Ok(true)
         };
         let (y1, w1) = variational::propagate(sys, &opts.jacobian, &y, &w, dt, &opts.tol, count)
-            .map_err(|e| e.at_time(t0))?;
+            .map_err(|e| at_run_time(e, t0, opts.t_end))?;
         let qr = w1.qr();
         let r = qr.r();
         let b = k * blocks / steps;

@@ -12,6 +12,7 @@
 use super::jacobian::FdJacobian;
 use crate::dynamics::VectorField;
 use crate::error::Result;
+use crate::integrators::deadline::{Deadline, TimeLimit};
 use crate::integrators::explicit::{dop853::DOP853, ExplicitRk, ExplicitSolution, ExplicitStep};
 use crate::model::System;
 use nalgebra::DMatrix;
@@ -25,6 +26,10 @@ pub struct Tolerances {
     pub atol: f64,
     /// Cap on accepted + rejected steps (default 10⁸): a run that needs more is an error.
     pub max_steps: usize,
+    /// Wall-clock limit of the integration (default none); one limit may span several
+    /// integrations (the `stability` command's, `--max-seconds`). Reaching it is
+    /// [`crate::error::Error::Stopped`] naming `t` and the limit.
+    pub time_limit: Option<TimeLimit>,
 }
 
 impl Default for Tolerances {
@@ -33,19 +38,21 @@ impl Default for Tolerances {
             rtol: 1e-12,
             atol: 1e-12,
             max_steps: 100_000_000,
+            time_limit: None,
         }
     }
 }
 
 /// Integrate `field` from `y0` at `t = 0` to `t_end > 0` with DOP853 (the explicit core's
 /// adaptive 8(5,3) pair, [`ExplicitRk::solve`]) at `tol`; `on_step` sees every accepted step and
-/// stops early by returning `Ok(false)`.
+/// stops early by returning `Ok(false)`. Every accepted step is checked against
+/// `tol.time_limit` ([`Deadline`]) before `on_step` sees it.
 pub fn integrate(
     field: &dyn VectorField,
     y0: &[f64],
     t_end: f64,
     tol: &Tolerances,
-    on_step: impl FnMut(&ExplicitStep) -> Result<bool>,
+    mut on_step: impl FnMut(&ExplicitStep) -> Result<bool>,
 ) -> Result<ExplicitSolution> {
     let rk = ExplicitRk {
         tableau: std::sync::Arc::new(DOP853),
@@ -53,7 +60,13 @@ pub fn integrate(
         atol: tol.atol,
         dt: None,
     };
-    rk.solve(field, y0, t_end, tol.max_steps, on_step)
+    let mut deadline = tol.time_limit.map(Deadline::of);
+    rk.solve(field, y0, t_end, tol.max_steps, |s| {
+        if let Some(d) = &mut deadline {
+            d.check(s.t(), t_end)?;
+        }
+        on_step(s)
+    })
 }
 
 /// The augmented field `(y, W) ↦ (f(y), J(y) W)` of `k` tangent vectors (autonomous: `t` is

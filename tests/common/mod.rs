@@ -7,8 +7,9 @@ use hydroring::integrators::{Kind, MethodConfig};
 use hydroring::model::{LockedMomentum, Ring, RingKind, System, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 pub fn figure(name: &str) -> Scenario {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -102,6 +103,58 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 
 pub fn bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_hydroring"))
+}
+
+/// A fresh, empty directory `hydroring-CRATE-TAG-PID` in the temporary directory (CRATE: the
+/// test file, so that test files running side by side never share one).
+pub fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "hydroring-{}-{tag}-{}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A path of the repository, as text.
+pub fn repo(p: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(p)
+        .display()
+        .to_string()
+}
+
+/// `hydroring ARGS`, run in the repository's root with standard input closed.
+pub fn hydroring<S: AsRef<OsStr>>(args: &[S]) -> Output {
+    Command::new(bin())
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(Stdio::null())
+        .output()
+        .expect("binary runs")
+}
+
+/// Standard error of a finished process, as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Exit status and standard error, after checking that the process neither panicked, nor
+/// overflowed, nor was killed by a signal.
+pub fn status(o: &Output) -> (i32, String) {
+    let e = stderr(o);
+    assert!(!e.contains("panicked") && !e.contains("overflow"), "{e}");
+    (o.status.code().expect("exited, not killed by a signal"), e)
+}
+
+/// Make a FIFO at `p` (false where `mkfifo` is missing or fails).
+pub fn mkfifo(p: &Path) -> bool {
+    Command::new("mkfifo")
+        .arg(p)
+        .status()
+        .is_ok_and(|s| s.success())
 }
 
 /// Central-difference Jacobian of the one-step map `y0 ↦ y1` (one step of `h` through the
