@@ -9,6 +9,7 @@
 
 mod common;
 
+use common::tmp;
 use hydroring::error::Error;
 use hydroring::expr::eval;
 use hydroring::harness::{RunSpec, Scenario};
@@ -28,12 +29,6 @@ fn config(quick: u32) -> Config {
         failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
         ..Config::default()
     }
-}
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-fuzz-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 /// Hostile and ordinary TOML values for any key.
@@ -304,6 +299,24 @@ proptest! {
     }
 }
 
+/// A fresh directory `tag` holding the unedited scenario as `s.toml`: both paths.
+fn scenario_dir(tag: &str) -> (PathBuf, PathBuf) {
+    let d = tmp(tag);
+    let f = d.join("s.toml");
+    std::fs::write(&f, scenario_text(&[])).unwrap();
+    (d, f)
+}
+
+/// `hydroring ARGS` under the contract (no panic, exit status 0, 1 or 2, no signal): the status.
+fn cli(args: &[String]) -> Result<i32, TestCaseError> {
+    let o = common::hydroring(args);
+    let e = common::stderr(&o);
+    prop_assert!(!e.contains("panicked"), "{args:?}: {e}");
+    let c = o.status.code();
+    prop_assert!(matches!(c, Some(0..=2)), "{args:?}: status {c:?}: {e}");
+    Ok(c.unwrap_or(-1))
+}
+
 /// Flags of `run` and generated values for them.
 fn flag() -> impl Strategy<Value = Vec<String>> {
     let name = prop_oneof![
@@ -313,6 +326,7 @@ fn flag() -> impl Strategy<Value = Vec<String>> {
         Just("--t-end"),
         Just("--samples"),
         Just("--max-steps"),
+        Just("--max-seconds"),
         Just("--order"),
         Just("--integrator"),
         Just("--added-mass"),
@@ -347,9 +361,7 @@ proptest! {
         mass in any::<bool>(),
         flags in prop::collection::vec(flag(), 0..4),
     ) {
-        let d = tmp("cli");
-        let f = d.join("s.toml");
-        std::fs::write(&f, scenario_text(&[])).unwrap();
+        let (d, f) = scenario_dir("cli");
         let out = d.join(format!("out-{}", flags.len()));
         let _ = std::fs::remove_dir_all(&out);
         let cmd = if mass { "mass" } else { "run" };
@@ -359,16 +371,7 @@ proptest! {
             args.extend(["--max-steps".into(), "20000".into(), "--out".into()]);
             args.push(out.display().to_string());
         }
-        let o = std::process::Command::new(common::bin())
-            .args(&args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
-        let e = String::from_utf8_lossy(&o.stderr);
-        prop_assert!(!e.contains("panicked"), "{args:?}: {e}");
-        let c = o.status.code();
-        prop_assert!(matches!(c, Some(0..=2)), "{args:?}: status {c:?}: {e}");
-        if c != Some(0) {
+        if cli(&args)? != 0 {
             prop_assert!(!out.join("summary.json").exists(), "{args:?}: files on failure");
             prop_assert!(!out.join("trajectory.csv").exists(), "{args:?}: files on failure");
         }
@@ -622,6 +625,7 @@ fn stability_flag() -> impl Strategy<Value = Vec<String>> {
         Just("--long-t-end"),
         Just("--window"),
         Just("--max-steps"),
+        Just("--max-seconds"),
         Just("--order"),
         Just("--section"),
         Just("--section-where"),
@@ -655,9 +659,7 @@ proptest! {
         long in any::<bool>(),
         flags in prop::collection::vec(stability_flag(), 0..4),
     ) {
-        let d = tmp("stability");
-        let f = d.join("s.toml");
-        std::fs::write(&f, scenario_text(&[])).unwrap();
+        let (d, f) = scenario_dir("stability");
         let parent = d.join(format!("p{}", flags.len()));
         let _ = std::fs::remove_dir_all(&parent);
         std::fs::create_dir_all(&parent).unwrap();
@@ -669,15 +671,7 @@ proptest! {
         args.extend(flags.into_iter().flatten());
         // Last, so it wins: every integration under a small budget.
         args.extend(["--max-steps".into(), "3000".into(), "--out".into(), out.display().to_string()]);
-        let o = std::process::Command::new(common::bin())
-            .args(&args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
-        let e = String::from_utf8_lossy(&o.stderr);
-        prop_assert!(!e.contains("panicked"), "{args:?}: {e}");
-        let c = o.status.code();
-        prop_assert!(matches!(c, Some(0..=2)), "{args:?}: status {c:?}: {e}");
+        cli(&args)?;
         let left: Vec<String> = std::fs::read_dir(&parent)
             .unwrap()
             .map(|x| x.unwrap().file_name().to_string_lossy().into_owned())

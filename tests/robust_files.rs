@@ -2,26 +2,14 @@
 //! opened descriptor and reads at most the limit, so a path swapped between a check and the open
 //! can neither block nor be read past the limit. Tests named by class (`hang_`, `memory_`).
 
+mod common;
+
+use common::{mkfifo, tmp};
 use hydroring::harness::files::{read_bytes, read_text, MAX_FILE_BYTES};
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-files-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn mkfifo(p: &Path) -> bool {
-    Command::new("mkfifo")
-        .arg(p)
-        .status()
-        .is_ok_and(|s| s.success())
-}
 
 /// A path swapped between a regular file and a FIFO (no writer) by another thread, read 2000
 /// times: every read returns (the text, or "not a regular file") and none waits on the FIFO.

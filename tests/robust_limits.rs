@@ -5,31 +5,15 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use common::{hydroring, repo, tmp};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-rlimits-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn run(d: &Path, args: &[&str]) -> (i32, String) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = Command::new(common::bin())
-        .arg("run")
-        .arg(root.join("validation/figures/fig05.toml"))
-        .arg("--out")
-        .arg(d.join("out"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(!e.contains("panicked"), "{e}");
-    (o.status.code().expect("exited, not killed by a signal"), e)
+    let (fig, out) = (repo("validation/figures/fig05.toml"), d.join("out"));
+    let mut all = vec!["run", &fig, "--out", out.to_str().unwrap()];
+    all.extend(args);
+    common::status(&hydroring(&all))
 }
 
 #[test]
@@ -74,19 +58,20 @@ fn hang_time_limits_out_of_range_exit_2() {
 #[test]
 fn hang_gait_runs_stop_at_the_time_limit() {
     let d = tmp("gait");
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (gait, out) = (repo("validation/gaits/loop-free.toml"), d.join("out"));
     let t0 = Instant::now();
-    let o = Command::new(common::bin())
-        .arg("run")
-        .arg(root.join("validation/gaits/loop-free.toml"))
-        .args(["--t-end", "1e6", "--max-seconds", "0.5", "--out"])
-        .arg(d.join("out"))
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
+    let args = [
+        "run",
+        &gait,
+        "--t-end",
+        "1e6",
+        "--max-seconds",
+        "0.5",
+        "--out",
+    ];
+    let (c, e) = common::status(&hydroring(&[&args[..], &[out.to_str().unwrap()]].concat()));
     let took = t0.elapsed();
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert_eq!(c, 1, "{e}");
     assert!(
         e.contains("at t = ") && e.contains("time limit of 0.5 s"),
         "{e}"

@@ -6,38 +6,33 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-rreport-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::tmp(tag);
     std::fs::create_dir_all(d.join("scenarios")).unwrap();
     d
 }
 
 fn report(d: &Path) -> (i32, String) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = Command::new(common::bin())
-        .arg("report")
-        .arg("--quick")
-        .arg("--scenarios")
-        .arg(d.join("scenarios"))
-        .arg("--methods")
-        .arg(root.join("methods"))
-        .arg("--out")
-        .arg(d.join("out"))
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(!e.contains("panicked"), "{e}");
-    (o.status.code().expect("exited, not killed by a signal"), e)
+    let (sc, out) = (d.join("scenarios"), d.join("out"));
+    let (sc, out) = (sc.to_str().unwrap(), out.to_str().unwrap());
+    let methods = common::repo("methods");
+    let args = [
+        "report",
+        "--quick",
+        "--scenarios",
+        sc,
+        "--methods",
+        &methods,
+        "--out",
+        out,
+    ];
+    common::status(&common::hydroring(&args))
 }
 
 fn fig05() -> String {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    std::fs::read_to_string(root.join("validation/figures/fig05.toml")).unwrap()
+    std::fs::read_to_string(common::repo("validation/figures/fig05.toml")).unwrap()
 }
 
 #[test]

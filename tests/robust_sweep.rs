@@ -5,38 +5,10 @@
 
 mod common;
 
+use common::{hydroring, repo, tmp};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-rsweep-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn repo(p: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join(p)
-        .display()
-        .to_string()
-}
-
-fn hydroring(args: &[&str]) -> Output {
-    Command::new(common::bin())
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("binary runs")
-}
-
-/// Exit status and standard error, after checking for panics and signals.
-fn code(o: &Output) -> (i32, String) {
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(!e.contains("panicked") && !e.contains("overflow"), "{e}");
-    (o.status.code().expect("exited, not killed by a signal"), e)
-}
 
 /// A sweep over the fig. 5 ring (`t_end` as given) with `axes`, written as `dir/sweep.toml`.
 fn sweep_file(dir: &Path, t_end: f64, axes: &str) -> String {
@@ -59,7 +31,7 @@ fn sweep_file(dir: &Path, t_end: f64, axes: &str) -> String {
 fn sweep(file: &str, out: &Path, extra: &[&str]) -> (i32, String) {
     let mut args = vec!["sweep", file, "--out", out.to_str().unwrap()];
     args.extend(extra);
-    code(&hydroring(&args))
+    common::status(&hydroring(&args))
 }
 
 /// `points.csv` records without the `wall_seconds` column.
@@ -137,7 +109,7 @@ fn merge(dirs: &[&Path], out: &Path) -> (i32, String) {
     let mut args = vec!["sweep", "merge"];
     args.extend(dirs.iter().map(|p| p.to_str().unwrap()));
     args.extend(["--out", out.to_str().unwrap()]);
-    code(&hydroring(&args))
+    common::status(&hydroring(&args))
 }
 
 #[test]

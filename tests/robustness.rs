@@ -5,7 +5,8 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use common::{hydroring, repo, stderr, tmp};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 const BASE: &str = r#"
@@ -21,38 +22,9 @@ t_end = 1
 samples = 11
 "#;
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hydroring-robust-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn repo(p: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join(p)
-        .display()
-        .to_string()
-}
-
-fn hydroring(args: &[&str]) -> Output {
-    Command::new(common::bin())
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdin(Stdio::null())
-        .output()
-        .expect("binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 /// Exit status, after checking that the process neither panicked nor aborted.
 fn code(o: &Output) -> i32 {
-    let e = stderr(o);
-    assert!(!e.contains("panicked") && !e.contains("overflow"), "{e}");
-    o.status.code().expect("exited, not killed by a signal")
+    common::status(o).0
 }
 
 /// Write `text` as `dir/name` and run `hydroring run` on it into `dir/out`.
@@ -337,9 +309,8 @@ fn memory_samples_limits() {
 fn memory_and_hang_base_not_a_regular_file() {
     let d = tmp("fifo");
     let fifo = d.join("fifo.toml");
-    let made = Command::new("mkfifo").arg(&fifo).status();
     let mut bases = vec!["/dev/zero".to_string()];
-    if made.is_ok_and(|s| s.success()) {
+    if common::mkfifo(&fifo) {
         bases.push(fifo.display().to_string());
     }
     for b in bases {
