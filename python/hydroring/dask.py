@@ -8,10 +8,10 @@
 The table is the one ``hydroring sweep`` writes to points.csv (same columns, rows in point
 order, equal values apart from the ``wall_seconds`` cost column).
 
-Consistent: the sweep (its file, base scenario, method and every axis' values) is read once, on
-the client, and shipped to the workers as one text (scattered once); a file edited while the
-sweep runs changes nothing of it. (An ``energy_from`` file the scenario names is still read
-where a point runs.) Bounded: points are submitted in chunks of ``chunk`` points, at most
+Consistent: the sweep (its file, base scenario, method, every axis' values and the
+``energy_from`` files the scenario and the axes name) is read once, on the client, and shipped
+to the workers as one text (scattered once); the workers read no file, and a file edited while
+the sweep runs changes nothing of it. Bounded: points are submitted in chunks of ``chunk`` points, at most
 ``max_in_flight`` chunks at a time, so the client's and the scheduler's memory do not grow with
 the number of points (the table itself aside). Under faults: tasks are pure, so a chunk whose
 worker dies is run again elsewhere, up to ``retries`` times; after that the sweep fails with an

@@ -32,6 +32,27 @@ def make_sweep(tmp_path, t_end, steps):
     return f
 
 
+RING = '[system]\nn = 3\nepsilon = 0.1\nsprings = 1\nring = "fixed"\n[run]\nt_end = 5\nsamples = 3\n'
+
+
+def make_energy_sweep(tmp_path, steps):
+    """A sweep whose scenario starts at rest with the energy of another file (energy_from)."""
+    (tmp_path / "energy.toml").write_text(RING + "[initial]\ntheta = [0, 0, 0]\ntheta_dot = [0, 1, -1]\n")
+    (tmp_path / "rest.toml").write_text(RING + '[initial]\ngamma = [0, 1, 0]\nenergy_from = "energy.toml"\n')
+    f = tmp_path / "rest-sweep.toml"
+    f.write_text(
+        'scenario = "rest.toml"\nmeasures = ["net_rotation", "max_energy_error"]\n'
+        f"[axes]\nsystem.epsilon = {{ from = 0.1, to = 0.2, steps = {steps} }}\n"
+    )
+    return f
+
+
+def shipped_table(header, n, shipped):
+    """What the workers compute from a shipped sweep (all its points)."""
+    lines = _rs.sweep_points_shipped(shipped, 0, n)
+    return table(hydroring.read_points(header + "\n" + "".join(x + "\n" for x in lines)))
+
+
 def table(df):
     return df.drop(columns=["wall_seconds"]).reset_index(drop=True)
 
@@ -44,11 +65,25 @@ def test_output_a_shipped_sweep_ignores_files_edited_after_it_was_read(tmp_path)
     base = tmp_path / "base.toml"
     base.write_text(base.read_text().replace("springs = [1, 30, 1]", "springs = [1, 3, 1]"))
     f.write_text(f.read_text().replace("from = 0.4", "from = 0.3"))
-    lines = _rs.sweep_points_shipped(shipped, 0, n)
-    remote = table(hydroring.read_points(header + "\n" + "".join(x + "\n" for x in lines)))
-    pd.testing.assert_frame_equal(remote, before, check_exact=True)
+    pd.testing.assert_frame_equal(shipped_table(header, n, shipped), before, check_exact=True)
     after = table(hydroring.sweep(f))
     assert not after.equals(before), "the edit changes a fresh sweep"
+
+
+def test_output_a_shipped_sweep_ignores_its_energy_from_file_edited_or_deleted(tmp_path):
+    # The scenario's energy_from file is read on the client and shipped too: the workers read
+    # no file (they once re-read it at every point).
+    f = make_energy_sweep(tmp_path, 4)
+    before = table(hydroring.sweep(f))
+    header, n, shipped = _rs.sweep_ship(str(f))
+    energy = tmp_path / "energy.toml"
+    energy.write_text(energy.read_text().replace("theta_dot = [0, 1, -1]", "theta_dot = [0, 2, -2]"))
+    after = table(hydroring.sweep(f))
+    assert not after.equals(before), "the energy_from edit changes a fresh sweep"
+    pd.testing.assert_frame_equal(shipped_table(header, n, shipped), before, check_exact=True)
+    for p in tmp_path.iterdir():
+        p.unlink()
+    pd.testing.assert_frame_equal(shipped_table(header, n, shipped), before, check_exact=True)
 
 
 def test_output_dask_sweep_in_bounded_chunks_equals_the_local_sweep(tmp_path):
@@ -58,6 +93,28 @@ def test_output_dask_sweep_in_bounded_chunks_equals_the_local_sweep(tmp_path):
     local = table(hydroring.sweep(f))
     with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
         remote = hydroring.dask.sweep(f, client, chunk=4, max_in_flight=2)
+    pd.testing.assert_frame_equal(table(remote), local, check_exact=True)
+
+
+def test_output_dask_workers_read_no_file(tmp_path, monkeypatch):
+    # Every file of the sweep (sweep, scenario, energy_from) is deleted as soon as the client has
+    # read it, before any task is submitted: the workers' table still equals the local one.
+    from dask.distributed import Client, LocalCluster
+
+    f = make_energy_sweep(tmp_path, 8)
+    local = table(hydroring.sweep(f))
+    ship = _rs.sweep_ship
+
+    def ship_then_delete(path):
+        out = ship(path)
+        for p in tmp_path.iterdir():
+            p.unlink()
+        return out
+
+    monkeypatch.setattr(hydroring.dask._rs, "sweep_ship", ship_then_delete)
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+        remote = hydroring.dask.sweep(f, client, chunk=2, max_in_flight=2)
+    assert not any(tmp_path.iterdir())
     pd.testing.assert_frame_equal(table(remote), local, check_exact=True)
 
 

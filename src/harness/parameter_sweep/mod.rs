@@ -28,6 +28,7 @@ pub mod plot;
 pub mod points;
 pub mod shard;
 pub mod ship;
+pub mod sources;
 
 pub use axes::{Axis, AxisInfo, Target};
 pub use output::{check_out, points_csv, write_outputs, MeasureRange, SweepSummary};
@@ -79,8 +80,9 @@ pub struct Description {
     /// Number of points of the whole sweep (all shards).
     pub points: usize,
     /// FNV-1a 64 hash (16 hex digits) of the sweep file's bytes, the base scenario's table
-    /// (its `base` chain merged) and the method table: shards and journals of one sweep have
-    /// equal ones, an edit of any of those files between them changes it.
+    /// (its `base` chain merged), the method table and, if any, the `energy_from` files'
+    /// tables ([`sources`]): shards and journals of one sweep have equal ones, an edit of any of
+    /// those files between them changes it.
     pub inputs: String,
 }
 
@@ -109,6 +111,8 @@ pub struct Sweep {
     /// The base scenario's table with its `base` chain merged.
     scenario: toml::Table,
     method: toml::Table,
+    /// The `energy_from` files of the scenario and the axes, read once ([`sources`]).
+    energy_sources: super::scenario::Sources,
     /// Stops every point's runs when set ([`crate::harness::limits::Cancel`]).
     pub cancel: Option<crate::harness::limits::Cancel>,
 }
@@ -175,11 +179,18 @@ impl Sweep {
             .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
             .filter(|&n| n <= MAX_POINTS)
             .ok_or_else(|| Error::input(&file, "axes", format!("more than {MAX_POINTS} points")))?;
-        let inputs = fnv1a(&[
+        let energy_sources = sources::energy_sources(&scenario, &scenario_path, &axes, &file)?;
+        let (scenario_text, method_text) = (scenario.to_string(), method.to_string());
+        let mut parts = vec![
             text.as_bytes(),
-            scenario.to_string().as_bytes(),
-            method.to_string().as_bytes(),
-        ]);
+            scenario_text.as_bytes(),
+            method_text.as_bytes(),
+        ];
+        let energy_text = sources::sources_text(&energy_sources);
+        if !energy_text.is_empty() {
+            parts.push(energy_text.as_bytes());
+        }
+        let inputs = fnv1a(&parts);
         let description = Description {
             title: raw.title.unwrap_or_else(|| base.name.clone()),
             sweep: file,
@@ -199,6 +210,7 @@ impl Sweep {
             scenario_path,
             scenario,
             method,
+            energy_sources,
             cancel: None,
         })
     }
@@ -232,7 +244,7 @@ impl Sweep {
                 Target::Method => a.key.set(&mut me, v, &self.description.sweep)?,
             }
         }
-        let scenario = Scenario::from_table(sc, &self.scenario_path)?;
+        let scenario = Scenario::from_table_with(sc, &self.scenario_path, &self.energy_sources)?;
         let method = method_of(me, &self.description.sweep)?;
         let mut spec = RunSpec::new(scenario, method, self.variant);
         spec.cancel = self.cancel.clone();

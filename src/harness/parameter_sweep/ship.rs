@@ -1,6 +1,7 @@
 //! A loaded sweep as one text ([`Sweep::ship`], [`Sweep::unship`]): the sweep file's
-//! description, the base scenario's table (its `base` chain merged), the method table and every
-//! axis' values, as read once on the client. `hydroring.dask.sweep` sends it to the workers, so
+//! description, the base scenario's table (its `base` chain merged), the method table, every
+//! axis' values and the `energy_from` files' tables ([`super::sources`]), as read once on the
+//! client. `hydroring.dask.sweep` sends it to the workers, so
 //! that a sweep file, scenario or method edited while the sweep runs changes nothing of it (each
 //! task once re-read the files, and a table mixed rows of the old and the new file). JSON, with
 //! the TOML tables and values as TOML text (TOML round-trips every TOML value, JSON does not:
@@ -9,6 +10,7 @@
 use super::axes::{Axis, KeyPath};
 use super::{Description, Sweep};
 use crate::error::{Error, Result};
+use crate::harness::scenario::Sources;
 use crate::model::Variant;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -22,6 +24,9 @@ struct Shipped {
     scenario: String,
     method: String,
     axes: Vec<(String, String)>,
+    /// The `energy_from` files' tables as TOML text (or the error of reading one).
+    #[serde(default)]
+    energy_sources: Vec<(String, std::result::Result<String, String>)>,
 }
 
 /// The values of an axis as TOML text (`v = [...]`) and back.
@@ -45,6 +50,16 @@ impl Sweep {
                 .axes
                 .iter()
                 .map(|a| (a.key.text.clone(), values_text(&a.values)))
+                .collect(),
+            energy_sources: self
+                .energy_sources
+                .iter()
+                .map(|(k, v)| {
+                    (
+                        k.clone(),
+                        v.as_ref().map(|t| t.to_string()).map_err(Clone::clone),
+                    )
+                })
                 .collect(),
         };
         serde_json::to_string(&s).expect("a sweep serialises")
@@ -78,6 +93,14 @@ impl Sweep {
         if points != Some(s.description.points) {
             return Err(bad("the axes do not make the described points".into()));
         }
+        let energy_sources = s
+            .energy_sources
+            .into_iter()
+            .map(|(k, v)| match v {
+                Ok(t) => Ok((k, Ok(table(&t)?))),
+                Err(e) => Ok((k, Err(e))),
+            })
+            .collect::<Result<Sources>>()?;
         Ok(Sweep {
             path: PathBuf::from(s.path),
             variant: s.variant,
@@ -85,6 +108,7 @@ impl Sweep {
             scenario_path: PathBuf::from(s.scenario_path),
             scenario: table(&s.scenario)?,
             method: table(&s.method)?,
+            energy_sources,
             description: s.description,
             cancel: None,
         })
@@ -108,5 +132,52 @@ mod tests {
             assert_eq!(format!("{:?}", a.method), format!("{:?}", b.method));
         }
         assert!(Sweep::unship("{}").is_err());
+    }
+
+    /// The `energy_from` files (of the scenario and of an axis' values, with a `base` chain of
+    /// their own) travel with the sweep: with every file of it deleted, the shipped sweep
+    /// still makes the same points.
+    #[test]
+    fn a_shipped_sweep_carries_its_energy_from_files() {
+        let d = std::env::temp_dir().join(format!("hydroring-ship-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let ring = "[system]\nn = 3\nepsilon = 0.1\nsprings = 1\nring = \"fixed\"\n\
+                    [run]\nt_end = 1\nsamples = 3\n";
+        let write = |name: &str, text: String| std::fs::write(d.join(name), text).unwrap();
+        write(
+            "energy1.toml",
+            format!("{ring}[initial]\ntheta = [0, 0, 0]\ntheta_dot = [0, 1, -1]\n"),
+        );
+        write(
+            "energy2.toml",
+            "base = \"energy1.toml\"\n[initial]\ntheta_dot = [0, 2, -2]\n".into(),
+        );
+        write(
+            "base.toml",
+            format!("{ring}[initial]\ngamma = [0, 1, 0]\nenergy_from = \"energy1.toml\"\n"),
+        );
+        write(
+            "sweep.toml",
+            "scenario = \"base.toml\"\nmeasures = [\"max_energy_error\"]\n[axes]\n\
+             \"initial.energy_from\" = [\"energy1.toml\", \"energy2.toml\"]\n"
+                .into(),
+        );
+        let s = Sweep::load(d.join("sweep.toml")).unwrap();
+        assert_eq!(s.energy_sources.len(), 2);
+        let specs: Vec<String> = (0..2)
+            .map(|i| format!("{:?}", s.spec(i).unwrap().scenario))
+            .collect();
+        assert_ne!(specs[0], specs[1], "the axis sets the energy source");
+        let text = s.ship();
+        std::fs::remove_dir_all(&d).unwrap();
+        let u = Sweep::unship(&text).unwrap();
+        for (i, a) in specs.iter().enumerate() {
+            assert_eq!(
+                a,
+                &format!("{:?}", u.spec(i).unwrap().scenario),
+                "point {i}"
+            );
+        }
     }
 }

@@ -21,6 +21,7 @@
 //!   ([`panels::Panel`]); the claims and the plots evaluate and draw these declarations.
 
 pub mod checks;
+pub mod energy;
 mod file;
 pub mod gait;
 pub mod measures;
@@ -28,6 +29,7 @@ pub mod panels;
 pub mod rings;
 pub mod values;
 
+pub use energy::Sources;
 pub use file::read_raw;
 
 /// The TOML table of a scenario file with its `base` chain merged in (what [`Scenario::load`]
@@ -278,51 +280,6 @@ fn check_scenario_name(v: &FileValues, name: &str) -> Result<()> {
     crate::harness::files::check_name(v.file, "name", name)
 }
 
-fn energy_source(
-    v: &FileValues,
-    path: &Path,
-    ini: &RawInitial,
-    qdot: &[f64],
-    chain: &[PathBuf],
-) -> Result<Option<Box<Scenario>>> {
-    let Some(rel) = &ini.energy_from else {
-        return Ok(None);
-    };
-    if qdot.iter().any(|&x| x != 0.0) {
-        return Err(v.err(
-            "initial.energy_from",
-            "the ring must start at rest (zero velocities) to match an energy",
-        ));
-    }
-    let other = path.parent().unwrap_or(Path::new(".")).join(rel);
-    let mut chain = chain.to_vec();
-    chain.push(path.to_path_buf());
-    let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => a == b,
-    };
-    let cycle = chain.iter().any(|p| same(p, &other));
-    if cycle || chain.len() > file::MAX_DEPTH {
-        let mut names: Vec<String> = chain.iter().map(|p| p.display().to_string()).collect();
-        names.push(other.display().to_string());
-        let what = if cycle { "a cycle" } else { "too deep" };
-        return Err(v.err(
-            "initial.energy_from",
-            format!(
-                "chain of `energy_from` files is {what}: {}",
-                names.join(" -> ")
-            ),
-        ));
-    }
-    let src = Scenario::load_at(&other, &chain).map_err(|e| {
-        v.err(
-            "initial.energy_from",
-            format!("cannot use {}: {e}", other.display()),
-        )
-    })?;
-    Ok(Some(Box::new(src)))
-}
-
 impl Scenario {
     /// Read and validate a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario> {
@@ -334,15 +291,31 @@ impl Scenario {
     /// directory that `base` and `energy_from` are relative to.
     pub fn from_table(table: toml::Table, path: impl AsRef<Path>) -> Result<Scenario> {
         let path = path.as_ref();
-        Scenario::validate(file::merge_base(table, path, 0)?, path, &[])
+        Scenario::validate(file::merge_base(table, path, 0)?, path, &[], None)
+    }
+
+    /// [`Scenario::from_table`] with its `energy_from` files (and theirs) taken from `sources`
+    /// ([`energy::read_sources`]) instead of read: a file not in them is an error.
+    pub fn from_table_with(
+        table: toml::Table,
+        path: impl AsRef<Path>,
+        sources: &Sources,
+    ) -> Result<Scenario> {
+        let path = path.as_ref();
+        Scenario::validate(file::merge_base(table, path, 0)?, path, &[], Some(sources))
     }
 
     /// Load `path`, reached through the `energy_from` files of `chain`.
     fn load_at(path: &Path, chain: &[PathBuf]) -> Result<Scenario> {
-        Scenario::validate(file::read_table(path, 0)?, path, chain)
+        Scenario::validate(file::read_table(path, 0)?, path, chain, None)
     }
 
-    fn validate(table: toml::Table, path: &Path, chain: &[PathBuf]) -> Result<Scenario> {
+    fn validate(
+        table: toml::Table,
+        path: &Path,
+        chain: &[PathBuf],
+        sources: Option<&Sources>,
+    ) -> Result<Scenario> {
         let file = path.display().to_string();
         let raw = RawScenario::deserialize(toml::Value::Table(table))
             .map_err(|e| crate::harness::files::toml_error(&file, e))?;
@@ -355,7 +328,7 @@ impl Scenario {
         let (added_mass, order) = model_of(&v, &sys.added_mass, &sys.order, "system")?;
         let ini = raw.initial.clone().unwrap_or_default();
         let mut initial = initial_of(&v, &ini, &ring, "initial")?;
-        let energy_from = energy_source(&v, path, &ini, &initial.qdot, chain)?;
+        let energy_from = energy::energy_source(&v, path, &ini, &initial.qdot, chain, sources)?;
         let zero_momentum = ini.zero_momentum.unwrap_or(false);
         if zero_momentum && ring.kind == RingKind::Fixed {
             return Err(v.err(
