@@ -55,13 +55,22 @@ def test_stack_a_dict_containing_itself_is_a_value_error():
     lst.append(lst)
     with pytest.raises(ValueError, match=r"system\.springs\[3\]: contains itself"):
         hydroring.run(with_value(["system", "springs"], lst))
+    # Through a tuple, and through a dict inside a list.
+    t = ([1.0],)
+    t[0].append(t)
+    with pytest.raises(ValueError, match="contains itself"):
+        hydroring.run(with_value(["system", "springs"], t))
+    d = {"a": []}
+    d["a"].append(d)
+    with pytest.raises(ValueError, match=r"system\.springs\.a\[1\]: contains itself"):
+        hydroring.run(with_value(["system", "springs"], d))
 
 
-@pytest.mark.parametrize("kind", ["list", "dict"])
+@pytest.mark.parametrize("kind", ["list", "dict", "tuple"])
 def test_stack_values_nested_thousands_deep_are_value_errors(kind):
     v = 1.0
     for _ in range(5000):
-        v = [v] if kind == "list" else {"k": v}
+        v = [v] if kind == "list" else {"k": v} if kind == "dict" else (v,)
     with pytest.raises(ValueError, match=f"nested deeper than {_rs.MAX_DEPTH} levels"):
         hydroring.run(with_value(["system", "springs"], v))
 
@@ -81,6 +90,9 @@ def test_memory_sizes_are_checked_before_conversion():
         (np.broadcast_to(0.0, (10**4, 10**4)), ValueError, "more than"),
         (list(range(10**6)), ValueError, f"1000000 items, more than {limit}"),
         ("1" * 20_000, ValueError, "exceeds the limit"),
+        ({f"k{i}": 1.0 for i in range(10**6)}, ValueError, f"more than {limit} keys"),
+        (np.zeros((1,) * 40), ValueError, "nested deeper than"),
+        (tuple(range(10**6)), ValueError, f"more than {limit}"),
     ]
     for value, exc, msg in cases:
         def go():
@@ -215,10 +227,13 @@ def _slow_sweep(tmp_path):
     return f
 
 
-@pytest.mark.parametrize("what", ["run", "sweep"])
+@pytest.mark.parametrize("what", ["run", "gait", "sweep"])
 def test_hang_ctrl_c_stops_a_run_or_sweep_within_a_second(tmp_path, what):
-    target = FIG / "fig05.toml" if what == "run" else _slow_sweep(tmp_path)
-    p = subprocess.Popen([sys.executable, "-c", CHILD, what, str(target)], stdout=subprocess.PIPE, text=True)
+    # A run with a [gait] goes through its own path (the gait system): interrupted too.
+    target = {"run": FIG / "fig05.toml", "gait": REPO / "validation" / "gaits" / "loop-free.toml"}
+    target = target[what] if what != "sweep" else _slow_sweep(tmp_path)
+    call = "sweep" if what == "sweep" else "run"
+    p = subprocess.Popen([sys.executable, "-c", CHILD, call, str(target)], stdout=subprocess.PIPE, text=True)
     assert p.stdout.readline().strip() == "ready"
     time.sleep(1.5)  # well inside the run
     assert p.poll() is None, "finished before the interrupt"
