@@ -145,3 +145,32 @@ def test_output_dask_sweep_survives_a_killed_worker(tmp_path):
         sys.stderr.write(f"\ndask: 12-point sweep with a worker killed at 1.5 s in {time.perf_counter() - t0:.1f} s\n")
     assert "error" not in out, out.get("error")
     pd.testing.assert_frame_equal(table(out["df"]), local, check_exact=True)
+
+
+def test_output_dask_sweep_fails_after_its_retries_naming_the_points(tmp_path):
+    # No retry (retries=0, and the scheduler gives a task no second worker): a worker killed
+    # mid-task fails the sweep with an error naming the task's points, instead of a hang or a
+    # partial table.
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    f = make_sweep(tmp_path, 6000, 4)
+    out = {}
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+            pid = list(client.run(os.getpid).values())[0]
+
+            def sweep():
+                try:
+                    out["df"] = hydroring.dask.sweep(f, client, chunk=4, max_in_flight=1, retries=0)
+                except Exception as e:  # the expected failure, checked below
+                    out["error"] = e
+
+            t = threading.Thread(target=sweep)
+            t.start()
+            time.sleep(1.5)
+            assert t.is_alive(), f"the sweep finished before the kill: {out}"
+            os.kill(pid, signal.SIGKILL)
+            t.join(timeout=120)
+    assert isinstance(out.get("error"), RuntimeError), out
+    assert "points 0 to 3 failed after 0 retries" in str(out["error"]), out["error"]
