@@ -1,5 +1,5 @@
 //! The wall-clock limit of an integration ([`Deadline`]): a driver observer (runs, `--max-seconds`)
-//! and a per-step check of the stability integrations (`crate::stability`, whose
+//! and a per-step check of the stability integrations (the stability module, whose
 //! tolerances carry a [`TimeLimit`]). A run or integration that reaches it stops with
 //! [`Error::Stopped`] (exit 1) naming `t` and the limit.
 //!

@@ -275,6 +275,17 @@ fn run_of(v: &FileValues, raw: &RawScenario) -> Result<(f64, usize, Option<usize
     Ok((t_end, samples, max_steps, long_t_end))
 }
 
+/// The scenario's name: `name`, else the file's stem; checked ([`check_scenario_name`]).
+fn name_of(v: &FileValues, name: Option<String>, path: &Path) -> Result<String> {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = name.unwrap_or(stem);
+    check_scenario_name(v, &name)?;
+    Ok(name)
+}
+
 /// Check `name` (it names output files and directories): a plain file name.
 fn check_scenario_name(v: &FileValues, name: &str) -> Result<()> {
     crate::harness::files::check_name(v.file, "name", name)
@@ -363,14 +374,8 @@ impl Scenario {
             Some(list) => Panel::parse_list(&v, list, &ring)?,
             None => Panel::defaults(&ring, &variants),
         };
-        let stem = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let name = raw.name.unwrap_or(stem);
-        check_scenario_name(&v, &name)?;
         Ok(Scenario {
-            name,
+            name: name_of(&v, raw.name, path)?,
             title: raw.title.unwrap_or_default(),
             claim: raw.claim.unwrap_or_default(),
             path: path.to_path_buf(),
