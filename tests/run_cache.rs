@@ -73,6 +73,55 @@ fn a_hit_is_bit_identical_to_the_run_and_to_a_fresh_one() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A run with a `[gait]` (two cycles of the loop on the fig. 5 ring, far field and multipole):
+/// the hit carries the gait's work at every sample and its swimming measures, bit for bit those
+/// of the run that filled it and of a fresh computation, and so the same `trajectory.csv` (its
+/// `W` column) and `summary.json` (its `gait` object).
+#[test]
+fn a_gait_run_is_cached_with_its_work_and_measures() {
+    use hydroring::added_mass::{Model, Order};
+    use hydroring::harness::run::{summary_json, trajectory_csv};
+    let dir = temp_dir("gait");
+    let cache = RunCache::open(&dir).unwrap();
+    let sc =
+        hydroring::harness::Scenario::load(Path::new("validation/gaits/loop-free.toml")).unwrap();
+    for model in [Model::FarField, Model::Multipole] {
+        let mut s = RunSpec::new(sc.clone(), common::rk45(1e-8, 1e-10), Variant::Coupled);
+        s.added_mass = model.build(Order::Auto);
+        s.t_end = 4.0 * std::f64::consts::PI;
+        s.samples = 41;
+        assert!(cache.get(&s).is_none(), "{model:?}: empty cache");
+        let run = execute(&s).unwrap();
+        assert!(run.gait.is_some(), "{model:?}: a gait run");
+        cache.put(&s, &run);
+        let hit = cache.get(&s).expect("a gait run is stored");
+        assert!(
+            same_numbers(&hit, &run),
+            "{model:?}: hit differs from its run"
+        );
+        assert_eq!(hit.gait, run.gait, "{model:?}: work and measures");
+        assert_eq!(hit.summary, run.summary, "{model:?}: summary.json");
+        assert_eq!(
+            trajectory_csv(&hit),
+            trajectory_csv(&run),
+            "{model:?}: W column"
+        );
+        assert_eq!(summary_json(&hit.summary), summary_json(&run.summary));
+        let fresh = execute(&s).unwrap();
+        assert!(same_numbers(&hit, &fresh), "{model:?}: hit vs a fresh run");
+        assert_eq!(hit.gait, fresh.gait, "{model:?}: measures vs a fresh run");
+        let bits = |r: &RunResult| {
+            let g = &r.gait.as_ref().unwrap().summary;
+            (
+                g.rotation_per_cycle.unwrap().to_bits(),
+                g.energy_balance_error.to_bits(),
+            )
+        };
+        assert_eq!(bits(&hit), bits(&fresh), "{model:?}: bit for bit");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn a_changed_input_misses_and_leaves_the_others() {
     let dir = temp_dir("change");

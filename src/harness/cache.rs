@@ -9,13 +9,15 @@
 //! - Entry: one file per run, `KEY.run`, holding the build hash, the whole fingerprint (compared
 //!   on reading, so a collision of the 64-bit file name never returns another run), the payload
 //!   length, its checksum, then the payload: the driver's [`RunOutput`] (every sample, drift,
-//!   statistics) and the truncation order, as raw little-endian numbers (`f64::to_le_bytes`:
-//!   exact). `summary.json` is rebuilt from them ([`summarise`]).
+//!   statistics), the truncation order and, for a run with a `[gait]`, its [`GaitRun`] (the work
+//!   at every sample and the swimming measures), as raw little-endian numbers
+//!   (`f64::to_le_bytes`: exact). `summary.json` is rebuilt from them ([`summarise`]).
 //! - Trust: an entry that is truncated, corrupt, from another build or for another fingerprint
 //!   is ignored and recomputed (and overwritten); entries are written to a temporary file and
 //!   renamed, so a reader never sees half of one.
 //! - Statistics are those of the run that computed the entry (its `wall_seconds` included).
 
+use super::run::gait::{GaitRun, GaitSummary};
 use super::run::{summarise, RunResult, RunSpec};
 use crate::dynamics::{Invariants, Observation, RingObservation};
 use crate::integrators::{Drift, RunOutput, Sample, Stats};
@@ -23,7 +25,7 @@ use std::hash::Hasher;
 use std::path::{Path, PathBuf};
 
 /// First bytes of every entry (the format's version).
-const MAGIC: &[u8; 24] = b"hydroring run cache v2\n\0";
+const MAGIC: &[u8; 24] = b"hydroring run cache v3\n\0";
 
 /// Default location, relative to the working directory (outside the committed `reports/`).
 pub const DEFAULT_DIR: &str = "target/hydroring-cache";
@@ -60,30 +62,29 @@ impl RunCache {
         self.dir.join(format!("{:016x}.run", hash(&key)))
     }
 
-    /// Whether runs of `spec` are cached: not those with a gait, whose result holds the gait's
-    /// work and swimming measures besides the driver's output.
-    fn caches(spec: &RunSpec) -> bool {
-        spec.scenario.gait.is_none()
-    }
-
-    /// The cached result of `spec`, if a valid entry exists.
+    /// The cached result of `spec`, if a valid entry exists (a run with a gait gets its
+    /// [`GaitRun`] back, and `summary.gait` from it, exactly as computed).
     pub fn get(&self, spec: &RunSpec) -> Option<RunResult> {
-        Self::caches(spec).then_some(())?;
         let fp = spec.fingerprint();
         let bytes = std::fs::read(self.path(&fp)).ok()?;
         let payload = self.check(&bytes, &fp)?;
         let mut r = Reader(payload);
         let output = r.output()?;
         let order = r.opt_usize()?;
-        if !r.0.is_empty() {
+        let gait = match r.flag()? {
+            true => Some(r.gait()?),
+            false => None,
+        };
+        if !r.0.is_empty() || gait.is_some() != spec.scenario.gait.is_some() {
             return None;
         }
-        let summary = summarise(spec, &output, order);
+        let mut summary = summarise(spec, &output, order);
+        summary.gait = gait.as_ref().map(|g| g.summary.clone());
         Some(RunResult {
             spec: spec.clone(),
             output,
             summary,
-            gait: None,
+            gait,
         })
     }
 
@@ -99,13 +100,14 @@ impl RunCache {
 
     /// Store `result` (of `spec`); a failure to write only means the run is not cached.
     pub fn put(&self, spec: &RunSpec, result: &RunResult) {
-        if !Self::caches(spec) || result.gait.is_some() {
-            return;
-        }
         let fp = spec.fingerprint();
         let mut payload = Writer::default();
         payload.output(&result.output);
         payload.opt_usize(result.summary.order);
+        payload.u64(result.gait.is_some() as u64);
+        if let Some(g) = &result.gait {
+            payload.gait(g);
+        }
         let mut w = Writer(MAGIC.to_vec());
         w.u64(self.build);
         w.bytes(fp.as_bytes());
@@ -185,6 +187,29 @@ impl Writer {
         }
     }
 
+    fn opt_pair(&mut self, x: Option<[f64; 2]>) {
+        self.u64(x.is_some() as u64);
+        self.f64s(&x.unwrap_or([0.0; 2]));
+    }
+
+    fn gait(&mut self, g: &GaitRun) {
+        self.f64s(&g.work);
+        let s = &g.summary;
+        self.f64(s.period);
+        self.u64(s.cycles as u64);
+        self.opt_pair(s.displacement_per_cycle);
+        self.opt_pair(s.ring_displacement_per_cycle);
+        for x in [
+            s.rotation_per_cycle,
+            s.work_per_cycle,
+            s.positive_work_per_cycle,
+            s.efficiency,
+        ] {
+            self.opt_f64(x);
+        }
+        self.f64(s.energy_balance_error);
+    }
+
     fn output(&mut self, out: &RunOutput) {
         self.u64(out.samples.len() as u64);
         for s in &out.samples {
@@ -260,6 +285,28 @@ impl<'a> Reader<'a> {
 
     fn pair(&mut self) -> Option<[f64; 2]> {
         self.f64s()?.try_into().ok()
+    }
+
+    fn opt_pair(&mut self) -> Option<Option<[f64; 2]>> {
+        let some = self.flag()?;
+        let x = self.pair()?;
+        Some(some.then_some(x))
+    }
+
+    fn gait(&mut self) -> Option<GaitRun> {
+        let work = self.f64s()?;
+        let summary = GaitSummary {
+            period: self.f64()?,
+            cycles: self.usize()?,
+            displacement_per_cycle: self.opt_pair()?,
+            ring_displacement_per_cycle: self.opt_pair()?,
+            rotation_per_cycle: self.opt_f64()?,
+            work_per_cycle: self.opt_f64()?,
+            positive_work_per_cycle: self.opt_f64()?,
+            efficiency: self.opt_f64()?,
+            energy_balance_error: self.f64()?,
+        };
+        Some(GaitRun { work, summary })
     }
 
     fn invariants(&mut self) -> Option<Invariants> {
