@@ -77,6 +77,11 @@ struct ReportArgs {
     /// times) and binary are unchanged is read back from here instead of recomputed.
     #[arg(long, value_name = "DIR", default_value = harness::cache::DEFAULT_DIR)]
     cache_dir: PathBuf,
+    /// Directory of gait scenarios for the section "Swimming by shape change" (both coupled
+    /// models, the settings' [gaits] methods, a few cycles each); an absent or empty directory
+    /// gives no section.
+    #[arg(long, value_name = "DIR", default_value = "validation/gaits")]
+    gaits: PathBuf,
 }
 
 #[derive(Args)]
@@ -425,6 +430,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         quick: a.quick,
         progress: true,
         cache: (!a.no_cache).then(|| a.cache_dir.clone()),
+        gaits_dir: Some(a.gaits.clone()),
     })?;
     let counts = s.lines();
     stderr(&format!(

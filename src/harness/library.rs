@@ -47,6 +47,16 @@ impl Harness {
         Ok(self)
     }
 
+    /// Add every gait scenario of `dir` for the section "Swimming by shape change"
+    /// ([`report::gaits`]); `None` or a directory that does not exist adds none.
+    pub fn gaits(mut self, dir: Option<&Path>) -> Result<Harness> {
+        if let Some(dir) = dir.filter(|d| d.is_dir()) {
+            self.gait_scenarios.extend(load_scenarios(dir)?);
+            self.gaits_source.push(dir.display().to_string());
+        }
+        Ok(self)
+    }
+
     /// Add one scenario.
     pub fn scenario(mut self, sc: Scenario) -> Harness {
         self.scenarios_source.push(sc.path.display().to_string());

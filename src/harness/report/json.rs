@@ -42,6 +42,8 @@ struct JsonReport<'a> {
     /// Coupled, coasting and shape-driven displacements (reference method).
     locomotion: &'a [super::locomotion::Locomotion],
     long_time: &'a LongTimeResults,
+    /// The gait study (section "Swimming by shape change").
+    gaits: &'a super::gaits::GaitResults,
     notes: &'a [String],
     wall_seconds_total: f64,
 }
@@ -76,6 +78,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         work_precision: &d.wp,
         locomotion: &d.locomotion,
         long_time: &d.long_time,
+        gaits: &d.gaits,
         notes: &d.notes,
         wall_seconds_total: wall_total,
     };

@@ -11,6 +11,7 @@
 //! times, which are marked ([`document`]) and stored under keys containing `wall` in the JSON.
 
 pub mod document;
+pub mod gaits;
 pub mod inputs;
 pub mod json;
 pub mod locomotion;
@@ -58,6 +59,9 @@ pub struct ReportOptions {
     pub progress: bool,
     /// Directory of the run cache ([`crate::harness::cache`]); `None`: every run is computed.
     pub cache: Option<PathBuf>,
+    /// Directory of gait scenarios for the section "Swimming by shape change" ([`gaits`]);
+    /// `None`, an absent or an empty directory: no section.
+    pub gaits_dir: Option<PathBuf>,
 }
 
 /// The inputs of the report, the gate and the comparison, as values; built by the methods of
@@ -85,6 +89,10 @@ pub struct Harness {
     /// Directory of the run cache of the report's runs ([`crate::harness::cache`]); `None`
     /// (the default): every run is computed.
     pub cache: Option<PathBuf>,
+    /// The gait scenarios of the section "Swimming by shape change" ([`gaits`]).
+    pub gait_scenarios: Vec<Scenario>,
+    /// Where they came from.
+    pub gaits_source: Vec<String>,
 }
 
 impl Harness {
@@ -189,6 +197,8 @@ pub struct ReportData<'a> {
     pub distinct: usize,
     /// The long-time study.
     pub long_time: long_time::LongTimeResults,
+    /// The gait study ([`gaits`]).
+    pub gaits: gaits::GaitResults,
 }
 
 impl ReportData<'_> {
@@ -315,6 +325,7 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
         predictions,
         ..Default::default()
     };
+    let gaits = gaits::run(opts, &settings.gaits, quick, &methods, &models, &mut notes);
     Ok(ReportData {
         inputs: opts,
         settings,
@@ -333,6 +344,7 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
         notes,
         distinct,
         long_time,
+        gaits,
     })
 }
 
@@ -373,6 +385,7 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
         &models,
     );
     long_time::draw(sink, &mut d.long_time, &d.scenarios)?;
+    gaits::judge_and_draw(&mut d.gaits, sink, &d.locomotion)?;
     Ok(())
 }
 
@@ -405,6 +418,7 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
         .quick(opts.quick)
         .progress(opts.progress)
         .cache(opts.cache.clone())
+        .gaits(opts.gaits_dir.as_deref())?
         .report(&opts.out_dir)
 }
 

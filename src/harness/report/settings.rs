@@ -33,6 +33,9 @@ pub struct ReportSettings {
     /// The long-time study ([`super::long_time`]).
     #[serde(default)]
     pub long_time: LongTimeSettings,
+    /// The gait study ([`super::gaits`]).
+    #[serde(default)]
+    pub gaits: super::gaits::GaitSettings,
 }
 
 impl ReportSettings {
@@ -75,6 +78,7 @@ impl ReportSettings {
             positive_list(&file, key, v)?;
         }
         s.long_time.check(&file)?;
+        s.gaits.check(&file)?;
         Ok(s)
     }
 
@@ -99,6 +103,7 @@ impl Default for ReportSettings {
             conservation_plots: Self::default_conservation(),
             work_precision: WorkPrecisionSettings::default(),
             long_time: LongTimeSettings::default(),
+            gaits: Default::default(),
         }
     }
 }
