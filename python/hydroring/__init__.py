@@ -31,7 +31,10 @@ class Run:
     displacements theta_i) and velocities; invariants: dict of (N,) arrays E, h, px, py (total)
     and E_body, h_body, px_body, py_body (the cylinders' parts; px, py only for a free ring);
     com, ring_center: (N, 2) centre of mass of the cylinders and ring centre; summary: dict,
-    equal to summary.json; columns, data: the trajectory.csv header and values.
+    equal to summary.json; columns, data: the trajectory.csv header and values. For a scenario
+    with a [gait]: work, the (N,) actuators' work W since t = 0 (the W column), and gait, the
+    summary's gait object (period, cycles, displacement_per_cycle, rotation_per_cycle,
+    work_per_cycle, energy_balance_error, ...); both None without a gait.
     """
 
     def __init__(self, raw):
@@ -39,7 +42,8 @@ class Run:
         self.data = raw["data"]
         self.summary = json.loads(raw["summary"])
         col = {c: k for k, c in enumerate(self.columns)}
-        dof = (len(self.columns) - 5 - _n_invariants(col)) // 2
+        extra = 1 if "W" in col else 0
+        dof = (len(self.columns) - 5 - extra - _n_invariants(col)) // 2
         self.t = self.data[:, 0]
         self.q = self.data[:, 1 : 1 + dof]
         self.qdot = self.data[:, 1 + dof : 1 + 2 * dof]
@@ -47,6 +51,8 @@ class Run:
         self.invariants = {n: self.data[:, col[n]] for n in names if n in col}
         self.com = self.data[:, [col["com_x"], col["com_y"]]]
         self.ring_center = self.data[:, [col["ring_x"], col["ring_y"]]]
+        self.work = self.data[:, col["W"]] if "W" in col else None
+        self.gait = self.summary.get("gait")
 
     def to_pandas(self):
         """The trajectory as a pandas DataFrame (the columns of trajectory.csv)."""

@@ -293,7 +293,8 @@ fn build_rest(
 }
 
 /// Integrate one scenario. Returns `{"columns", "data", "summary"}`: the `trajectory.csv`
-/// column names, its values as a (samples × columns) array, and `summary.json` as JSON text.
+/// column names, its values as a (samples × columns) array (with a gait, the last column is the
+/// work `W`), and `summary.json` as JSON text (with a gait, its `gait` object).
 #[pyfunction]
 #[pyo3(signature = (scenario, *, method=None, variant="coupled", added_mass=None, locked_momentum="total", **overrides))]
 fn run<'py>(
@@ -320,11 +321,22 @@ fn run<'py>(
     let result =
         interruptible(py, &cancel, || harness::execute(&spec))?.map_err(|e| py_err(py, e))?;
     let ring = &result.spec.scenario.ring;
-    let columns = harness::run::csv_columns(ring.kind, ring.n);
+    let mut columns = harness::run::csv_columns(ring.kind, ring.n);
+    // A run with a gait: the actuators' work W at each sample, the last column of
+    // trajectory.csv.
+    let work = result.gait.as_ref().map(|g| &g.work);
+    if work.is_some() {
+        columns.push("W".into());
+    }
     let samples = &result.output.samples;
     let flat: Vec<f64> = samples
         .iter()
-        .flat_map(|s| harness::run::observation_row(s.t, &s.obs))
+        .enumerate()
+        .flat_map(|(k, s)| {
+            let mut row = harness::run::observation_row(s.t, &s.obs);
+            row.extend(work.map(|w| w[k.min(w.len() - 1)]));
+            row
+        })
         .collect();
     let data = Array2::from_shape_vec((samples.len(), columns.len()), flat)
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
