@@ -48,9 +48,16 @@ impl Harness {
     }
 
     /// Add every gait scenario of `dir` for the section "Swimming by shape change"
-    /// ([`report::gaits`]); `None` or a directory that does not exist adds none.
+    /// ([`report::gaits`]); `None`, a directory that does not exist or one without `.toml`
+    /// files adds none.
     pub fn gaits(mut self, dir: Option<&Path>) -> Result<Harness> {
-        if let Some(dir) = dir.filter(|d| d.is_dir()) {
+        let has_toml = |d: &Path| {
+            std::fs::read_dir(d).is_ok_and(|rd| {
+                rd.flatten()
+                    .any(|e| e.path().extension().is_some_and(|x| x == "toml"))
+            })
+        };
+        if let Some(dir) = dir.filter(|d| has_toml(d)) {
             self.gait_scenarios.extend(load_scenarios(dir)?);
             self.gaits_source.push(dir.display().to_string());
         }
