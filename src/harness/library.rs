@@ -47,6 +47,23 @@ impl Harness {
         Ok(self)
     }
 
+    /// Add every gait scenario of `dir` for the section "Swimming by shape change"
+    /// ([`report::gaits`]); `None`, a directory that does not exist or one without `.toml`
+    /// files adds none.
+    pub fn gaits(mut self, dir: Option<&Path>) -> Result<Harness> {
+        let has_toml = |d: &Path| {
+            std::fs::read_dir(d).is_ok_and(|rd| {
+                rd.flatten()
+                    .any(|e| e.path().extension().is_some_and(|x| x == "toml"))
+            })
+        };
+        if let Some(dir) = dir.filter(|d| has_toml(d)) {
+            self.gait_scenarios.extend(load_scenarios(dir)?);
+            self.gaits_source.push(dir.display().to_string());
+        }
+        Ok(self)
+    }
+
     /// Add one scenario.
     pub fn scenario(mut self, sc: Scenario) -> Harness {
         self.scenarios_source.push(sc.path.display().to_string());
