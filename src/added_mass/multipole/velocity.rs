@@ -222,14 +222,20 @@ impl Workspace {
         if let Some(g) = gradient {
             g.copy_from_slice(&last.gradient);
         }
-        let y = self.one.x.col_as_slice(0);
-        let inputs = [(&mut last.v, v), (&mut last.vr, &vr[..]), (&mut last.y, y)];
-        let outputs = [(&mut last.madd_v, &*madd_v), (&mut last.radii, radii)];
-        for (to, from) in inputs.into_iter().chain(outputs) {
+        let outputs = [
+            (&mut last.madd_v, &*madd_v),
+            (&mut last.radii, radii),
+            (&mut last.v, v),
+        ];
+        for (to, from) in outputs {
             to.clear();
             to.extend_from_slice(from);
         }
-        last.u = u;
+        last.orders.clone_from(&self.coupling.orders);
+        last.y.clone_from(&self.one.x);
+        let mut rot = Vec::with_capacity(self.coupling.nmax);
+        rotation_powers(u, self.coupling.nmax, &mut rot);
+        rotate_modes(&self.coupling, &rot, &mut last.y, false);
         last.centres.clear();
         last.centres.extend_from_slice(centres);
         self.last_products.push_back(last);
@@ -237,26 +243,31 @@ impl Workspace {
     }
 
     /// The start of [`Self::products`]' refinement: `x = W V'` (`V'` = `vr`, the velocity in
-    /// the reference frame), or, when a recent products call had these centres and radii in the
-    /// same frame `u`, its solution corrected by `W (V' − V'_old)`: the system is linear in `V`,
-    /// and the Newton iterates of the trapezoidal variational rule ask at `q0` with ever closer
-    /// velocities (docs/added_mass.md §4d).
+    /// the frame `u` of the reference), or, when a recent products call had the same radii and
+    /// orders and centres closer than [`WARM`] (`N · max |Δd_kj| / |d_kj|`), its solution `y_old`
+    /// (kept in the true frame) rotated into this frame, `D_−φ y_old + W (V' − R_−φ V_old)`:
+    /// first order in the change of configuration and exact in the change of `V` (the system
+    /// is linear in `V`). The Newton iterates of the variational rules ask at nearly the same
+    /// `(q, q̇)` again and again (docs/added_mass.md §4d).
     fn products_start(&mut self, centres: &[[f64; 2]], radii: &[f64], u: c64, vr: &[f64]) {
+        let nmax = self.coupling.nmax;
         let Workspace {
             last_products,
             one,
             w_ref,
+            coupling,
             ..
         } = self;
         let warm = last_products.iter().rev().find(|l| {
-            l.u == u && l.y.len() == one.x.nrows() && same_bits(&l.radii, radii) && {
-                let flat = |c: &[[f64; 2]]| c.iter().flatten().copied().collect::<Vec<f64>>();
-                same_bits(&flat(&l.centres), &flat(centres))
-            }
+            l.orders == coupling.orders
+                && same_bits(&l.radii, radii)
+                && nmax as f64 * pair_change(centres, &l.centres) < WARM
         });
         let mut dv = vr.to_vec();
         if let Some(l) = warm {
-            dv.iter_mut().zip(&l.vr).for_each(|(d, o)| *d -= o);
+            let mut old = l.v.clone();
+            rotate_pairs(u, &mut old, true);
+            dv.iter_mut().zip(&old).for_each(|(d, o)| *d -= o);
         }
         let dvm = MatRef::from_column_major_slice(&dv, dv.len(), 1);
         matmul(
@@ -268,8 +279,14 @@ impl Workspace {
             Par::Seq,
         );
         if let Some(l) = warm {
+            let mut y = l.y.clone();
+            let mut rot = Vec::with_capacity(nmax);
+            rotation_powers(u, nmax, &mut rot);
+            rotate_modes(coupling, &rot, &mut y, true);
             let x = one.x.col_as_slice_mut(0);
-            x.iter_mut().zip(&l.y).for_each(|(x, y)| *x += y);
+            x.iter_mut()
+                .zip(y.col_as_slice(0))
+                .for_each(|(x, y)| *x += y);
         }
     }
 

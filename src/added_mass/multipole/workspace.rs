@@ -101,15 +101,13 @@ pub(super) const RECENT_PRODUCTS: usize = 2;
 
 /// The inputs (centres, radii, `V`) and outputs (`M_add V`, kinetic gradient) of one velocity
 /// products call.
-#[derive(Default)]
 pub(super) struct LastProducts {
     pub(super) centres: Vec<[f64; 2]>,
     pub(super) radii: Vec<f64>,
     pub(super) v: Vec<f64>,
-    /// The frame of the solve (`u = e^(iφ)`), `V' = R_−φ V` and the solution `y` in it.
-    pub(super) u: c64,
-    pub(super) vr: Vec<f64>,
-    pub(super) y: Vec<f64>,
+    /// The orders per cylinder and the solution `y` of `B y = R V` in the true frame.
+    pub(super) orders: Vec<usize>,
+    pub(super) y: Mat<f64>,
     pub(super) madd_v: Vec<f64>,
     pub(super) gradient: Vec<f64>,
 }
@@ -120,6 +118,20 @@ impl std::fmt::Debug for Workspace {
             .field("orders", &self.coupling.orders)
             .field("stats", &self.stats)
             .finish_non_exhaustive()
+    }
+}
+
+impl Default for LastProducts {
+    fn default() -> Self {
+        LastProducts {
+            centres: Vec::new(),
+            radii: Vec::new(),
+            v: Vec::new(),
+            orders: Vec::new(),
+            y: Mat::zeros(0, 0),
+            madd_v: Vec::new(),
+            gradient: Vec::new(),
+        }
     }
 }
 
