@@ -161,6 +161,16 @@ pub trait Mechanical: VectorField {
         Vec::new()
     }
 
+    /// `H(t + h, y0 + d) − H(t, y0)` with a rounding error of the size of the difference and of
+    /// `|d|`, not of `H`, where the system can compute it so: the energy–momentum method divides
+    /// `ΔH − ∇H·PΔy` by `|PΔy|²`, which is tiny when a step runs almost along a symmetry orbit
+    /// (the locked ring, whose configuration space is its symmetry group), and the difference of
+    /// two energies, each rounded to `ε·H`, would be amplified far above the Newton tolerance.
+    /// Default `None`: the caller subtracts two energies.
+    fn energy_difference(&self, _t: f64, _h: f64, _y0: &[f64], _d: &[f64]) -> Option<Result<f64>> {
+        None
+    }
+
     /// Whether part of the motion is prescribed in time (a gait, docs/model.md §9): then the
     /// Lagrangian has terms linear in `q̇`, the momentum is affine, `p = M(t, q) q̇ + b(t, q)`,
     /// and the energy `H` is not conserved (the actuator does work). Methods that assume

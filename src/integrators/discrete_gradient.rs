@@ -37,7 +37,7 @@ use super::energy_momentum::Orbit;
 use super::fixed_step::{require_dt, FixedStepMethod, OneStep};
 use super::newton::{rhs_jacobian, Newton, NewtonOptions, Predictor};
 use super::MethodConfig;
-use crate::dynamics::{Mechanical, MomentumMap};
+use crate::dynamics::{sup_norm, Mechanical, MomentumMap};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
@@ -127,8 +127,8 @@ pub fn hamiltonian(sys: &dyn Mechanical, t: f64, y: &[f64], qdot: &mut [f64]) ->
 }
 
 /// `G(Δ) = Δ − h [f(ȳ) + κ SΔ]` (module doc), or with momentum maps
-/// `G(Δ) = Δ − h [f(ȳ) + κ' S PΔ]` ([`super::energy_momentum`]); `w`, `f` scratch of the
-/// state's length.
+/// `G(Δ) = Δ − h [f(ȳ) + κ' S PΔ]` ([`super::energy_momentum`], [`em_residual`]); `w`, `f`
+/// scratch of the state's length.
 #[allow(clippy::too_many_arguments)]
 fn residual(
     sys: &dyn Mechanical,
@@ -139,6 +139,9 @@ fn residual(
     (w, f, orbit): (&mut [f64], &mut [f64], &mut Orbit),
     g: &mut [f64],
 ) -> Result<()> {
+    if !orbit.is_empty() {
+        return em_residual(sys, (t, h), y0, h0, d, (w, f, orbit), g);
+    }
     let (m, dof) = (y0.len(), sys.dof());
     for i in 0..m {
         w[i] = y0[i] + d[i];
@@ -152,16 +155,6 @@ fn residual(
     let grad_dot: f64 = (0..dof)
         .map(|i| -f[dof + i] * d[i] + f[i] * d[dof + i])
         .sum();
-    if !orbit.is_empty() {
-        orbit.complement(dof, w, d);
-        let kappa = orbit.coefficient(h1 - h0 - grad_dot, d);
-        let u = orbit.projected();
-        for i in 0..dof {
-            g[i] = d[i] - h * (f[i] + kappa * u[dof + i]);
-            g[dof + i] = d[dof + i] - h * (f[dof + i] - kappa * u[i]);
-        }
-        return Ok(());
-    }
     let norm2: f64 = d.iter().map(|x| x * x).sum();
     let kappa = if norm2 > 0.0 {
         (h1 - h0 - grad_dot) / norm2
@@ -171,6 +164,52 @@ fn residual(
     for i in 0..dof {
         g[i] = d[i] - h * (f[i] + kappa * d[dof + i]);
         g[dof + i] = d[dof + i] - h * (f[dof + i] - kappa * d[i]);
+    }
+    Ok(())
+}
+
+/// The energy–momentum residual `G(Δ) = Δ − h [f(ȳ) + κ' S PΔ]`,
+/// `κ' = [ΔH − ∇H(ȳ)·PΔ] / |PΔ|²` ([`super::energy_momentum`]). Two choices keep the rounding of
+/// the numerator of the size of `|PΔ|` when the step runs almost along the symmetry orbit (the
+/// locked ring): `∇H(ȳ)·PΔ` in place of the equal `∇H(ȳ)·Δ` (`∇H(ȳ) ⊥ X_J(ȳ)`), whose
+/// orbit part is rounding only, and the system's own [`Mechanical::energy_difference`] where
+/// it has one (else `H(y0 + Δ) − H(y0)`). `κ'` is bounded by `K = ‖ȳ‖/(|h| ‖Δ‖∞)`
+/// ([`Orbit::coefficient`], module doc of [`super::energy_momentum`], "Conditioning").
+#[allow(clippy::too_many_arguments)]
+fn em_residual(
+    sys: &dyn Mechanical,
+    (t, h): (f64, f64),
+    y0: &[f64],
+    h0: f64,
+    d: &[f64],
+    (w, f, orbit): (&mut [f64], &mut [f64], &mut Orbit),
+    g: &mut [f64],
+) -> Result<()> {
+    let (m, dof) = (y0.len(), sys.dof());
+    let dh = match sys.energy_difference(t, h, y0, d) {
+        Some(r) => r?,
+        None => {
+            for i in 0..m {
+                w[i] = y0[i] + d[i];
+            }
+            hamiltonian(sys, t + h, w, &mut g[..dof])? - h0
+        }
+    };
+    for i in 0..m {
+        w[i] = y0[i] + 0.5 * d[i];
+    }
+    sys.rhs(t + 0.5 * h, w, f)?;
+    orbit.complement(dof, w, d);
+    let u = orbit.projected();
+    // ∇H(ȳ)·PΔy with ∇H = (−ṗ, q̇).
+    let grad_dot: f64 = (0..dof)
+        .map(|i| -f[dof + i] * u[i] + f[i] * u[dof + i])
+        .sum();
+    let bound = sys.tolerance_scale(t + 0.5 * h, w) / (h.abs() * sup_norm(d));
+    let kappa = orbit.coefficient(dh - grad_dot, bound);
+    for i in 0..dof {
+        g[i] = d[i] - h * (f[i] + kappa * u[dof + i]);
+        g[dof + i] = d[dof + i] - h * (f[dof + i] - kappa * u[i]);
     }
     Ok(())
 }

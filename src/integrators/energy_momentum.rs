@@ -39,10 +39,31 @@
 //!
 //! A system that declares no momentum maps gets the plain discrete gradient (energy only).
 //!
-//! Limit: where the configuration space is the symmetry group itself (the locked ring,
-//! `(x0, y0, Θ)`), `PΔy` is small against `Δy` and `κ'` amplifies the rounding of the energy
-//! defect; the Newton residual then stalls above its tolerance and the run fails with
-//! `Error::Newton` (docs/methods.md).
+//! ## The locked ring and the conditioning of `κ'`
+//!
+//! Where the configuration space is the symmetry group itself (the locked ring, `(x0, y0, Θ)`),
+//! a step lies almost along the orbit: `PΔy` keeps only `Δp_Θ` and the part of `ΔΘ` weighted by
+//! `|p_xy|²` (`|PΔy| ~ h ε |p_xy|`), so the numerator of `κ'` must be computed to a rounding of
+//! that size, not of `ε·H`, and the generators along coordinate axes must be removed exactly.
+//! Three things make it so (docs/methods.md):
+//!
+//! - `ΔH` from [`Mechanical::energy_difference`] where the system has it: the locked ring
+//!   computes it in its body frame, `½ (Π1 − Π0)ᵀ M(0)⁻¹ (Π1 + Π0)` (`model::locked_energy`),
+//!   where two rounded energies would leave `ε·H` (fig. 5 far-field `total`: `|PΔy| ~ 1e-19`,
+//!   `κ'` ~ 1e19, residual 0.27 at t = 9.21);
+//! - `∇H(ȳ)·PΔy` in place of the equal `∇H(ȳ)·Δy`, and the linear maps (`p_x`, `p_y`, whose
+//!   generators are `e_x0`, `e_y0`) first in the Gram–Schmidt ([`Orbit::new`]);
+//! - a bound on `κ'`: at `p_xy → 0` the exact `κ' = D/|PΔy|²` grows like `1/|p_xy|` (the
+//!   defect `D` of a rotating chord is `∝ |p_xy|`, `|PΔy|² ∝ |p_xy|²`), and the rounding of `f`
+//!   in `PΔy` (`ε|Δy|`) is amplified by `κ'` into the step: at the report's "zero momentum"
+//!   mappings (`|p_xy| ~ 2e-16`) `κ'/K` reached 1.7e9 and the residual stalled at 5e-10. The
+//!   coefficient is `κ'/(1 + (κ'/K)²)` with `K = ‖ȳ‖∞/(|h| ‖Δy‖∞)`, the size at which the
+//!   amplified rounding `|h| K ε ‖Δy‖` reaches the Newton tolerance `~ε ‖y0‖`. On every coupled
+//!   run measured `|κ'|/K ≤ 4.7e-7`, so the bound changes `κ'` by a relative `≤ 2.2e-13` and the
+//!   energy by that fraction of the `O(h³)` defect, below round-off; where it acts, the energy
+//!   keeps `D·(κ'/K)²/(1 + (κ'/K)²) ≤ D` per step, which at `|p_xy| ≤ 1e-3` is far below
+//!   round-off (measured: E, h, p to ≤ 2e-14 at every `|p_xy|` from 1e-3 down to 0). The
+//!   momenta stay exact whatever `κ'` is: the correction is along `PΔy ⊥ X_J`.
 
 use super::discrete_gradient::DgScheme;
 use super::fixed_step::{require_dt, FixedStepMethod, FixedStepper};
@@ -134,8 +155,13 @@ pub struct Orbit {
 }
 
 impl Orbit {
-    /// The orbit directions of `maps` on states of length `m`.
-    pub fn new(maps: Vec<MomentumMap>, m: usize) -> Orbit {
+    /// The orbit directions of `maps` on states of length `m`. The maps linear in the state
+    /// (`p_x`, `p_y`: constant generators along coordinate axes, `X = e_x0`, `e_y0`) are taken
+    /// first, so that Gram–Schmidt removes those components of `Δy` exactly; orthogonalising
+    /// them against `h`'s generator instead leaves rounding of size `ε|Δy|` in every component of
+    /// `PΔy`, which swamps a `PΔy` that is itself that small (the locked ring translating).
+    pub fn new(mut maps: Vec<MomentumMap>, m: usize) -> Orbit {
+        maps.sort_by_key(|map| !map.bilinear.is_empty());
         Orbit {
             basis: Vec::with_capacity(maps.len()),
             maps,
@@ -187,11 +213,19 @@ impl Orbit {
         &self.u
     }
 
-    /// `κ' = defect / (PΔy · Δy)` for the last [`Orbit::complement`] (0 when `PΔy = 0`).
-    pub fn coefficient(&self, defect: f64, d: &[f64]) -> f64 {
-        let denom = dot(&self.u, d);
+    /// `κ' = defect / |PΔy|²` for the last [`Orbit::complement`] (`|PΔy|² = PΔy·Δy`, `P` an
+    /// orthogonal projector), bounded smoothly by `bound = K`: `κ'/(1 + (κ'/K)²)` (module doc,
+    /// "Conditioning"); 0 when `PΔy = 0`.
+    pub fn coefficient(&self, defect: f64, bound: f64) -> f64 {
+        let denom = dot(&self.u, &self.u);
         if denom > 0.0 {
-            defect / denom
+            let kappa = defect / denom;
+            let r = kappa / bound;
+            if r.is_finite() {
+                kappa / (1.0 + r * r)
+            } else {
+                0.0
+            }
         } else {
             0.0
         }

@@ -6,6 +6,7 @@
 pub mod connection;
 pub mod gait;
 pub mod gait_system;
+mod locked_energy;
 pub mod ring;
 pub mod rings;
 mod rings_observe;

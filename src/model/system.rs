@@ -830,6 +830,11 @@ impl Mechanical for System {
         System::observe(self, q, p)
     }
 
+    /// The locked ring's body-frame formula (`model::locked_energy`); `None` when deformable.
+    fn energy_difference(&self, _t: f64, _h: f64, y0: &[f64], d: &[f64]) -> Option<Result<f64>> {
+        self.locked_energy_difference(y0, d)
+    }
+
     /// `h = ε⁻¹ Σ p_Θ + x0 p_y − y0 p_x` and, free ring, `p_x = p_0`, `p_y = p_1` (the terms of
     /// [`System::invariants`]).
     fn momentum_maps(&self) -> Vec<MomentumMap> {
