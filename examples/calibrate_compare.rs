@@ -6,6 +6,8 @@
 //! at dt = 0.01, whose own error (against dt = 0.02) is printed and written to the file.
 //!
 //! Run: `cargo run --release --example calibrate_compare` (6 min measured on a shared machine).
+//! `HYDRORING_COMPARE_METHODS=energy-momentum,adaptive-gauss4` calibrates only the methods named
+//! (comma-separated method names) and keeps the file's entries of every other method.
 
 #[path = "../benches/compare/data.rs"]
 mod compare_data;
@@ -28,10 +30,17 @@ fn main() {
     for name in SCENARIOS {
         h = h.scenario(scenario(name));
     }
-    for m in methods() {
+    let only: Option<Vec<String>> = std::env::var("HYDRORING_COMPARE_METHODS")
+        .ok()
+        .map(|v| v.split(',').map(|s| s.trim().to_string()).collect());
+    let chosen = |name: &str| only.as_ref().is_none_or(|o| o.iter().any(|n| n == name));
+    for m in methods().into_iter().filter(|m| chosen(m.name())) {
         h = h.method(m);
     }
-    let file = h.compare(&LEVELS, &gauss8, 0.01).expect("reference run");
+    let mut file = h.compare(&LEVELS, &gauss8, 0.01).expect("reference run");
+    if only.is_some() {
+        file = merged(file, &chosen);
+    }
     for e in &file.entry {
         eprintln!(
             "{} {} {:e}: {:?} {:?} {:?}",
@@ -47,4 +56,26 @@ fn main() {
     std::fs::write(&tmp, text).expect("write");
     std::fs::rename(&tmp, data_path()).expect("rename");
     eprintln!("wrote {}", data_path().display());
+}
+
+/// The entries of `new` for the chosen methods, in the committed file's order with every other
+/// method's entries and the reference note kept as they are (`new` holds only the chosen ones;
+/// its reference is the same Gauss8 run, recomputed).
+fn merged(new: CompareFile, chosen: &dyn Fn(&str) -> bool) -> CompareFile {
+    let text = std::fs::read_to_string(data_path()).expect("benches/compare/settings.toml");
+    let old: CompareFile = toml::from_str(&text).expect("benches/compare/settings.toml");
+    let mut entry: Vec<Entry> = old
+        .entry
+        .into_iter()
+        .filter(|e| !chosen(&e.method))
+        .collect();
+    entry.extend(new.entry);
+    entry.sort_by(|a, b| {
+        (&a.added_mass, &a.scenario, &a.method).cmp(&(&b.added_mass, &b.scenario, &b.method))
+    });
+    eprintln!("reference now: {}", new.reference);
+    CompareFile {
+        reference: old.reference,
+        entry,
+    }
 }

@@ -108,6 +108,38 @@ def test_every_method_file_is_built_in_and_runs_like_the_cli(tmp_path):
     np.testing.assert_allclose(r.data, expected, rtol=1e-14, atol=1e-14)
 
 
+@pytest.mark.parametrize(
+    "method, fig, variant",
+    [
+        ("energy-momentum", "fig07", "coupled"),
+        ("energy-momentum", "fig05", "locked"),
+        ("adaptive-gauss4", "fig07", "coupled"),
+        ("adaptive-gauss4", "fig05", "locked"),
+    ],
+)
+def test_energy_momentum_and_adaptive_run_like_the_cli(tmp_path, method, fig, variant):
+    """Both kinds of issue 23 by name, coupled and locked (fig. 5 locked total: the run on which
+    the energy-momentum method once diverged at t = 9.21), against the CLI; and what theory says
+    of them: energy-momentum keeps E, h, p_x, p_y to round-off, adaptive keeps h, p_x, p_y to
+    round-off and reports its step range dt_min <= dt_max."""
+    path = FIG / f"{fig}.toml"
+    args = ["--method", method, "--variant", variant, "--locked-momentum", "total"]
+    cli("run", path, *args, "--t-end", 12, "--samples", 13, "--out", tmp_path)
+    expected = np.loadtxt(tmp_path / "trajectory.csv", delimiter=",", skiprows=1)
+    r = hydroring.run(path, method=method, variant=variant, locked_momentum="total", t_end=12, samples=13)
+    np.testing.assert_allclose(r.data, expected, rtol=1e-14, atol=1e-14)
+    with open(tmp_path / "summary.json") as f:
+        assert without_cost(r.summary) == without_cost(json.load(f))
+    inv = r.summary["invariants"]
+    drift = inv["max_abs_drift"]
+    assert all(drift[k] <= 1e-12 for k in ("h", "px", "py")), drift
+    stats = r.summary["stats"]
+    if method == "energy-momentum":
+        assert inv["max_rel_drift"]["E"] <= 1e-12, inv
+    else:
+        assert 0 < stats["dt_min"] <= stats["dt_max"], stats
+
+
 def test_bad_input_raises_with_the_cli_message(tmp_path):
     text = (FIG / "fig05.toml").read_text()
     bad = tmp_path / "bad.toml"
