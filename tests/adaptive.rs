@@ -223,3 +223,33 @@ fn bad_adaptive_files_name_the_key() {
         assert!(got.starts_with(&format!("{k}:")), "{got}");
     }
 }
+
+/// The same properties under the multipole model (the exact added mass, ~1 ms a step): fig. 5,
+/// t = 200, adaptive Gauss4 at tol 1e-6: energy error of the second half at most 1.5× that of
+/// the first (no drift), `h`, `p_x`, `p_y` at round-off.
+#[test]
+fn multipole_no_energy_drift_and_momenta_at_round_off() {
+    let sc = figure("fig05");
+    let r = run(
+        &sc,
+        adaptive(Kind::Gauss4, 1e-6),
+        Model::Multipole,
+        200.0,
+        401,
+    );
+    let d = &r.summary.invariants.max_abs_drift;
+    let st = r.output.stats;
+    let growth = energy_growth(&r);
+    eprintln!(
+        "fig05 multipole t = 200: steps {}, dt {:?} … {:?}, |ΔE|/E {:.1e}, growth {growth:.2}, |Δh| {:.1e}, |Δp| {:.1e} {:.1e}",
+        st.steps,
+        st.dt_min,
+        st.dt_max,
+        r.summary.invariants.max_rel_drift.energy,
+        d.h,
+        d.px.unwrap(),
+        d.py.unwrap()
+    );
+    assert!(growth <= 1.5, "{growth}");
+    assert!(d.h <= 1e-12 && d.px.unwrap() <= 1e-13 && d.py.unwrap() <= 1e-13);
+}
