@@ -10,6 +10,7 @@ pub mod ring;
 pub mod rings;
 mod rings_observe;
 mod small;
+mod small_rings;
 pub mod system;
 pub mod variant;
 

@@ -17,6 +17,7 @@
 //! and per-ring parts: [`super::rings_observe`]. Units: lengths `a`, masses `ρπa²`, time `1/ω_n`.
 
 use super::ring::{Ring, RingKind};
+use super::small_rings::SmallRings;
 use crate::added_mass::{AddedMass, VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
@@ -87,6 +88,8 @@ pub struct Rings {
     pub(crate) radii: Vec<f64>,
     pub(crate) added_mass: Arc<dyn AddedMass>,
     pub(crate) ws: RefCell<Workspace>,
+    /// Fixed-capacity path for a pairwise model (`model::small_rings`), else `None`.
+    small: Option<SmallRings>,
     evals: Cell<usize>,
 }
 
@@ -97,6 +100,7 @@ impl Clone for Rings {
             radii: self.radii.clone(),
             added_mass: self.added_mass.clone(),
             ws: RefCell::new(self.ws.borrow().clone()),
+            small: self.small.clone(),
             evals: Cell::new(0),
         }
     }
@@ -131,6 +135,7 @@ impl Rings {
             v: DVector::zeros(d),
         };
         Rings {
+            small: SmallRings::new(&parts, added_mass.pairwise()),
             parts,
             radii,
             added_mass,
@@ -464,6 +469,9 @@ impl Rings {
 
     /// `q̇ = M(q)⁻¹ p`.
     pub fn velocity(&self, q: &[f64], p: &[f64], qdot: &mut [f64]) -> Result<()> {
+        if let Some(()) = self.small.as_ref().and_then(|s| s.velocity(q, p, qdot)) {
+            return Ok(());
+        }
         let ws = &mut *self.ws.borrow_mut();
         self.solve_velocity(ws, q, p, false)?;
         qdot.copy_from_slice(ws.v.as_slice());
@@ -479,6 +487,13 @@ impl Rings {
     /// `∂L/∂q (q, q̇)`. Counts one evaluation.
     pub fn lagrangian_force(&self, q: &[f64], qdot: &[f64], f: &mut [f64]) -> Result<()> {
         self.evals.set(self.evals.get() + 1);
+        if let Some(()) = self
+            .small
+            .as_ref()
+            .and_then(|s| s.lagrangian_force(q, qdot, f))
+        {
+            return Ok(());
+        }
         let ws = &mut *self.ws.borrow_mut();
         if self.added_mass.solves_velocity() {
             self.kinematics(q, &mut ws.centres, &mut ws.tangents);
@@ -506,6 +521,9 @@ impl Rings {
     /// Hamilton's equations `dy = (M⁻¹p, ∂L/∂q)`. Counts one evaluation.
     pub fn rhs(&self, y: &[f64], dy: &mut [f64]) -> Result<()> {
         self.evals.set(self.evals.get() + 1);
+        if let Some(()) = self.small.as_ref().and_then(|s| s.rhs(y, dy)) {
+            return Ok(());
+        }
         let d = self.dof();
         let (q, p) = y.split_at(d);
         let (dq, dp) = dy.split_at_mut(d);
@@ -548,6 +566,9 @@ impl Rings {
 
     /// No contact, and `M_add` positive definite (certified by the model, else factorised).
     pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
+        if let Some(()) = self.small.as_ref().and_then(|s| s.configuration_ok(q)) {
+            return Ok(());
+        }
         let ws = &mut *self.ws.borrow_mut();
         self.kinematics(q, &mut ws.centres, &mut ws.tangents);
         self.check_contact(&ws.centres)?;

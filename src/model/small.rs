@@ -205,7 +205,7 @@ impl Small {
 
     /// `R(b) v` for the pair block `R(b) = [[re, im], [im, −re]]`.
     #[inline(always)]
-    fn block_times((re, im): (f64, f64), v: [f64; 2]) -> [f64; 2] {
+    pub(crate) fn block_times((re, im): (f64, f64), v: [f64; 2]) -> [f64; 2] {
         [re * v[0] + im * v[1], im * v[0] - re * v[1]]
     }
 
@@ -398,7 +398,11 @@ impl Small {
     /// division only, the latency that bounds a small solve.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // textbook index form of the factorisation and substitution
-    fn solve_ldl<const D: usize>(m: &mut [[f64; D]; D], d: usize, b: &mut [f64]) -> Option<()> {
+    pub(crate) fn solve_ldl<const D: usize>(
+        m: &mut [[f64; D]; D],
+        d: usize,
+        b: &mut [f64],
+    ) -> Option<()> {
         let mut piv = [0.0; D];
         for j in 0..d {
             // w_k = L_jk D_k (k < j); D_j = M_jj − Σ L_jk w_k.
@@ -414,7 +418,20 @@ impl Small {
             piv[j] = s;
             let inv = 1.0 / s;
             m[j][j] = inv;
-            for i in j + 1..d {
+            // Two rows at a time (two independent chains sharing the loads of `w`); each entry
+            // takes its products in the order k = 0, 1, … as one row alone would.
+            let mut i = j + 1;
+            while i + 1 < d {
+                let (mut t0, mut t1) = (m[i][j], m[i + 1][j]);
+                for k in 0..j {
+                    t0 -= m[i][k] * w[k];
+                    t1 -= m[i + 1][k] * w[k];
+                }
+                m[i][j] = t0 * inv;
+                m[i + 1][j] = t1 * inv;
+                i += 2;
+            }
+            if i < d {
                 let mut t = m[i][j];
                 for k in 0..j {
                     t -= m[i][k] * w[k];

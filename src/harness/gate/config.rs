@@ -138,8 +138,6 @@ fn spec_of(
     err: &dyn Fn(&str, String) -> Error,
 ) -> Result<RunSpec> {
     let sc = Scenario::load(dir.join(&g.scenario)).map_err(|e| err("scenario", e.to_string()))?;
-    sc.require_one_ring("a gate")
-        .map_err(|e| err("scenario", e.to_string()))?;
     // A path is relative to the gates file, as the scenario is.
     let method = if crate::harness::method::is_path(&g.method) {
         crate::harness::method::load_method(&dir.join(&g.method)).map(Arc::from)
@@ -182,14 +180,24 @@ fn metrics_of(
     err: &dyn Fn(&str, String) -> Error,
 ) -> Result<Vec<(Metric, Option<f64>)>> {
     let ring = &spec.scenario.ring;
+    let rings = &spec.scenario.rings;
+    // Several rings: p_x, p_y are invariants only when every ring is free (docs/model.md §8).
+    let fixed = match rings.is_empty() {
+        true => ring.kind == RingKind::Fixed,
+        false => rings.iter().any(|r| r.ring.kind == RingKind::Fixed),
+    };
     let mut metrics = Vec::new();
     for m in Metric::ALL {
         let thr = g.max.get(&m).copied();
         if thr.is_none() && !g.track.contains(&m) {
             continue;
         }
-        if m.needs_free_ring() && ring.kind == RingKind::Fixed {
+        if m.needs_free_ring() && fixed {
             return Err(err(m.name(), "a fixed ring has no linear momentum".into()));
+        }
+        if m == Metric::ClosedForm && !rings.is_empty() {
+            let reason = "the closed form is of one decoupled fixed ring, not of several rings";
+            return Err(err(m.name(), reason.into()));
         }
         if m == Metric::ClosedForm {
             let uniform = ring.springs.iter().all(|k| *k == ring.springs[0])
