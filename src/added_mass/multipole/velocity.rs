@@ -248,7 +248,7 @@ impl Workspace {
     /// (kept in the true frame) rotated into this frame, `D_−φ y_old + W (V' − R_−φ V_old)`:
     /// first order in the change of configuration and exact in the change of `V` (the system
     /// is linear in `V`). The Newton iterates of the variational rules ask at nearly the same
-    /// `(q, q̇)` again and again (docs/added_mass.md §4d).
+    /// `(q, q̇)` again and again (docs/added_mass.md §4e).
     fn products_start(&mut self, centres: &[[f64; 2]], radii: &[f64], u: c64, vr: &[f64]) {
         let nmax = self.coupling.nmax;
         let Workspace {
@@ -292,7 +292,7 @@ impl Workspace {
 
     /// The outputs of a recent velocity products call if this one repeats its inputs bit for bit
     /// (the Lagrangian methods ask for `M_add V` and then for the kinetic gradient at the same
-    /// `(q, q̇)`: docs/added_mass.md §4d); `false` otherwise. The gradient is always kept,
+    /// `(q, q̇)`: docs/added_mass.md §4e); `false` otherwise. The gradient is always kept,
     /// since it costs a small part of a solve (the contraction of §2).
     pub(super) fn repeat_products(
         &self,
