@@ -4,48 +4,13 @@
 //! model that hides its pairwise structure, so both run the same formulas through different code.
 
 use hydroring::added_mass::{AddedMass, Decoupled, FarField};
-use hydroring::error::Result;
 use hydroring::model::{Ring, RingKind, System};
-use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
-/// Delegates to a model without declaring `pairwise()`: forces `System`'s general path.
-#[derive(Debug)]
-struct Opaque(Arc<dyn AddedMass>);
-
-impl AddedMass for Opaque {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn matrix(&self, c: &[[f64; 2]], r: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
-        self.0.matrix(c, r, m)
-    }
-    fn matrix_and_derivatives(
-        &self,
-        c: &[[f64; 2]],
-        r: &[f64],
-        m: &mut DMatrix<f64>,
-        dm: &mut Vec<DMatrix<f64>>,
-    ) -> Result<()> {
-        self.0.matrix_and_derivatives(c, r, m, dm)
-    }
-    fn kinetic_gradient(&self, c: &[[f64; 2]], r: &[f64], v: &[f64], g: &mut [f64]) -> Result<()> {
-        self.0.kinetic_gradient(c, r, v, g)
-    }
-}
-
-fn random_ring(rng: &mut ChaCha8Rng, n: usize, kind: RingKind) -> Ring {
-    let spacing = rng.random_range(3.5..5.0);
-    let eps = 2.0 * (std::f64::consts::PI / n as f64).sin() / spacing;
-    let radii = (0..n).map(|_| rng.random_range(0.6..1.4)).collect();
-    let alpha = (0..n)
-        .map(|i| 2.0 * std::f64::consts::PI * (i as f64 + rng.random_range(-0.1..0.1)) / n as f64)
-        .collect();
-    let springs = (0..n).map(|_| rng.random_range(0.5..30.0)).collect();
-    Ring::new(eps, radii, alpha, springs, kind).unwrap()
-}
+mod common;
+use common::{spaced_ring, Opaque};
 
 fn amax(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
@@ -118,7 +83,7 @@ fn fast_path_matches_general_path_to_1e13() {
     for n in 2..=8 {
         for kind in [RingKind::Free, RingKind::Fixed] {
             for _ in 0..5 {
-                let ring = random_ring(&mut rng, n, kind);
+                let ring = spaced_ring(&mut rng, n, kind);
                 for (model, locked) in [(&far, false), (&dec, false), (&far, true)] {
                     let opaque: Arc<dyn AddedMass> = Arc::new(Opaque(model.clone()));
                     let (fast, general) = if locked {

@@ -6,48 +6,13 @@
 //! that hides its pairwise structure, so both run the same equations through different code.
 
 use hydroring::added_mass::{AddedMass, Decoupled, FarField};
-use hydroring::error::Result;
 use hydroring::model::{Ring, RingKind, Rings};
-use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
-/// Delegates to a model without declaring `pairwise()`: forces `Rings`' general path.
-#[derive(Debug)]
-struct Opaque(Arc<dyn AddedMass>);
-
-impl AddedMass for Opaque {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn matrix(&self, c: &[[f64; 2]], r: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
-        self.0.matrix(c, r, m)
-    }
-    fn matrix_and_derivatives(
-        &self,
-        c: &[[f64; 2]],
-        r: &[f64],
-        m: &mut DMatrix<f64>,
-        dm: &mut Vec<DMatrix<f64>>,
-    ) -> Result<()> {
-        self.0.matrix_and_derivatives(c, r, m, dm)
-    }
-    fn kinetic_gradient(&self, c: &[[f64; 2]], r: &[f64], v: &[f64], g: &mut [f64]) -> Result<()> {
-        self.0.kinetic_gradient(c, r, v, g)
-    }
-}
-
-fn random_ring(rng: &mut ChaCha8Rng, n: usize, kind: RingKind) -> Ring {
-    let spacing = rng.random_range(3.5..5.0);
-    let eps = 2.0 * (std::f64::consts::PI / n as f64).sin() / spacing;
-    let radii = (0..n).map(|_| rng.random_range(0.6..1.4)).collect();
-    let alpha = (0..n)
-        .map(|i| 2.0 * std::f64::consts::PI * (i as f64 + rng.random_range(-0.1..0.1)) / n as f64)
-        .collect();
-    let springs = (0..n).map(|_| rng.random_range(0.5..30.0)).collect();
-    Ring::new(eps, radii, alpha, springs, kind).unwrap()
-}
+mod common;
+use common::{spaced_ring, Opaque};
 
 /// `max |a − b| / max(‖b‖∞, 1)`.
 fn rel(a: &[f64], b: &[f64]) -> f64 {
@@ -71,7 +36,7 @@ fn rings(rng: &mut ChaCha8Rng, shape: &[(usize, bool)]) -> Vec<(Ring, [f64; 2])>
                 RingKind::Fixed
             };
             let centre = [12.0 * k as f64, rng.random_range(-2.0..2.0)];
-            (random_ring(rng, n, kind), centre)
+            (spaced_ring(rng, n, kind), centre)
         })
         .collect()
 }

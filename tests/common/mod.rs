@@ -1,15 +1,19 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+use hydroring::added_mass::AddedMass;
 use hydroring::added_mass::{Model, Order};
+use hydroring::error::Result;
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
 use hydroring::integrators::{Kind, MethodConfig};
 use hydroring::model::{LockedMomentum, Ring, RingKind, System, Variant};
+use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
+use std::sync::Arc;
 
 pub fn figure(name: &str) -> Scenario {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -247,4 +251,41 @@ pub fn quick_report(dir: &Path, sc: &Path, me: &Path, t_end: f64) -> (Output, Pa
         .output()
         .expect("binary runs");
     (o, out)
+}
+
+/// Delegates to a model without declaring `pairwise()`: forces the general path of `System` and `Rings`.
+#[derive(Debug)]
+pub struct Opaque(pub Arc<dyn AddedMass>);
+
+impl AddedMass for Opaque {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn matrix(&self, c: &[[f64; 2]], r: &[f64], m: &mut DMatrix<f64>) -> Result<()> {
+        self.0.matrix(c, r, m)
+    }
+    fn matrix_and_derivatives(
+        &self,
+        c: &[[f64; 2]],
+        r: &[f64],
+        m: &mut DMatrix<f64>,
+        dm: &mut Vec<DMatrix<f64>>,
+    ) -> Result<()> {
+        self.0.matrix_and_derivatives(c, r, m, dm)
+    }
+    fn kinetic_gradient(&self, c: &[[f64; 2]], r: &[f64], v: &[f64], g: &mut [f64]) -> Result<()> {
+        self.0.kinetic_gradient(c, r, v, g)
+    }
+}
+
+/// A ring of `n` cylinders with random radii, angles and springs, neighbours 3.5–5 radii apart.
+pub fn spaced_ring(rng: &mut ChaCha8Rng, n: usize, kind: RingKind) -> Ring {
+    let spacing = rng.random_range(3.5..5.0);
+    let eps = 2.0 * (std::f64::consts::PI / n as f64).sin() / spacing;
+    let radii = (0..n).map(|_| rng.random_range(0.6..1.4)).collect();
+    let alpha = (0..n)
+        .map(|i| 2.0 * std::f64::consts::PI * (i as f64 + rng.random_range(-0.1..0.1)) / n as f64)
+        .collect();
+    let springs = (0..n).map(|_| rng.random_range(0.5..30.0)).collect();
+    Ring::new(eps, radii, alpha, springs, kind).unwrap()
 }
