@@ -97,12 +97,6 @@ fn intro(d: &mut Doc, g: &GaitResults) {
         g.cycles,
         g.methods.join(", ")
     ));
-    if let Some(cpu) = g.wall_cpu_seconds {
-        d.push(Block::Wall(
-            "Gait study: CPU time of the process during its runs and predictions (every thread; near zero from the run cache)".into(),
-            cpu,
-        ));
-    }
     d.push(Block::Wall("Gait study".into(), g.wall_seconds_total));
     d.push(Block::Wall(
         "Gait study: sum of its distinct runs' times (one thread each)".into(),
