@@ -256,8 +256,9 @@ fn q_distance(a: &serde_json::Value, b: &serde_json::Value) -> f64 {
 }
 
 /// The example files end to end (fig. 2 to t = 2): the final-state error of RK4 at a fixed step
-/// falls as `dt⁴` (16× per halving), that of Dormand–Prince 5(4) at a fixed step as `dt⁵` (32×),
-/// against DOP853 at rtol = 1e-13; Dormand–Prince under error control reaches its tolerance.
+/// falls as `dt⁴` (16× per halving), those of Dormand–Prince 5(4) and of Tsitouras 5(4) (diffsol's
+/// coefficients) at a fixed step as `dt⁵` (32×), against DOP853 at rtol = 1e-13; Dormand–Prince
+/// under error control reaches its tolerance.
 #[test]
 fn example_tableaux_converge_at_their_orders() {
     let d = tmp("converge");
@@ -270,6 +271,7 @@ fn example_tableaux_converge_at_their_orders() {
     for (name, order, dts) in [
         ("rk4", 4.0, ["0.1", "0.05"]),
         ("dopri5", 5.0, ["0.1", "0.05"]),
+        ("tsit45-core", 5.0, ["0.05", "0.025"]),
     ] {
         let e: Vec<f64> = dts
             .iter()
