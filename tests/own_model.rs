@@ -112,6 +112,7 @@ fn a_scaled_far_field_is_judged_with_its_own_mass_matrix() {
         window: Some(5.2),
         quantity: None,
         against: None,
+        rings: [0, 1],
     };
     let split_of = |r: &RunResult| {
         analysis::angular_momentum_split(r)

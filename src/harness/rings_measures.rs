@@ -106,6 +106,34 @@ pub fn relative_phase(r: &RunResult, a: usize, b: usize, mode: usize) -> Result<
         .collect())
 }
 
+/// The relative phases of [`relative_phase`] unwrapped (each step taken into (−π, π]).
+pub fn unwrap_phase(phases: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let tau = 2.0 * std::f64::consts::PI;
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(phases.len());
+    for &(t, p) in phases {
+        let v = match out.last() {
+            None => p,
+            Some(&(_, prev)) => {
+                let step = p - prev;
+                prev + step - tau * (step / tau).round()
+            }
+        };
+        out.push((t, v));
+    }
+    out
+}
+
+/// `max − min` of the unwrapped relative phase ([`unwrap_phase`]); `None` without phases.
+pub fn phase_range(phases: &[(f64, f64)]) -> Option<f64> {
+    let u = unwrap_phase(phases);
+    let (lo, hi) = u
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.1), hi.max(p.1))
+        });
+    (!u.is_empty()).then_some(hi - lo)
+}
+
 /// Upward zero crossings of ring `k`'s `Γ_mode`.
 fn crossings(r: &RunResult, k: usize, mode: usize) -> Result<Vec<f64>> {
     let ring = &r.spec.scenario.rings[k].ring;

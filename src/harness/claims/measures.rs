@@ -2,6 +2,7 @@
 //! of a scenario (window means, Γ projections, path statistics of [`analysis`]).
 
 use super::super::analysis;
+use super::super::rings_measures;
 use super::super::run::RunResult;
 use super::super::scenario::measures::{Measure, MeasureArgs, Quantity};
 
@@ -60,6 +61,31 @@ pub fn evaluate(
         }
         DisplacementPerCycle | RotationPerCycle | WorkPerCycle | PositiveWorkPerCycle
         | SwimmingEfficiency | EnergyBalanceError => per_cycle(m, a, r)?,
+        CentreDistanceChange | ClosestApproach | ClosestApproachTime | EnergyTransfer
+        | EnergyTransferTime | RelativePhaseRange => rings(m, a, r)?,
+    })
+}
+
+/// The measures of several rings ([`rings_measures`]).
+fn rings(m: Measure, a: &MeasureArgs, r: &RunResult) -> R<f64> {
+    let [x, y] = a.rings;
+    let e = |e: crate::error::Error| e.to_string();
+    Ok(match m {
+        Measure::CentreDistanceChange => {
+            let d = rings_measures::centre_distance(r, x, y).map_err(e)?;
+            match (d.first(), d.last()) {
+                (Some(a), Some(b)) => b.1 - a.1,
+                _ => return Err("no samples".into()),
+            }
+        }
+        Measure::ClosestApproach => rings_measures::closest_approach(r, x, y).map_err(e)?.1,
+        Measure::ClosestApproachTime => rings_measures::closest_approach(r, x, y).map_err(e)?.0,
+        Measure::EnergyTransfer => rings_measures::energy_transfer(r, x, y).map_err(e)?.1,
+        Measure::EnergyTransferTime => rings_measures::energy_transfer(r, x, y).map_err(e)?.0,
+        _ => {
+            let ph = rings_measures::relative_phase(r, x, y, a.mode).map_err(e)?;
+            rings_measures::phase_range(&ph).unwrap_or(f64::NAN)
+        }
     })
 }
 

@@ -120,13 +120,14 @@ impl Measure {
             window: None,
             quantity,
             against: None,
+            rings: [0, 1],
         };
         use declared::Measure as C;
         match self {
-            Measure::ShapeDisplacement
-            | Measure::EnergyTransfer
-            | Measure::ClosestApproach
-            | Measure::CentreDistanceChange => None,
+            Measure::ShapeDisplacement => None,
+            Measure::EnergyTransfer => Some((C::EnergyTransfer, args(None))),
+            Measure::ClosestApproach => Some((C::ClosestApproach, args(None))),
+            Measure::CentreDistanceChange => Some((C::CentreDistanceChange, args(None))),
             Measure::NetDisplacement => Some((C::Displacement, args(None))),
             Measure::NetRotation => Some((C::NetRotation, args(None))),
             Measure::MaxEnergyError => Some((C::TotalDeviation, args(Some(Quantity::Energy)))),
@@ -141,20 +142,9 @@ impl Measure {
     /// The value on a point's run (and its locked run, when [`Measure::needs_locked`]); NaN
     /// when it cannot be computed.
     pub fn value(self, run: &RunResult, locked: Option<&RunResult>) -> f64 {
-        use super::super::rings_measures as rm;
-        let second = |r: crate::error::Result<(f64, f64)>| r.map_or(f64::NAN, |x| x.1);
-        match self {
-            Measure::EnergyTransfer => return second(rm::energy_transfer(run, 0, 1)),
-            Measure::ClosestApproach => return second(rm::closest_approach(run, 0, 1)),
-            Measure::CentreDistanceChange => {
-                return rm::centre_distance(run, 0, 1)
-                    .ok()
-                    .and_then(|d| Some(d.last()?.1 - d.first()?.1))
-                    .unwrap_or(f64::NAN)
-            }
-            // The claims' net rotation reads one ring's Θ.
-            Measure::NetRotation if run.spec.scenario.has_rings() => return f64::NAN,
-            _ => {}
+        // The claims' net rotation reads one ring's Θ.
+        if self == Measure::NetRotation && run.spec.scenario.has_rings() {
+            return f64::NAN;
         }
         let Some((m, args)) = self.claim() else {
             return locked.map_or(f64::NAN, |l| {

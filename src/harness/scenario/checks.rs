@@ -21,7 +21,7 @@
 //! `of` may name another scenario (`scenario = "fig04a"`): its run under the same method, model
 //! and mapping.
 
-use super::measures::{Measure, MeasureArgs, Param, PathPoint, Quantity};
+use super::measures::{Measure, MeasureArgs, Param, PathPoint, Quantity, Scope};
 use super::Num;
 use crate::error::{Error, Result};
 use crate::model::{LockedMomentum, Variant};
@@ -130,6 +130,7 @@ struct RawSelector {
     window: Option<Num>,
     quantity: Option<Quantity>,
     against: Option<Variant>,
+    rings: Option<Vec<usize>>,
 }
 
 /// Where a check is read from, for error messages.
@@ -138,8 +139,10 @@ pub struct Place<'a> {
     pub file: &'a str,
     /// Variants the scenario runs.
     pub variants: &'a [Variant],
-    /// Number of cylinders (largest mode).
+    /// Number of cylinders (largest mode; of the first ring for `[[rings]]`).
     pub n: usize,
+    /// Number of rings of a `[[rings]]` scenario, 0 for a scenario of one ring (`[system]`).
+    pub rings: usize,
 }
 
 impl Place<'_> {
@@ -165,6 +168,7 @@ fn check_params(place: &Place, key: &str, measure: Measure, raw: &RawSelector) -
         (Param::Window, raw.window.is_some()),
         (Param::Quantity, raw.quantity.is_some()),
         (Param::Against, raw.against.is_some()),
+        (Param::Rings, raw.rings.is_some()),
     ];
     for (p, set) in given {
         let uses = measure.params().contains(&p);
@@ -199,6 +203,7 @@ fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selec
         )
     })?;
     check_params(place, key, measure, &raw)?;
+    let rings = ring_pair(place, key, measure, raw.rings.as_deref())?;
     let mode = raw.mode.unwrap_or(1);
     if mode < 1 || mode > place.n {
         return Err(place.err(
@@ -240,8 +245,46 @@ fn selector(place: &Place, key: &str, t: toml::Table, own: bool) -> Result<Selec
             window,
             quantity: raw.quantity,
             against: raw.against,
+            rings,
         },
     })
+}
+
+/// The measure fits the scenario ([`Scope`]: one ring or `[[rings]]`) and its `rings = [a, b]`
+/// (default `[1, 2]`) names two distinct rings of the scenario; 0-based.
+fn ring_pair(
+    place: &Place,
+    key: &str,
+    measure: Measure,
+    rings: Option<&[usize]>,
+) -> Result<[usize; 2]> {
+    let name = measure.name();
+    match (measure.scope(), place.rings) {
+        (Scope::Rings, 0) => {
+            let reason = format!("measure {name:?} needs a scenario with [[rings]]");
+            return Err(place.err(&format!("{key}.measure"), reason));
+        }
+        (Scope::OneRing, n) if n > 0 => {
+            let reason = format!(
+                "measure {name:?} reads one ring; a [[rings]] scenario takes the measures of \
+                 several rings and the totals (docs/interface.md)"
+            );
+            return Err(place.err(&format!("{key}.measure"), reason));
+        }
+        _ => {}
+    }
+    let Some(list) = rings else {
+        return Ok([0, 1]);
+    };
+    let rkey = format!("{key}.rings");
+    let n = place.rings;
+    match list {
+        [a, b] if a != b && (1..=n).contains(a) && (1..=n).contains(b) => Ok([a - 1, b - 1]),
+        _ => Err(place.err(
+            &rkey,
+            format!("need two distinct rings of 1 to {n}, got {list:?}"),
+        )),
+    }
 }
 
 fn condition(place: &Place, key: &str, mut t: toml::Table) -> Result<Condition> {
@@ -349,6 +392,9 @@ impl Selector {
         let mut parts = Vec::new();
         if self.measure.params().contains(&Param::Point) {
             parts.push(a.point.label().to_string());
+        }
+        if self.measure.params().contains(&Param::Rings) {
+            parts.push(format!("rings {}→{}", a.rings[0] + 1, a.rings[1] + 1));
         }
         if let Some(w) = a.window {
             parts.push(format!("T = {w}"));

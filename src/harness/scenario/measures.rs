@@ -77,6 +77,30 @@ pub enum Measure {
     SwimmingEfficiency,
     /// `max |E − E0 − W| / max(max |W|, |E0|)` of a gait.
     EnergyBalanceError,
+    /// `d(t_end) − d(0)` of the distance `d` between the centres of two rings (`[[rings]]`).
+    CentreDistanceChange,
+    /// Smallest gap between the cylinders of two rings over the samples.
+    ClosestApproach,
+    /// When the closest approach happens.
+    ClosestApproachTime,
+    /// `max_t (E_b(t) − E_b(0)) / E_a(0)`: energy received by ring `b` from ring `a`.
+    EnergyTransfer,
+    /// When the energy transfer reaches its maximum.
+    EnergyTransferTime,
+    /// Range of the unwrapped relative phase of the two rings' `Γ_mode` oscillations.
+    RelativePhaseRange,
+}
+
+/// Which runs a measure can read: one ring's (a `[system]` scenario), several rings'
+/// (`[[rings]]`), or either (the totals of bodies + fluid).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// A scenario of one ring.
+    OneRing,
+    /// A scenario with `[[rings]]`.
+    Rings,
+    /// Either.
+    Totals,
 }
 
 /// A parameter a measure reads.
@@ -92,6 +116,8 @@ pub enum Param {
     Quantity,
     /// `against = VARIANT` (required).
     Against,
+    /// `rings = [a, b]`, 1-based, distinct (default `[1, 2]`; `[[rings]]` scenarios).
+    Rings,
 }
 
 impl Param {
@@ -103,6 +129,7 @@ impl Param {
             Param::Window => "window",
             Param::Quantity => "quantity",
             Param::Against => "against",
+            Param::Rings => "rings",
         }
     }
 }
@@ -179,7 +206,21 @@ impl Measure {
             HRotSignFraction | HRotRunningMean => &[Param::Window],
             TotalDeviation | TotalScale | BodyExchange | InitialValue => &[Param::Quantity],
             BodyDifference => &[Param::Quantity, Param::Against],
+            CentreDistanceChange | ClosestApproach | ClosestApproachTime | EnergyTransfer
+            | EnergyTransferTime => &[Param::Rings],
+            RelativePhaseRange => &[Param::Rings, Param::Mode],
             _ => &[],
+        }
+    }
+
+    /// The runs this measure reads ([`Scope`]).
+    pub fn scope(self) -> Scope {
+        use Measure::*;
+        match self {
+            CentreDistanceChange | ClosestApproach | ClosestApproachTime | EnergyTransfer
+            | EnergyTransferTime | RelativePhaseRange => Scope::Rings,
+            TotalDeviation | TotalScale | InitialValue | P0 => Scope::Totals,
+            _ => Scope::OneRing,
         }
     }
 
@@ -217,6 +258,12 @@ impl Measure {
             PositiveWorkPerCycle => "work the actuators put in per cycle, (W⁺(kT) − W⁺(0)) / k with W⁺ = ∫ max(P, 0) dt (units ρπa⁴ω_n²)",
             SwimmingEfficiency => "displacement of `point` per cycle over the work put in per cycle (units a per ρπa⁴ω_n²)",
             EnergyBalanceError => "max |E − E0 − W| / max(max |W|, |E0|) over every accepted step of a gait run",
+            CentreDistanceChange => "d(t_end) − d(0) of the distance d = |r_O,a − r_O,b| between the centres of rings `rings = [a, b]` (signed, units a; [[rings]] scenarios)",
+            ClosestApproach => "smallest gap |r_i − r_j| − a_i − a_j over the samples between a cylinder i of ring a and a cylinder j of ring b (0 at contact; units a)",
+            ClosestApproachTime => "the first sample time of the closest approach of rings a and b (units 1/ω_n)",
+            EnergyTransfer => "max over the samples of (E_b(t) − E_b(0)) / E_a(0), E_r = ½ q̇_r·p_r + U_r the ring's share of the total energy (the shares sum to E): the energy ring b receives from ring a through the fluid",
+            EnergyTransferTime => "the first sample time at which the energy transfer from ring a to ring b is largest (units 1/ω_n)",
+            RelativePhaseRange => "max − min over the upward zero crossings of ring a's Γ_mode of the relative phase 2π (t_b − t_a)/T of ring b's nearest crossing (T: ring a's mean period), unwrapped (radians; 0 for phases locked at any offset; undefined with fewer than two crossings)",
         }
     }
 
@@ -256,6 +303,12 @@ impl Measure {
             PositiveWorkPerCycle => "W⁺ / cycle".into(),
             SwimmingEfficiency => "|ΔX| / W⁺".into(),
             EnergyBalanceError => "max |E − E₀ − W| / scale".into(),
+            CentreDistanceChange => "Δd".into(),
+            ClosestApproach => "closest gap".into(),
+            ClosestApproachTime => "t of closest gap".into(),
+            EnergyTransfer => "max ΔE_b / E_a(0)".into(),
+            EnergyTransferTime => "t of max ΔE_b".into(),
+            RelativePhaseRange => format!("range of the Γ{mode} phase (rad)"),
         }
     }
 }
@@ -273,6 +326,8 @@ pub struct MeasureArgs {
     pub quantity: Option<Quantity>,
     /// Second variant of the `*_difference` measures.
     pub against: Option<Variant>,
+    /// The two rings of the `[[rings]]` measures, 0-based (`rings = [1, 2]` in files).
+    pub rings: [usize; 2],
 }
 
 /// Which point of the ring a path follows (`"com"` or `"ring"` in scenario files).

@@ -361,6 +361,7 @@ impl Scenario {
             file: &file,
             variants: &variants,
             n: ring.n,
+            rings: 0,
         };
         let checks = raw
             .check

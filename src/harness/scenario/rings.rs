@@ -7,7 +7,11 @@
 //! `[[rings]]` replaces `[system]` and `[initial]` (giving both is an error, as is an empty
 //! list); cylinders in contact at t = 0, within a ring or across two, are an error naming both
 //! rings and cylinders. Keys in errors are `rings[k].n`, `rings[k].initial.theta`, … (k 1-based).
+//! `[[check]]` takes the measures of several rings (`centre_distance_change`, `closest_approach`,
+//! `energy_transfer`, `relative_phase_range`, …, with `rings = [a, b]`) and those of the totals
+//! (`total_deviation`, …); a measure of one ring is an error naming `check[k].measure`.
 
+use super::checks::{parse_check, Place};
 use super::file::{RawRing, RawScenario, RawSystem};
 use super::values::FileValues;
 use super::{check_scenario_name, initial_of, model_of, ring_of, run_of, Scenario, MAX_CYLINDERS};
@@ -142,9 +146,20 @@ impl Scenario {
             return Err(v.err("compare.variants", reason));
         }
         let unsupported = "not available for several rings yet";
-        if raw.check.as_ref().is_some_and(|c| !c.is_empty()) {
-            return Err(v.err("check", unsupported));
-        }
+        let place = Place {
+            file: v.file,
+            variants: &variants,
+            n: rings[0].ring.n,
+            rings: rings.len(),
+        };
+        let checks = raw
+            .check
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .enumerate()
+            .map(|(k, t)| parse_check(&place, k, t))
+            .collect::<Result<Vec<_>>>()?;
         if raw.panels.is_some() {
             return Err(v.err("panels", unsupported));
         }
@@ -177,7 +192,7 @@ impl Scenario {
             long_t_end,
             variants,
             locked_momentum: vec![LockedMomentum::Total],
-            checks: Vec::new(),
+            checks,
             panels: Vec::new(),
             rings,
             gait: None,
