@@ -82,6 +82,11 @@ struct ReportArgs {
     /// gives no section.
     #[arg(long, value_name = "DIR", default_value = "validation/gaits")]
     gaits: PathBuf,
+    /// Directory of `[[rings]]` scenarios for the section "Several rings in one fluid" (both
+    /// coupled models, the settings' [rings] methods, every variant the scenario lists); an
+    /// absent or empty directory gives no section.
+    #[arg(long, value_name = "DIR", default_value = "validation/rings")]
+    rings: PathBuf,
 }
 
 #[derive(Args)]
@@ -431,6 +436,7 @@ fn cmd_report(a: &ReportArgs) -> Result<()> {
         progress: true,
         cache: (!a.no_cache).then(|| a.cache_dir.clone()),
         gaits_dir: Some(a.gaits.clone()),
+        rings_dir: Some(a.rings.clone()),
     })?;
     let counts = s.lines();
     stderr(&format!(

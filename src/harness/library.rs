@@ -25,7 +25,7 @@ pub use super::report::Harness;
 use super::gate::{self, GateOutcome};
 use super::report::matrix::coupled_models;
 use super::report::settings::ReportSettings;
-use super::report::{self, load_methods, load_scenarios, ReportSummary};
+use super::report::{self, load_methods, load_ring_scenarios, load_scenarios, ReportSummary};
 use super::scenario::Scenario;
 use crate::added_mass::{AddedMass, FarField};
 use crate::error::Result;
@@ -51,15 +51,20 @@ impl Harness {
     /// ([`report::gaits`]); `None`, a directory that does not exist or one without `.toml`
     /// files adds none.
     pub fn gaits(mut self, dir: Option<&Path>) -> Result<Harness> {
-        let has_toml = |d: &Path| {
-            std::fs::read_dir(d).is_ok_and(|rd| {
-                rd.flatten()
-                    .any(|e| e.path().extension().is_some_and(|x| x == "toml"))
-            })
-        };
         if let Some(dir) = dir.filter(|d| has_toml(d)) {
             self.gait_scenarios.extend(load_scenarios(dir)?);
             self.gaits_source.push(dir.display().to_string());
+        }
+        Ok(self)
+    }
+
+    /// Add every `[[rings]]` scenario of `dir` for the section "Several rings in one fluid"
+    /// ([`report::rings`]); `None`, a directory that does not exist or one without `.toml`
+    /// files adds none; a scenario of one ring there is bad input.
+    pub fn rings(mut self, dir: Option<&Path>) -> Result<Harness> {
+        if let Some(dir) = dir.filter(|d| has_toml(d)) {
+            self.ring_scenarios.extend(load_ring_scenarios(dir)?);
+            self.rings_source.push(dir.display().to_string());
         }
         Ok(self)
     }
@@ -180,4 +185,12 @@ impl Harness {
         let models = self.compare_models();
         compare::time(file, &self.scenarios, &self.methods, &models, repeats)
     }
+}
+
+/// Whether `d` is a directory with a `.toml` file.
+fn has_toml(d: &Path) -> bool {
+    std::fs::read_dir(d).is_ok_and(|rd| {
+        rd.flatten()
+            .any(|e| e.path().extension().is_some_and(|x| x == "toml"))
+    })
 }

@@ -318,7 +318,7 @@ pub fn run(
 }
 
 /// User + system CPU time of this process so far (every thread), `getrusage(RUSAGE_SELF)`.
-fn process_cpu_seconds() -> Option<f64> {
+pub(super) fn process_cpu_seconds() -> Option<f64> {
     // SAFETY: `getrusage` only writes the `rusage` it is given, which lives on this stack.
     let mut u: libc::rusage = unsafe { std::mem::zeroed() };
     if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {

@@ -44,6 +44,8 @@ struct JsonReport<'a> {
     long_time: &'a LongTimeResults,
     /// The gait study (section "Swimming by shape change").
     gaits: &'a super::gaits::GaitResults,
+    /// The study of several rings in one fluid (section "Several rings in one fluid").
+    rings: &'a super::rings::RingsResults,
     notes: &'a [String],
     wall_seconds_total: f64,
 }
@@ -79,6 +81,7 @@ pub fn write(path: &Path, d: &ReportData, wall_total: f64) -> Result<()> {
         locomotion: &d.locomotion,
         long_time: &d.long_time,
         gaits: &d.gaits,
+        rings: &d.rings,
         notes: &d.notes,
         wall_seconds_total: wall_total,
     };

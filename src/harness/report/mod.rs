@@ -17,6 +17,7 @@ pub mod json;
 pub mod locomotion;
 pub mod long_time;
 pub mod matrix;
+pub mod rings;
 pub mod sections;
 pub mod settings;
 pub mod workprec;
@@ -62,6 +63,9 @@ pub struct ReportOptions {
     /// Directory of gait scenarios for the section "Swimming by shape change" ([`gaits`]);
     /// `None`, an absent or an empty directory: no section.
     pub gaits_dir: Option<PathBuf>,
+    /// Directory of `[[rings]]` scenarios for the section "Several rings in one fluid"
+    /// ([`rings`]); `None`, an absent or an empty directory: no section.
+    pub rings_dir: Option<PathBuf>,
 }
 
 /// The inputs of the report, the gate and the comparison, as values; built by the methods of
@@ -93,6 +97,10 @@ pub struct Harness {
     pub gait_scenarios: Vec<Scenario>,
     /// Where they came from.
     pub gaits_source: Vec<String>,
+    /// The `[[rings]]` scenarios of the section "Several rings in one fluid" ([`rings`]).
+    pub ring_scenarios: Vec<Scenario>,
+    /// Where they came from.
+    pub rings_source: Vec<String>,
 }
 
 impl Harness {
@@ -156,6 +164,21 @@ pub fn load_scenarios(dir: &Path) -> Result<Vec<Scenario>> {
     toml_files(dir)?.iter().map(one).collect()
 }
 
+/// Every scenario file of `dir`, by file name, each with `[[rings]]` (the section "Several
+/// rings in one fluid").
+pub fn load_ring_scenarios(dir: &Path) -> Result<Vec<Scenario>> {
+    let one = |p: &PathBuf| {
+        let sc = Scenario::load(p)?;
+        if !sc.has_rings() {
+            let reason =
+                "a scenario of the rings directory needs [[rings]] (several rings in one fluid)";
+            return Err(Error::input(p.display().to_string(), "rings", reason));
+        }
+        Ok(sc)
+    };
+    toml_files(dir)?.iter().map(one).collect()
+}
+
 /// Every method file of `dir`, by file name.
 pub fn load_methods(dir: &Path) -> Result<Vec<MethodConfig>> {
     toml_files(dir)?.iter().map(|p| load_method(p)).collect()
@@ -199,6 +222,8 @@ pub struct ReportData<'a> {
     pub long_time: long_time::LongTimeResults,
     /// The gait study ([`gaits`]).
     pub gaits: gaits::GaitResults,
+    /// The study of several rings in one fluid ([`rings`]).
+    pub rings: rings::RingsResults,
 }
 
 impl ReportData<'_> {
@@ -266,7 +291,19 @@ fn check_names(h: &Harness, models: &[Arc<dyn AddedMass>]) -> Result<()> {
     Ok(())
 }
 
-/// Run the matrix and the work–precision and long-time studies of the inputs.
+/// Tell the progress bar the distinct tasks, grouped by scenario (work–precision points by
+/// their scenario), with their estimated costs.
+fn plan_progress(progress: &BatchProgress, tasks: &[Task]) {
+    progress.plan(unique_tasks(tasks).map(|t| {
+        let group = match t.label.strip_prefix("work–precision ") {
+            Some(rest) => format!("work–precision {}", rest.split(' ').next().unwrap_or("")),
+            None => t.label.split(" / ").next().unwrap_or("").to_string(),
+        };
+        (t.label.clone(), group, cost_estimate(&t.spec))
+    }));
+}
+
+/// Run the matrix and the work–precision, long-time, gait and rings studies of the inputs.
 fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
     let (settings, settings_source) = match &opts.settings {
         Some(s) => s.clone(),
@@ -304,13 +341,7 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
     tasks.extend(long_time::tasks(&long_jobs));
     let distinct = distinct_runs(&tasks);
     let progress = BatchProgress::new(distinct as u64, opts.progress);
-    progress.plan(unique_tasks(&tasks).map(|t| {
-        let group = match t.label.strip_prefix("work–precision ") {
-            Some(rest) => format!("work–precision {}", rest.split(' ').next().unwrap_or("")),
-            None => t.label.split(" / ").next().unwrap_or("").to_string(),
-        };
-        (t.label.clone(), group, cost_estimate(&t.spec))
-    }));
+    plan_progress(&progress, &tasks);
     let cache = opts.cache.as_ref().and_then(RunCache::open);
     let (mut results, predictions) = rayon::join(
         || run_tasks_cached(&tasks, long_from..tasks.len(), &progress, cache.as_ref()),
@@ -326,6 +357,7 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
         ..Default::default()
     };
     let gaits = gaits::run(opts, &settings.gaits, quick, &methods, &models, &mut notes);
+    let rings = rings::run(opts, &settings.rings, quick, &methods, &models, &mut notes);
     Ok(ReportData {
         inputs: opts,
         settings,
@@ -345,6 +377,7 @@ fn run_everything(opts: &Harness) -> Result<ReportData<'_>> {
         distinct,
         long_time,
         gaits,
+        rings,
     })
 }
 
@@ -386,6 +419,7 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     );
     long_time::draw(sink, &mut d.long_time, &d.scenarios)?;
     gaits::judge_and_draw(&mut d.gaits, sink, &d.locomotion)?;
+    rings::judge(&mut d.rings, &d.reference);
     Ok(())
 }
 
@@ -419,6 +453,7 @@ pub fn generate(opts: &ReportOptions) -> Result<ReportSummary> {
         .progress(opts.progress)
         .cache(opts.cache.clone())
         .gaits(opts.gaits_dir.as_deref())?
+        .rings(opts.rings_dir.as_deref())?
         .report(&opts.out_dir)
 }
 

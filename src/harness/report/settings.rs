@@ -36,6 +36,9 @@ pub struct ReportSettings {
     /// The gait study ([`super::gaits`]).
     #[serde(default)]
     pub gaits: super::gaits::GaitSettings,
+    /// The study of several rings in one fluid ([`super::rings`]).
+    #[serde(default)]
+    pub rings: super::rings::RingsSettings,
 }
 
 impl ReportSettings {
@@ -79,6 +82,7 @@ impl ReportSettings {
         }
         s.long_time.check(&file)?;
         s.gaits.check(&file)?;
+        s.rings.check(&file)?;
         Ok(s)
     }
 
@@ -104,6 +108,7 @@ impl Default for ReportSettings {
             work_precision: WorkPrecisionSettings::default(),
             long_time: LongTimeSettings::default(),
             gaits: Default::default(),
+            rings: Default::default(),
         }
     }
 }

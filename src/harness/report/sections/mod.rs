@@ -1,5 +1,5 @@
 //! The sections of the report document, in order: the header (setup), the summary of verdicts,
-//! the rules and measures, one section per figure, swimming by shape change (the gaits), the long-time dynamics, conservation and cost,
+//! the rules and measures, one section per figure, swimming by shape change (the gaits), several rings in one fluid, the long-time dynamics, conservation and cost,
 //! work–precision, and the failed runs.
 
 mod conservation;
@@ -7,6 +7,7 @@ mod failures;
 mod figures;
 mod gaits;
 mod long_time;
+mod rings;
 pub(super) mod summary;
 mod work_precision;
 
@@ -111,6 +112,7 @@ pub fn build(c: &ReportData, wall_total: f64) -> Doc {
     summary::rules_section(&mut d, c);
     figures::figure_sections(&mut d, c);
     gaits::gaits_section(&mut d, c);
+    rings::rings_section(&mut d, c);
     long_time::long_time_section(&mut d, c);
     conservation::conservation_section(&mut d, c);
     work_precision::workprec_section(&mut d, c);
