@@ -18,6 +18,7 @@ pub mod locomotion;
 pub mod long_time;
 pub mod matrix;
 pub mod rings;
+pub mod rings_panels;
 pub mod sections;
 pub mod settings;
 pub mod workprec;
@@ -419,7 +420,7 @@ fn judge_and_draw(d: &mut ReportData, sink: &mut PlotSink) -> Result<()> {
     );
     long_time::draw(sink, &mut d.long_time, &d.scenarios)?;
     gaits::judge_and_draw(&mut d.gaits, sink, &d.locomotion)?;
-    rings::judge(&mut d.rings, &d.reference);
+    rings::judge_and_draw(&mut d.rings, sink, &d.reference)?;
     Ok(())
 }
 

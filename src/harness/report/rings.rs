@@ -20,6 +20,7 @@ use crate::error::{Error, Result};
 use crate::harness::cache::RunCache;
 use crate::harness::claims::{self, Assessment};
 use crate::harness::execute::{distinct_runs, run_tasks_cached, Outcome, Results, Task};
+use crate::harness::plots::PlotSink;
 use crate::harness::rings_measures as rm;
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::RunResult;
@@ -197,6 +198,8 @@ pub struct RingsResults {
     pub assessments: Vec<Assessment>,
     /// The first model against the others, per scenario.
     pub comparisons: Vec<ModelComparison>,
+    /// `(scenario, files)` of the panels ([`super::rings_panels`], comparison method).
+    pub panels: Vec<(String, Vec<String>)>,
     /// Sum of the distinct runs' wall times (each on one thread).
     pub wall_seconds_runs: f64,
     /// CPU time of the process during the study, every thread (`getrusage`): its cost (near
@@ -489,9 +492,9 @@ fn differences(
     ]
 }
 
-/// Judge the study's scenarios (every model with its methods) and compare the models with the
-/// `reference` method (else the first method run under every model).
-pub fn judge(g: &mut RingsResults, reference: &str) {
+/// Judge the study's scenarios (every model with its methods), compare the models with the
+/// `reference` method (else the first method run under every model) and draw the panels with it.
+pub fn judge_and_draw(g: &mut RingsResults, sink: &mut PlotSink, reference: &str) -> Result<()> {
     let lookup = Results::new(&g.outcomes);
     for sc in &g.scenarios {
         for (model, methods) in &g.methods {
@@ -513,5 +516,7 @@ pub fn judge(g: &mut RingsResults, reference: &str) {
     };
     if let Some(m) = method {
         g.comparisons = comparisons(g, &lookup, &m);
+        g.panels = super::rings_panels::draw(g, sink, &m)?;
     }
+    Ok(())
 }

@@ -207,6 +207,15 @@ fn scenario_blocks(d: &mut Doc, g: &RingsResults) {
             d.labelled("Models.", comparison_sentence(c));
         }
         verdicts(d, g, sc);
+        let files: Vec<String> = g
+            .panels
+            .iter()
+            .filter(|(s, _)| s == &sc.name)
+            .flat_map(|(_, f)| f.iter().cloned())
+            .collect();
+        if !files.is_empty() {
+            d.push(Block::Images(files));
+        }
     }
 }
 
