@@ -253,7 +253,10 @@ fn intro(d: &mut Doc, g: &RingsResults) {
          cylinders of every ring, the multipole series treats the whole array. Every scenario of {} runs \
          under each coupled model, every variant it lists (the decoupled variant has no hydrodynamic \
          coupling at all, each cylinder its own added mass: the rings neither swim nor feel each other), with the methods of `[rings]` in the settings: \
-         {}. Measures of rings 1 and 2: d = distance between their centres; closest gap = smallest \
+         {}. By default every method runs under the far field and rk45 alone under the multipole \
+         series: on validation/rings the far-field runs cost 11 s of CPU for all 20 method files, the \
+         five multipole rk45 runs 50 s (4.6 to 16.4 s each), so every method under the multipole series \
+         would cost about 24 min (docs/model.md §8). Measures of rings 1 and 2: d = distance between their centres; closest gap = smallest \
          |r_i − r_j| − a_i − a_j between their cylinders over the samples; ΔE_2 / E_1(0) = the largest \
          gain of ring 2's share of the energy (½ q̇_2·p_2 + U_2, the shares sum to E) over ring 1's \
          initial share; the relative phase of their Γ{PHASE_MODE} oscillations at ring 1's upward zero \
