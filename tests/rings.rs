@@ -10,6 +10,7 @@ mod common;
 
 use common::figure;
 use hydroring::added_mass::{Model, Order};
+use hydroring::dynamics::Mechanical;
 use hydroring::harness::{execute, RunResult, RunSpec, Scenario};
 use hydroring::integrators::{Kind, MethodConfig};
 use hydroring::model::{Rings, Variant};
@@ -236,6 +237,67 @@ fn gauss_methods_keep_the_totals() {
             "{kind:?}: energy error {coarse:e} → {fine:e}, ratio {ratio} (order {order}: {expect})"
         );
     }
+}
+
+/// The energy–momentum method on two free rings (the totals' momentum maps of `Rings`): E to the
+/// Newton tolerance, h, p_x, p_y to round-off under both models, t = 2 at dt = 0.02, where the plain discrete gradient (the control)
+/// keeps E but loses the momenta far above round-off; and the maps' values are the totals of
+/// `invariants`, with `h` left out when a fixed ring is pinned away from the origin.
+#[test]
+fn energy_momentum_keeps_the_totals_of_two_rings() {
+    let sc = scenario(
+        &[
+            entry(FIG07, [0.0, -4.5], FIG07_INITIAL),
+            entry(FIG07, [1.0, 4.5], FIG05_INITIAL),
+        ],
+        "far-field",
+        2.0,
+    );
+    for model in ["far-field", "multipole"] {
+        let drift = |kind| {
+            let d = run_with(&sc, fixed_step(kind, 0.02), model).output.drift;
+            (d.energy_rel, d.h, d.px.unwrap().max(d.py.unwrap()))
+        };
+        let (em, dg) = (drift(Kind::EnergyMomentum), drift(Kind::DiscreteGradient));
+        eprintln!("{model}: energy-momentum {em:?}, discrete gradient {dg:?}");
+        // The Newton tolerance, max(8, dof)·ε relative per step (dof = 10), over 100 steps.
+        let tol = 100.0 * 10.0 * f64::EPSILON;
+        assert!(
+            em.0 <= tol && em.1 <= 1e-12 && em.2 <= 1e-13,
+            "{model}: {em:?}"
+        );
+        assert!(dg.0 <= tol && dg.2 > 1e-9, "{model} control: {dg:?}");
+    }
+    let sys = system(&sc, "far-field");
+    let (q, qd) = (&sc.initial.q, &sc.initial.qdot);
+    let y = [q.clone(), sys.momentum(q, qd).unwrap()].concat();
+    let inv = Mechanical::invariants(&sys, 0.0, &y, None).unwrap();
+    let maps = Mechanical::momentum_maps(&sys);
+    let value = |name| maps.iter().find(|m| m.name == name).unwrap().value(&y);
+    for (name, total) in [
+        ("h", inv.h),
+        ("p_x", inv.px.unwrap()),
+        ("p_y", inv.py.unwrap()),
+    ] {
+        assert!(
+            (value(name) - total).abs() < 1e-14,
+            "{name}: {} vs {total}",
+            value(name)
+        );
+    }
+    let pinned = scenario(
+        &[
+            entry(FIG07, [2.0, -3.6], FIG07_INITIAL),
+            entry(FIG02, [-1.0, 16.0], FIG02_INITIAL),
+        ],
+        "far-field",
+        1.0,
+    );
+    let names: Vec<_> = Mechanical::momentum_maps(&system(&pinned, "far-field"))
+        .iter()
+        .map(|m| m.name)
+        .collect();
+    assert!(names.is_empty(), "a ring pinned off the origin: {names:?}");
 }
 
 /// The system of a scenario under `model`.

@@ -14,7 +14,9 @@
 
 use super::ring::RingKind;
 use super::rings::{Rings, Workspace};
-use crate::dynamics::{Invariants, Mechanical, Observation, RingObservation, VectorField};
+use crate::dynamics::{
+    Invariants, Mechanical, MomentumMap, Observation, RingObservation, VectorField,
+};
 use crate::error::Result;
 use nalgebra::DMatrix;
 
@@ -243,5 +245,41 @@ impl Mechanical for Rings {
     fn observe(&self, _t: f64, y: &[f64]) -> Result<Observation> {
         let (q, p) = y.split_at(Rings::dof(self));
         Rings::observe(self, q, p)
+    }
+
+    /// The totals of [`Rings::invariants`] that are invariants and linear or bilinear in
+    /// `y = (q, p)`: `h = Σ_r [ε_r⁻¹ Σ p_Θ + x_O,r p_y,r − y_O,r p_x,r]` unless a fixed ring is
+    /// pinned away from the origin (then `h` needs `GẊ` and is not conserved), and
+    /// `p_x = Σ_r p_{x_O,r}`, `p_y = Σ_r p_{y_O,r}` when every ring is free.
+    fn momentum_maps(&self) -> Vec<MomentumMap> {
+        let d = Rings::dof(self);
+        let mut maps = Vec::new();
+        if !self.needs_impulse() {
+            let mut h = MomentumMap {
+                name: "h",
+                linear: Vec::new(),
+                bilinear: Vec::new(),
+            };
+            for part in &self.parts {
+                let (q0, o, inv_eps) = (part.q0, part.ring.offset(), 1.0 / part.ring.epsilon);
+                h.linear
+                    .extend((q0 + o..q0 + part.ring.dof()).map(|i| (d + i, inv_eps)));
+                if part.ring.kind == RingKind::Free {
+                    h.bilinear
+                        .extend([(q0, d + q0 + 1, 1.0), (q0 + 1, d + q0, -1.0)]);
+                }
+            }
+            maps.push(h);
+        }
+        if self.all_free() {
+            for (name, k) in [("p_x", 0), ("p_y", 1)] {
+                maps.push(MomentumMap {
+                    name,
+                    linear: self.parts.iter().map(|p| (d + p.q0 + k, 1.0)).collect(),
+                    bilinear: Vec::new(),
+                });
+            }
+        }
+        maps
     }
 }
