@@ -17,11 +17,9 @@ use super::matrix::{self, quick_value, scaled_samples, QuickSettings};
 use super::Harness;
 use crate::added_mass::AddedMass;
 use crate::error::{Error, Result};
-use crate::harness::cache::RunCache;
 use crate::harness::claims::{self, Assessment};
-use crate::harness::execute::{distinct_runs, run_tasks_cached, Outcome, Results, Task};
+use crate::harness::execute::{Outcome, Results};
 use crate::harness::plots::{panels, PlotSink};
-use crate::harness::run::progress::BatchProgress;
 use crate::harness::scenario::Scenario;
 use crate::integrators::Method;
 use crate::model::{connection, GaitSystem, RingKind, Variant};
@@ -276,18 +274,7 @@ pub fn run(
     let cpu0 = process_cpu_seconds();
     let methods = study_methods(set, methods, quick, notes);
     let jobs = matrix::plan(&scenarios, &methods, models, &[], None);
-    let tasks: Vec<Task> = jobs
-        .iter()
-        .map(|j| Task {
-            label: j.key.label(),
-            spec: j.spec.clone(),
-        })
-        .collect();
-    let progress = BatchProgress::named("gaits", "runs", distinct_runs(&tasks) as u64, h.progress);
-    let cache = h.cache.as_ref().and_then(RunCache::open);
-    let results = run_tasks_cached(&tasks, 0..0, &progress, cache.as_ref());
-    progress.finish();
-    let mut outcomes = matrix::outcomes(&jobs, results);
+    let mut outcomes = matrix::execute_jobs(&jobs, "gaits", h.progress, h.cache.as_deref());
     for o in &mut outcomes {
         o.note = quick.map(|_| "quick".to_string());
     }

@@ -11,7 +11,8 @@
 //!   listed in the report.
 
 use crate::added_mass::{AddedMass, Model};
-use crate::harness::execute::{run_tasks, Task, TaskResult};
+use crate::harness::cache::RunCache;
+use crate::harness::execute::{distinct_runs, run_tasks_cached, Task, TaskResult};
 use crate::harness::execute::{Outcome, RunKey};
 use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::RunSpec;
@@ -19,6 +20,7 @@ use crate::harness::scenario::Scenario;
 use crate::integrators::{Method, MethodConfig, StepControl};
 use crate::model::{LockedMomentum, Variant};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::sync::Arc;
 
 /// `--quick`: short runs, coarse tolerances.
@@ -299,8 +301,9 @@ fn make_job(
     }
 }
 
-/// Execute the jobs of [`plan`].
-pub fn execute_jobs(jobs: &[Job], progress: &BatchProgress) -> Vec<Outcome> {
+/// Execute the jobs of [`plan`] for the study `study` (its progress bar's name; drawn when
+/// `show`) through the run cache in `cache`, if any.
+pub fn execute_jobs(jobs: &[Job], study: &str, show: bool, cache: Option<&Path>) -> Vec<Outcome> {
     let tasks: Vec<Task> = jobs
         .iter()
         .map(|j| Task {
@@ -308,11 +311,14 @@ pub fn execute_jobs(jobs: &[Job], progress: &BatchProgress) -> Vec<Outcome> {
             spec: j.spec.clone(),
         })
         .collect();
-    let results = run_tasks(&tasks, progress);
+    let progress = BatchProgress::named(study, "runs", distinct_runs(&tasks) as u64, show);
+    let cache = cache.and_then(RunCache::open);
+    let results = run_tasks_cached(&tasks, 0..0, &progress, cache.as_ref());
+    progress.finish();
     outcomes(jobs, results)
 }
 
-/// Pair jobs with the results of [`run_tasks`] on their tasks (same order).
+/// Pair jobs with the results of [`run_tasks_cached`] on their tasks (same order).
 pub fn outcomes(jobs: &[Job], results: Vec<TaskResult>) -> Vec<Outcome> {
     jobs.iter()
         .zip(results)

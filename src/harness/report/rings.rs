@@ -17,12 +17,10 @@ use super::matrix::{self, QuickSettings};
 use super::Harness;
 use crate::added_mass::{AddedMass, Model};
 use crate::error::{Error, Result};
-use crate::harness::cache::RunCache;
 use crate::harness::claims::{self, Assessment};
-use crate::harness::execute::{distinct_runs, run_tasks_cached, Outcome, Results, Task};
+use crate::harness::execute::{Outcome, Results};
 use crate::harness::plots::PlotSink;
 use crate::harness::rings_measures as rm;
-use crate::harness::run::progress::BatchProgress;
 use crate::harness::run::RunResult;
 use crate::harness::scenario::Scenario;
 use crate::integrators::Method;
@@ -281,18 +279,7 @@ pub fn run(
     // A decoupled run does not depend on the coupled model: planned once per method.
     let mut seen = std::collections::HashSet::new();
     jobs.retain(|j| seen.insert(j.key.clone()));
-    let tasks: Vec<Task> = jobs
-        .iter()
-        .map(|j| Task {
-            label: j.key.label(),
-            spec: j.spec.clone(),
-        })
-        .collect();
-    let progress = BatchProgress::named("rings", "runs", distinct_runs(&tasks) as u64, h.progress);
-    let cache = h.cache.as_ref().and_then(RunCache::open);
-    let results = run_tasks_cached(&tasks, 0..0, &progress, cache.as_ref());
-    progress.finish();
-    let outcomes = matrix::outcomes(&jobs, results);
+    let outcomes = matrix::execute_jobs(&jobs, "rings", h.progress, h.cache.as_deref());
     let runs: Vec<RingsRow> = outcomes.iter().map(row).collect();
     let wall_runs = runs
         .iter()
