@@ -334,6 +334,15 @@ fn deserialize_value<T: serde::de::DeserializeOwned>(
     T::deserialize(v).map_err(|e| place.err(key, e.to_string().trim_end().to_string()))
 }
 
+/// The `[[check]]` tables of a scenario file, in order.
+pub fn parse_checks(place: &Place, tables: Option<&[toml::Table]>) -> Result<Vec<Check>> {
+    let tables = tables.unwrap_or_default().iter().cloned();
+    tables
+        .enumerate()
+        .map(|(k, t)| parse_check(place, k, t))
+        .collect()
+}
+
 /// Parse `check[k]` of a scenario file.
 pub fn parse_check(place: &Place, k: usize, mut t: toml::Table) -> Result<Check> {
     let key = format!("check[{}]", k + 1);

@@ -41,7 +41,7 @@ pub fn read_resolved(path: &Path) -> Result<toml::Table> {
 use crate::added_mass::{AddedMass, Model, Order};
 use crate::error::{Error, Result};
 use crate::model::{InitialCondition, LockedMomentum, Ring, RingKind, Variant};
-use checks::{parse_check, Check, Place};
+use checks::{parse_checks, Check, Place};
 use file::{RawInitial, RawScenario, RawSystem};
 use panels::Panel;
 use serde::Deserialize;
@@ -363,14 +363,7 @@ impl Scenario {
             n: ring.n,
             rings: 0,
         };
-        let checks = raw
-            .check
-            .clone()
-            .unwrap_or_default()
-            .into_iter()
-            .enumerate()
-            .map(|(k, t)| parse_check(&place, k, t))
-            .collect::<Result<Vec<_>>>()?;
+        let checks = parse_checks(&place, raw.check.as_deref())?;
         let panels = match &raw.panels {
             Some(list) => Panel::parse_list(&v, list, &ring)?,
             None => Panel::defaults(&ring, &variants),

@@ -11,7 +11,7 @@
 //! `energy_transfer`, `relative_phase_range`, …, with `rings = [a, b]`) and those of the totals
 //! (`total_deviation`, …); a measure of one ring is an error naming `check[k].measure`.
 
-use super::checks::{parse_check, Place};
+use super::checks::{parse_checks, Place};
 use super::file::{RawRing, RawScenario, RawSystem};
 use super::values::FileValues;
 use super::{check_scenario_name, initial_of, model_of, ring_of, run_of, Scenario, MAX_CYLINDERS};
@@ -152,14 +152,7 @@ impl Scenario {
             n: rings[0].ring.n,
             rings: rings.len(),
         };
-        let checks = raw
-            .check
-            .clone()
-            .unwrap_or_default()
-            .into_iter()
-            .enumerate()
-            .map(|(k, t)| parse_check(&place, k, t))
-            .collect::<Result<Vec<_>>>()?;
+        let checks = parse_checks(&place, raw.check.as_deref())?;
         if raw.panels.is_some() {
             return Err(v.err("panels", unsupported));
         }
