@@ -108,11 +108,19 @@ fn no_energy_drift_and_momenta_at_round_off_over_t_1000() {
         1000.0,
         2001,
     );
+    assert_no_drift_momenta_at_round_off("fig05 t = 1000", &r);
+    let st = r.output.stats;
+    assert!(st.dt_min.unwrap() < st.dt_max.unwrap());
+}
+
+/// Energy error of the second half at most 1.5× that of the first (no drift; linear drift gives
+/// 2), `h` to 1e-12 and `p_x`, `p_y` to 1e-13.
+fn assert_no_drift_momenta_at_round_off(label: &str, r: &RunResult) {
     let d = &r.summary.invariants.max_abs_drift;
     let st = r.output.stats;
-    let growth = energy_growth(&r);
+    let growth = energy_growth(r);
     eprintln!(
-        "fig05 t = 1000: steps {}, dt {:?} … {:?}, |ΔE|/E {:.1e}, growth {growth:.2}, |Δh| {:.1e}, |Δp| {:.1e} {:.1e}",
+        "{label}: steps {}, dt {:?} … {:?}, |ΔE|/E {:.1e}, growth {growth:.2}, |Δh| {:.1e}, |Δp| {:.1e} {:.1e}",
         st.steps,
         st.dt_min,
         st.dt_max,
@@ -123,7 +131,6 @@ fn no_energy_drift_and_momenta_at_round_off_over_t_1000() {
     );
     assert!(growth <= 1.5, "{growth}");
     assert!(d.h <= 1e-12 && d.px.unwrap() <= 1e-13 && d.py.unwrap() <= 1e-13);
-    assert!(st.dt_min.unwrap() < st.dt_max.unwrap());
 }
 
 /// The order is the base's: max position error over the samples of fig. 5 (far-field, t = 10)
@@ -237,19 +244,5 @@ fn multipole_no_energy_drift_and_momenta_at_round_off() {
         200.0,
         401,
     );
-    let d = &r.summary.invariants.max_abs_drift;
-    let st = r.output.stats;
-    let growth = energy_growth(&r);
-    eprintln!(
-        "fig05 multipole t = 200: steps {}, dt {:?} … {:?}, |ΔE|/E {:.1e}, growth {growth:.2}, |Δh| {:.1e}, |Δp| {:.1e} {:.1e}",
-        st.steps,
-        st.dt_min,
-        st.dt_max,
-        r.summary.invariants.max_rel_drift.energy,
-        d.h,
-        d.px.unwrap(),
-        d.py.unwrap()
-    );
-    assert!(growth <= 1.5, "{growth}");
-    assert!(d.h <= 1e-12 && d.px.unwrap() <= 1e-13 && d.py.unwrap() <= 1e-13);
+    assert_no_drift_momenta_at_round_off("fig05 multipole t = 200", &r);
 }

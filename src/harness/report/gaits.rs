@@ -241,14 +241,11 @@ fn study_methods(
     quick: Option<&QuickSettings>,
     notes: &mut Vec<String>,
 ) -> Vec<Arc<dyn Method>> {
-    let mut out = Vec::new();
-    for name in &set.methods {
-        match methods.iter().find(|m| m.name() == name) {
-            Some(m) => out.push(quick.map_or_else(|| m.clone(), |q| quick_value(m, q))),
-            None => notes.push(format!("gaits: no method named {name:?} (not run)")),
-        }
+    let found = matrix::methods_named("gaits", &set.methods, methods, notes);
+    match quick {
+        Some(q) => found.iter().map(|m| quick_value(m, q)).collect(),
+        None => found,
     }
-    out
 }
 
 /// Run the study (`quick`: the settings' quick mode, coarse tolerances and `quick_cycles`); no

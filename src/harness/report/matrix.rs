@@ -301,6 +301,24 @@ fn make_job(
     }
 }
 
+/// The methods named `names` among the report's `methods`, in the order of `names`; a name
+/// that is not there becomes a note of the study `study` (and is not run).
+pub fn methods_named(
+    study: &str,
+    names: &[String],
+    methods: &[Arc<dyn Method>],
+    notes: &mut Vec<String>,
+) -> Vec<Arc<dyn Method>> {
+    let mut out = Vec::new();
+    for name in names {
+        match methods.iter().find(|m| m.name() == name) {
+            Some(m) => out.push(m.clone()),
+            None => notes.push(format!("{study}: no method named {name:?} (not run)")),
+        }
+    }
+    out
+}
+
 /// Execute the jobs of [`plan`] for the study `study` (its progress bar's name; drawn when
 /// `show`) through the run cache in `cache`, if any.
 pub fn execute_jobs(jobs: &[Job], study: &str, show: bool, cache: Option<&Path>) -> Vec<Outcome> {

@@ -223,14 +223,7 @@ fn methods_for(
     let Some(names) = set.names_for(model) else {
         return methods.to_vec();
     };
-    let mut out = Vec::new();
-    for name in names {
-        match methods.iter().find(|m| m.name() == name) {
-            Some(m) => out.push(m.clone()),
-            None => notes.push(format!("rings: no method named {name:?} (not run)")),
-        }
-    }
-    out
+    matrix::methods_named("rings", names, methods, notes)
 }
 
 /// Run the study (`quick`: the report's quick mode); no rings scenarios give an empty study.
