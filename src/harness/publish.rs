@@ -28,6 +28,11 @@ static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 static SERIAL: AtomicUsize = AtomicUsize::new(0);
 /// Filesystem operations of publishing so far (the fault hook's clock).
 static OPS: AtomicUsize = AtomicUsize::new(0);
+/// Held across the swap of a staging directory with its output, and by the signal handler
+/// from its first removal to the exit: the handler never empties a staging directory while
+/// it is being swapped (`remove_dir_all` works through an open handle, so it would empty the
+/// new output instead, leaving neither the old files nor the new).
+static SWAP: Mutex<()> = Mutex::new(());
 
 fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     LIVE.lock().unwrap_or_else(|e| e.into_inner())
@@ -58,7 +63,8 @@ pub fn install_signal_cleanup() {
         };
         std::thread::spawn(move || {
             if let Some(sig) = signals.forever().next() {
-                // Hold the registry until the end: no new temporary can be made meanwhile.
+                // Hold both until the end: no swap and no new temporary meanwhile.
+                let _swap = SWAP.lock().unwrap_or_else(|e| e.into_inner());
                 let live = live();
                 for p in live.iter() {
                     // The main thread may still be writing into it: try again.
@@ -225,7 +231,9 @@ impl Staging {
         let _lock = lock(out)?;
         self.check_foreign(stale)?;
         fault_point();
+        let swap = SWAP.lock().unwrap_or_else(|e| e.into_inner());
         exchange(self.path(), out)?;
+        drop(swap);
         fault_point();
         drop(self.dir); // now the old directory
         Ok(())
