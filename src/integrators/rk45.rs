@@ -4,12 +4,16 @@
 //! output from diffsol's interpolant. Not structure preserving: energy and h drift in proportion
 //! to the tolerance.
 
+mod stages;
+
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};
 use diffsol::{
-    NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorCommon,
+    NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverState, OdeSolverStopReason,
+    RkState, Tableau, VectorCommon,
 };
+use stages::StageMat;
 use std::cell::RefCell;
 
 /// Tsit45 with a relative and an absolute tolerance.
@@ -116,7 +120,13 @@ impl Integrator for Rk45 {
             .build()
             .map_err(|e| fail(e.to_string()))?;
         problem.ode_options.max_number_timesteps = usize::MAX;
-        let mut solver = problem.tsit45().map_err(|e| fail(e.to_string()))?;
+        // `problem.tsit45()` with our stage matrix (see `stages`)
+        let tableau = Tableau::<f64>::tsit45();
+        let state = RkState::<_, StageMat>::new(&problem, tableau.order())
+            .map_err(|e| fail(e.to_string()))?;
+        let mut solver = problem
+            .explicit_rk_solver::<StageMat>(state, tableau)
+            .map_err(|e| fail(e.to_string()))?;
         if let Some(e) = error.borrow_mut().take() {
             return Err(e.at_time(0.0));
         }

@@ -227,6 +227,7 @@ macro_rules! by_len {
         }
     };
 }
+pub(crate) use by_len;
 
 /// [`accumulate`] for the instruction set of the caller.
 #[inline(always)]
