@@ -10,8 +10,9 @@ use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
 use crate::dynamics::Mechanical;
 use crate::error::{Error, Result};
 use diffsol::{
-    NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverState, OdeSolverStopReason,
-    RkState, Tableau, VectorCommon,
+    ConstantOp, NalgebraContext, NalgebraMat, NalgebraVec, NonLinearOp, OdeBuilder, OdeEquations,
+    OdeEquationsRef, OdeSolverMethod, OdeSolverState, OdeSolverStopReason, Op, ParameterisedOp,
+    RkState, Tableau, UnitCallable, VectorCommon,
 };
 use stages::StageMat;
 use std::cell::RefCell;
@@ -95,6 +96,110 @@ where
     }
 }
 
+/// Hamilton's equations as diffsol's [`OdeEquations`], by hand rather than through
+/// `OdeBuilder::rhs`: the closure form calls the RHS through a per-lane loop over batched
+/// vectors and counts every call in a `RefCell` (~45 instructions per evaluation on fig. 5);
+/// this calls [`Mechanical::rhs`] on the state's slice directly.
+#[derive(Clone, Copy)]
+struct Hamilton<'s> {
+    sys: &'s dyn Mechanical,
+    y0: &'s [f64],
+    /// The first error of the RHS, for the stepper to report (diffsol's RHS cannot fail).
+    error: &'s RefCell<Option<Error>>,
+    ctx: NalgebraContext,
+}
+
+/// [`Hamilton`]'s right-hand side.
+struct HamiltonRhs<'s>(Hamilton<'s>);
+
+/// [`Hamilton`]'s initial state.
+struct HamiltonInit<'s>(Hamilton<'s>);
+
+/// diffsol's [`Op`] (sizes, no parameters, the context) for the equations and their parts.
+macro_rules! hamilton_op {
+    ($($t:ty),*) => {$(
+        impl Op for $t {
+            type T = f64;
+            type V = NalgebraVec<f64>;
+            type M = NalgebraMat<f64>;
+            type C = NalgebraContext;
+            fn nstates(&self) -> usize {
+                self.hamilton().y0.len()
+            }
+            fn nout(&self) -> usize {
+                self.hamilton().y0.len()
+            }
+            fn nparams(&self) -> usize {
+                0
+            }
+            fn context(&self) -> &NalgebraContext {
+                &self.hamilton().ctx
+            }
+        }
+    )*};
+}
+hamilton_op!(Hamilton<'_>, HamiltonRhs<'_>, HamiltonInit<'_>);
+
+impl<'s> Hamilton<'s> {
+    fn hamilton(&self) -> &Hamilton<'s> {
+        self
+    }
+}
+impl<'s> HamiltonRhs<'s> {
+    fn hamilton(&self) -> &Hamilton<'s> {
+        &self.0
+    }
+}
+impl<'s> HamiltonInit<'s> {
+    fn hamilton(&self) -> &Hamilton<'s> {
+        &self.0
+    }
+}
+
+impl NonLinearOp for HamiltonRhs<'_> {
+    // inlined into diffsol's stage loop: left to itself LLVM calls it, and outlines the stage
+    // too (+14 instructions per evaluation instead of -41 on fig. 5)
+    #[inline(always)]
+    fn call_inplace(&self, y: &NalgebraVec<f64>, t: f64, dy: &mut NalgebraVec<f64>) {
+        let Hamilton { sys, error, .. } = self.0;
+        let dy = dy.batch_as_mut_slice(0);
+        if let Err(e) = sys.rhs(t, y.batch_as_slice(0), dy) {
+            // Keep the first error; zeros keep diffsol away from NaNs until we stop.
+            error.borrow_mut().get_or_insert(e);
+            dy.fill(0.0);
+        }
+    }
+}
+
+impl ConstantOp for HamiltonInit<'_> {
+    fn call_inplace(&self, _t: f64, y: &mut NalgebraVec<f64>) {
+        y.batch_as_mut_slice(0).copy_from_slice(self.0.y0);
+    }
+}
+
+impl<'a, 's> OdeEquationsRef<'a> for Hamilton<'s> {
+    type Mass = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
+    type Rhs = HamiltonRhs<'s>;
+    type Root = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
+    type Init = HamiltonInit<'s>;
+    type Out = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
+    type Reset = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
+}
+
+impl<'s> OdeEquations for Hamilton<'s> {
+    fn rhs(&self) -> HamiltonRhs<'s> {
+        HamiltonRhs(*self)
+    }
+    fn mass(&self) -> Option<<Self as OdeEquationsRef<'_>>::Mass> {
+        None
+    }
+    fn init(&self) -> HamiltonInit<'s> {
+        HamiltonInit(*self)
+    }
+    fn set_params(&mut self, _p: &NalgebraVec<f64>) {}
+    fn get_params(&self, _p: &mut NalgebraVec<f64>) {}
+}
+
 impl Integrator for Rk45 {
     fn integrate(&self, sys: &dyn Mechanical, y0: &[f64], cfg: &RunConfig) -> Result<RunOutput> {
         let error = RefCell::new(None);
@@ -103,21 +208,16 @@ impl Integrator for Rk45 {
             method: "rk45".into(),
             reason,
         };
+        let eqn = Hamilton {
+            sys,
+            y0,
+            error: &error,
+            ctx: NalgebraContext::default(),
+        };
         let mut problem = OdeBuilder::<NalgebraMat<f64>>::new()
             .rtol(self.rtol)
             .atol([self.atol])
-            .rhs(|y: &[f64], _p: &[f64], t: f64, dy: &mut [f64]| {
-                if let Err(e) = sys.rhs(t, y, dy) {
-                    // Keep the first error; zeros keep diffsol away from NaNs until we stop.
-                    error.borrow_mut().get_or_insert(e);
-                    dy.fill(0.0);
-                }
-            })
-            .init(
-                |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(y0),
-                y0.len(),
-            )
-            .build()
+            .build_from_eqn(eqn)
             .map_err(|e| fail(e.to_string()))?;
         problem.ode_options.max_number_timesteps = usize::MAX;
         // `problem.tsit45()` with our stage matrix (see `stages`)
