@@ -99,7 +99,8 @@ where
 /// Hamilton's equations as diffsol's [`OdeEquations`], by hand rather than through
 /// `OdeBuilder::rhs`: the closure form calls the RHS through a per-lane loop over batched
 /// vectors and counts every call in a `RefCell` (~45 instructions per evaluation on fig. 5);
-/// this calls [`Mechanical::rhs`] on the state's slice directly.
+/// this calls [`Mechanical::rhs`] on the state's slice directly. One copyable value serves as the
+/// equations, their right-hand side and their initial state.
 #[derive(Clone, Copy)]
 struct Hamilton<'s> {
     sys: &'s dyn Mechanical,
@@ -109,92 +110,63 @@ struct Hamilton<'s> {
     ctx: NalgebraContext,
 }
 
-/// [`Hamilton`]'s right-hand side.
-struct HamiltonRhs<'s>(Hamilton<'s>);
-
-/// [`Hamilton`]'s initial state.
-struct HamiltonInit<'s>(Hamilton<'s>);
-
-/// diffsol's [`Op`] (sizes, no parameters, the context) for the equations and their parts.
-macro_rules! hamilton_op {
-    ($($t:ty),*) => {$(
-        impl Op for $t {
-            type T = f64;
-            type V = NalgebraVec<f64>;
-            type M = NalgebraMat<f64>;
-            type C = NalgebraContext;
-            fn nstates(&self) -> usize {
-                self.hamilton().y0.len()
-            }
-            fn nout(&self) -> usize {
-                self.hamilton().y0.len()
-            }
-            fn nparams(&self) -> usize {
-                0
-            }
-            fn context(&self) -> &NalgebraContext {
-                &self.hamilton().ctx
-            }
-        }
-    )*};
-}
-hamilton_op!(Hamilton<'_>, HamiltonRhs<'_>, HamiltonInit<'_>);
-
-impl<'s> Hamilton<'s> {
-    fn hamilton(&self) -> &Hamilton<'s> {
-        self
+impl Op for Hamilton<'_> {
+    type T = f64;
+    type V = NalgebraVec<f64>;
+    type M = NalgebraMat<f64>;
+    type C = NalgebraContext;
+    fn nstates(&self) -> usize {
+        self.y0.len()
     }
-}
-impl<'s> HamiltonRhs<'s> {
-    fn hamilton(&self) -> &Hamilton<'s> {
-        &self.0
+    fn nout(&self) -> usize {
+        self.y0.len()
     }
-}
-impl<'s> HamiltonInit<'s> {
-    fn hamilton(&self) -> &Hamilton<'s> {
-        &self.0
+    fn nparams(&self) -> usize {
+        0
+    }
+    fn context(&self) -> &NalgebraContext {
+        &self.ctx
     }
 }
 
-impl NonLinearOp for HamiltonRhs<'_> {
+impl NonLinearOp for Hamilton<'_> {
     // inlined into diffsol's stage loop: left to itself LLVM calls it, and outlines the stage
     // too (+14 instructions per evaluation instead of -41 on fig. 5)
     #[inline(always)]
     fn call_inplace(&self, y: &NalgebraVec<f64>, t: f64, dy: &mut NalgebraVec<f64>) {
-        let Hamilton { sys, error, .. } = self.0;
         let dy = dy.batch_as_mut_slice(0);
-        if let Err(e) = sys.rhs(t, y.batch_as_slice(0), dy) {
+        if let Err(e) = self.sys.rhs(t, y.batch_as_slice(0), dy) {
             // Keep the first error; zeros keep diffsol away from NaNs until we stop.
-            error.borrow_mut().get_or_insert(e);
+            self.error.borrow_mut().get_or_insert(e);
             dy.fill(0.0);
         }
     }
 }
 
-impl ConstantOp for HamiltonInit<'_> {
+impl ConstantOp for Hamilton<'_> {
     fn call_inplace(&self, _t: f64, y: &mut NalgebraVec<f64>) {
-        y.batch_as_mut_slice(0).copy_from_slice(self.0.y0);
+        y.batch_as_mut_slice(0).copy_from_slice(self.y0);
     }
 }
 
 impl<'a, 's> OdeEquationsRef<'a> for Hamilton<'s> {
     type Mass = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
-    type Rhs = HamiltonRhs<'s>;
+    type Rhs = Hamilton<'s>;
     type Root = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
-    type Init = HamiltonInit<'s>;
+    type Init = Hamilton<'s>;
     type Out = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
     type Reset = ParameterisedOp<'a, UnitCallable<NalgebraMat<f64>>>;
 }
 
 impl<'s> OdeEquations for Hamilton<'s> {
-    fn rhs(&self) -> HamiltonRhs<'s> {
-        HamiltonRhs(*self)
+    fn rhs(&self) -> Hamilton<'s> {
+        *self
     }
     fn mass(&self) -> Option<<Self as OdeEquationsRef<'_>>::Mass> {
         None
     }
-    fn init(&self) -> HamiltonInit<'s> {
-        HamiltonInit(*self)
+    fn init(&self) -> Hamilton<'s> {
+        *self
     }
     fn set_params(&mut self, _p: &NalgebraVec<f64>) {}
     fn get_params(&self, _p: &mut NalgebraVec<f64>) {}
