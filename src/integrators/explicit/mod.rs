@@ -166,52 +166,43 @@ struct Rk<'a> {
     /// The last step's dense-output coefficients ([`Rk::dense_coefficients`]), computed once
     /// per interpolated step and shared by every sample inside it.
     cont: RefCell<Dense853>,
-    /// The error estimate's difference vectors (two), accumulated stage by stage.
+    /// The error estimate's difference vectors (two).
     err: Vec<f64>,
-    /// The arguments of stages `1 … s−1` of the trial step (the last is `y₁`), accumulated stage
-    /// by stage: stage `j`'s `k_j` is added to every later argument as soon as it is known.
+    /// The argument of the stage being evaluated.
     args: Vec<f64>,
-    /// `a_ij` by stage `j` (column-major): `cols[j (s−1) + i − 1] = a_ij`, `i = 1 … s−1`.
-    cols: Vec<f64>,
-    /// The error weights by stage `j`: `ecols[2j]`, `ecols[2j + 1]` (zero when absent).
-    ecols: Vec<f64>,
+    /// The error weights ([`error_rows`]).
+    ew: Vec<f64>,
     steps: usize,
     rejected: usize,
     /// `ln ‖e‖` of the last accepted step (`‖e‖ ≥ 1e-4`), for the step-size rule.
     ln_err_old: f64,
 }
 
-/// `out = y + h Σ_j w_j k_j` (stage `j` of `k` at `k[j n ..]`, `n = out.len()`).
-fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
-    out.copy_from_slice(y);
-    accumulate(out, h, w, k);
-}
-
 /// `$any(args…)` compiled for AVX2 when the CPU has it (checked at run time), else as is: the
 /// same operations (no fused multiply–add), so the same results.
 macro_rules! avx2_twin {
-    ($any:ident($($a:ident),*)) => {{
+    ($any:ident $(::<$g:ident>)? ($($a:ident: $t:ty),*)) => {{
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        fn avx2(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-            $any(out, h, w, k)
+        fn avx2<$(const $g: usize)?>($($a: $t),*) {
+            $any$(::<$g>)?($($a),*)
         }
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { avx2($($a),*) };
+            return unsafe { avx2$(::<$g>)?($($a),*) };
         }
-        $any($($a),*)
+        $any$(::<$g>)?($($a),*)
     }};
 }
 
-/// `out += h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`). The state
-/// lengths of rings on the fast path (even, ≤ 20) get a fixed-size loop that keeps `out` in
-/// registers across the stages; the arithmetic (and so the result) is the same for every length,
-/// and the same in the AVX2 build chosen at run time on CPUs that have it (wider vectors, no fused
-/// multiply–add).
-fn accumulate(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    avx2_twin!(accumulate_any(out, h, w, k))
+/// `out = y + h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`,
+/// `n = out.len()`). The state lengths of rings on the fast path (even, ≤ 20) get a fixed-size
+/// loop that keeps the sum in registers from `y` to `out`; the arithmetic (and so the result) is
+/// the same for every length, and the same in the AVX2 build chosen at run time on CPUs that
+/// have it (wider vectors, no fused multiply–add).
+fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
+    avx2_twin!(combine_any(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]))
 }
 
 /// `$body` with the const `$N` equal to `$len` for the state lengths of rings on the fast path
@@ -229,22 +220,22 @@ macro_rules! by_len {
 }
 pub(crate) use by_len;
 
-/// [`accumulate`] for the instruction set of the caller.
+/// [`combine`] for the instruction set of the caller.
 #[inline(always)]
-fn accumulate_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    by_len!(out.len(), N => accumulate_n::<N>(out, h, w, k), accumulate_n::<0>(out, h, w, k))
+fn combine_any(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
+    by_len!(out.len(), N => combine_n::<N>(out, y, h, w, k), combine_n::<0>(out, y, h, w, k))
 }
 
-/// [`accumulate`] for a state of `N` components (`N = 0`: of any length).
+/// [`combine`] for a state of `N` components (`N = 0`: of any length).
 #[inline(always)]
-fn accumulate_n<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+fn combine_n<const N: usize>(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
     if N > 0 {
-        // A local copy of `out` stays in registers across the stages.
-        let mut o = [0.0; N];
-        o.copy_from_slice(out);
+        // The sum stays in registers across the stages.
+        let mut o: [f64; N] = y.try_into().unwrap();
         sum_into::<N>(&mut o, h, w, k);
         out.copy_from_slice(&o);
     } else {
+        out.copy_from_slice(y);
         sum_into::<N>(out, h, w, k);
     }
 }
@@ -259,31 +250,36 @@ fn sum_into<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
     }
 }
 
-/// `out_m = h Σ_j w_mj k_j` for four rows `m` at once (`out`: 4 vectors, `w`: 4 rows of one
-/// weight per stage): each stage is loaded once for the four sums, which stay in registers;
-/// each sum adds the same products in the same order as [`accumulate`] into zeros.
-fn accumulate4(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    avx2_twin!(accumulate4_any(out, h, w, k))
+/// `out_m = h Σ_j w_mj k_j` for `R` rows `m` at once (`out`: `R` vectors, `w`: `R` rows of one
+/// weight per stage): each stage is loaded once for the `R` sums, which stay in registers;
+/// each sum adds the same products in the same order as [`combine`] from zeros.
+fn accumulate_rows<const R: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    avx2_twin!(accumulate_rows_any::<R>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]))
 }
 
-/// [`accumulate4`] for the instruction set of the caller.
+/// [`accumulate_rows`] for the instruction set of the caller.
 #[inline(always)]
-fn accumulate4_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    let n = out.len() / 4;
+fn accumulate_rows_any<const R: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+    let n = out.len() / R;
     let fallback = |out: &mut [f64]| {
         for (o, wm) in out.chunks_exact_mut(n).zip(w.chunks_exact(k.len() / n)) {
             o.fill(0.0);
             sum_into::<0>(o, h, wm, k);
         }
     };
-    by_len!(n, N => accumulate4_n::<N>(out, h, w, k), fallback(out))
+    by_len!(n, N => accumulate_rows_n::<R, N>(out, h, w, k), fallback(out))
 }
 
-/// [`accumulate4`] for a state of `N > 0` components.
+/// [`accumulate_rows`] for a state of `N > 0` components.
 #[inline(always)]
-fn accumulate4_n<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
+fn accumulate_rows_n<const R: usize, const N: usize>(
+    out: &mut [f64],
+    h: f64,
+    w: &[f64],
+    k: &[f64],
+) {
     let s = k.len() / N;
-    let mut o = [[0.0; N]; 4];
+    let mut o = [[0.0; N]; R];
     for (j, kj) in k.chunks_exact(N).enumerate() {
         for (m, om) in o.iter_mut().enumerate() {
             let c = w[m * s + j];
@@ -310,55 +306,20 @@ fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
     }
 }
 
-/// `acc_t += h c_t k` for every target `t` with `c_t ≠ 0` (target `t` at `acc[t n ..]`,
-/// `n = k.len()`): the transpose of [`accumulate`], with the same products in the same order,
-/// so a sum built by scattering each stage as it arrives equals the one [`accumulate`] builds
-/// at the end, bit for bit. The additions into later stages' arguments do not wait for the next
-/// right-hand side, so they run while it does.
-fn scatter(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    avx2_twin!(scatter_any(acc, h, c, k))
-}
-
-/// [`scatter`] for the instruction set of the caller.
-#[inline(always)]
-fn scatter_any(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    by_len!(k.len(), N => scatter_n::<N>(acc, h, c, k), scatter_n::<0>(acc, h, c, k))
-}
-
-/// [`scatter`] for a state of `N` components (`N = 0`: of any length).
-#[inline(always)]
-fn scatter_n<const N: usize>(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    for (ct, at) in c.iter().zip(acc.chunks_exact_mut(k.len())) {
-        if *ct != 0.0 {
-            axpy::<N>(at, h * ct, k);
-        }
-    }
-}
-
-/// The tableau's `a_ij` by stage `j`, for [`scatter`]: `s × (s − 1)`, entry `j (s−1) + i − 1`.
-fn columns(tab: &Tableau) -> Vec<f64> {
-    let t = tab.stages - 1;
-    let mut c = vec![0.0; tab.stages * t];
-    for i in 1..tab.stages {
-        for (j, a) in tab.a.row(i).iter().enumerate() {
-            c[j * t + i - 1] = *a;
-        }
-    }
-    c
-}
-
-/// The error weights by stage, two per stage (DOP853: `e5`, `e3`; embedded: `ẽ`, 0).
-fn error_columns(tab: &Tableau) -> Vec<f64> {
+/// The error weights on stages `0 … s−2` as two rows for [`accumulate_rows`] (DOP853: `e5`,
+/// `e3`; embedded: `ẽ`, zeros).
+fn error_rows(tab: &Tableau) -> Vec<f64> {
     let (wa, wb) = match &tab.error {
         ErrorEstimate::Embedded(w) => (&w[..], &[][..]),
         ErrorEstimate::Dop853 { e3, e5 } => (*e5, *e3),
     };
-    let mut c = vec![0.0; 2 * tab.stages];
-    for (j, w) in wa.iter().enumerate() {
-        c[2 * j] = *w;
+    let t = tab.stages - 1;
+    let mut c = vec![0.0; 2 * t];
+    for (j, w) in wa.iter().take(t).enumerate() {
+        c[j] = *w;
     }
-    for (j, w) in wb.iter().enumerate() {
-        c[2 * j + 1] = *w;
+    for (j, w) in wb.iter().take(t).enumerate() {
+        c[t + j] = *w;
     }
     c
 }
@@ -384,9 +345,8 @@ impl<'a> Rk<'a> {
                 tmp: vec![0.0; n],
             }),
             err: vec![0.0; 2 * n],
-            args: vec![0.0; (tab.stages - 1) * n],
-            cols: columns(tab),
-            ecols: error_columns(tab),
+            args: vec![0.0; n],
+            ew: error_rows(tab),
             steps: 0,
             rejected: 0,
             ln_err_old: LN_ERR_MIN,
@@ -516,7 +476,7 @@ impl<'a> Rk<'a> {
             r[2 * n + i] = 2.0 * dy - h * (f0[i] + f1[i]);
         }
         let rd = &mut r[3 * n..];
-        accumulate4(rd, 1.0, d.as_flattened(), &k);
+        accumulate_rows::<4>(rd, 1.0, d.as_flattened(), &k);
         rd.iter_mut().for_each(|v| *v *= h);
         Ok(())
     }
@@ -531,32 +491,27 @@ struct Dense853 {
 }
 
 impl Rk<'_> {
-    /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), their
-    /// arguments and `y₁` into `args`, the error differences into `e`, each stage scattered into
-    /// every later sum as soon as it is known ([`scatter`]).
-    fn trial(&mut self, sys: &dyn VectorField, k: &mut [f64], h: f64, e: &mut [f64]) -> Result<()> {
-        let (s, n) = (self.m.tableau.stages, self.y.len());
-        let t = s - 1;
-        for a in self.args.chunks_exact_mut(n) {
-            a.copy_from_slice(&self.y);
+    /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), `y₁` into
+    /// `y1`, the error differences into `e`. Each argument is formed at once from `y` and the
+    /// earlier stages ([`combine`]: the sum in registers, one call per stage), adding the same
+    /// products in the same order as summing stage by stage would.
+    fn trial(
+        &mut self,
+        sys: &dyn VectorField,
+        k: &mut [f64],
+        (h, y1): (f64, &mut [f64]),
+        e: &mut [f64],
+    ) -> Result<()> {
+        let tab = &*self.m.tableau;
+        let (s, n) = (tab.stages, self.y.len());
+        for i in 1..s - 1 {
+            let (done, rest) = k.split_at_mut(i * n);
+            combine(&mut self.args, &self.y, h, tab.a.row(i), done);
+            sys.rhs(self.t + tab.c[i] * h, &self.args, &mut rest[..n])?;
         }
-        e.fill(0.0);
-        for j in 0..s - 1 {
-            let kj = &k[j * n..(j + 1) * n];
-            // Stage j feeds the arguments of stages j + 1 … s − 1 only.
-            scatter(
-                &mut self.args[j * n..],
-                h,
-                &self.cols[j * t + j..(j + 1) * t],
-                kj,
-            );
-            scatter(e, 1.0, &self.ecols[2 * j..2 * j + 2], kj);
-            if j + 1 < s - 1 {
-                let next = &mut k[(j + 1) * n..(j + 2) * n];
-                let tj = self.t + self.m.tableau.c[j + 1] * h;
-                sys.rhs(tj, &self.args[j * n..(j + 1) * n], next)?;
-            }
-        }
+        let k = &k[..(s - 1) * n];
+        combine(y1, &self.y, h, tab.a.row(s - 1), k);
+        accumulate_rows::<2>(e, 1.0, &self.ew, k);
         Ok(())
     }
 
@@ -569,8 +524,6 @@ impl Rk<'_> {
     ) -> Result<()> {
         let m = self.m;
         let tab = &*m.tableau;
-        let s = tab.stages;
-        let n = self.y.len();
         let mut e = std::mem::take(&mut self.err);
         let mut no_growth = false;
         let r = loop {
@@ -586,10 +539,9 @@ impl Rk<'_> {
                     reason: format!("step size underflow (h = {h:e})"),
                 });
             }
-            if let Err(err) = self.trial(sys, k, h, &mut e) {
+            if let Err(err) = self.trial(sys, k, (h, tmp), &mut e) {
                 break Err(err);
             }
-            tmp.copy_from_slice(&self.args[(s - 2) * n..]);
             let err = if fixed {
                 0.0
             } else {
