@@ -13,10 +13,13 @@
 //! output without extra stages, so neither pair fits it.)
 
 pub mod dop853;
+mod kernels;
 mod solve;
 pub mod verner98;
 
 mod hermite;
+pub(crate) use kernels::by_len;
+use kernels::Kernels;
 pub use solve::{ExplicitSolution, ExplicitStep};
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
@@ -170,156 +173,29 @@ struct Rk<'a> {
     err: Vec<f64>,
     /// The argument of the stage being evaluated.
     args: Vec<f64>,
-    /// The error weights ([`error_rows`]).
-    ew: Vec<f64>,
+    /// The weights of `y₁` and the error differences ([`end_rows`]).
+    end_w: Vec<f64>,
+    /// The stage sums for this state length and CPU.
+    kern: Kernels,
     steps: usize,
     rejected: usize,
     /// `ln ‖e‖` of the last accepted step (`‖e‖ ≥ 1e-4`), for the step-size rule.
     ln_err_old: f64,
 }
 
-/// `$any(args…)` compiled for AVX2 when the CPU has it (checked at run time), else as is: the
-/// same operations (no fused multiply–add), so the same results.
-macro_rules! avx2_twin {
-    ($any:ident $(::<$g:ident>)? ($($a:ident: $t:ty),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn avx2<$(const $g: usize)?>($($a: $t),*) {
-            $any$(::<$g>)?($($a),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { avx2$(::<$g>)?($($a),*) };
-        }
-        $any$(::<$g>)?($($a),*)
-    }};
-}
-
-/// `out = y + h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`,
-/// `n = out.len()`). The state lengths of rings on the fast path (even, ≤ 20) get a fixed-size
-/// loop that keeps the sum in registers from `y` to `out`; the arithmetic (and so the result) is
-/// the same for every length, and the same in the AVX2 build chosen at run time on CPUs that
-/// have it (wider vectors, no fused multiply–add).
-fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
-    avx2_twin!(combine_any(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]))
-}
-
-/// `$body` with the const `$N` equal to `$len` for the state lengths of rings on the fast path
-/// (even, ≤ 20: fixed-size loops that keep the vectors in registers), else `$other`.
-macro_rules! by_len {
-    ($len:expr, $N:ident => $body:expr, $other:expr) => {
-        by_len!(@ $len, $N, $body, $other, 2 4 6 8 10 12 14 16 18 20)
-    };
-    (@ $len:expr, $N:ident, $body:expr, $other:expr, $($n:literal)*) => {
-        match $len {
-            $($n => { const $N: usize = $n; $body })*
-            _ => $other,
-        }
-    };
-}
-pub(crate) use by_len;
-
-/// [`combine`] for the instruction set of the caller.
-#[inline(always)]
-fn combine_any(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
-    by_len!(out.len(), N => combine_n::<N>(out, y, h, w, k), combine_n::<0>(out, y, h, w, k))
-}
-
-/// [`combine`] for a state of `N` components (`N = 0`: of any length).
-#[inline(always)]
-fn combine_n<const N: usize>(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
-    if N > 0 {
-        // The sum stays in registers across the stages.
-        let mut o: [f64; N] = y.try_into().unwrap();
-        sum_into::<N>(&mut o, h, w, k);
-        out.copy_from_slice(&o);
-    } else {
-        out.copy_from_slice(y);
-        sum_into::<N>(out, h, w, k);
-    }
-}
-
-/// `out += h Σ_j w_j k_j` term by term ([`axpy`]), zero weights skipped.
-#[inline(always)]
-fn sum_into<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    for (wj, kj) in w.iter().zip(k.chunks_exact(out.len())) {
-        if *wj != 0.0 {
-            axpy::<N>(out, h * wj, kj);
-        }
-    }
-}
-
-/// `out_m = h Σ_j w_mj k_j` for `R` rows `m` at once (`out`: `R` vectors, `w`: `R` rows of one
-/// weight per stage): each stage is loaded once for the `R` sums, which stay in registers;
-/// each sum adds the same products in the same order as [`combine`] from zeros.
-fn accumulate_rows<const R: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    avx2_twin!(accumulate_rows_any::<R>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]))
-}
-
-/// [`accumulate_rows`] for the instruction set of the caller.
-#[inline(always)]
-fn accumulate_rows_any<const R: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    let n = out.len() / R;
-    let fallback = |out: &mut [f64]| {
-        for (o, wm) in out.chunks_exact_mut(n).zip(w.chunks_exact(k.len() / n)) {
-            o.fill(0.0);
-            sum_into::<0>(o, h, wm, k);
-        }
-    };
-    by_len!(n, N => accumulate_rows_n::<R, N>(out, h, w, k), fallback(out))
-}
-
-/// [`accumulate_rows`] for a state of `N > 0` components.
-#[inline(always)]
-fn accumulate_rows_n<const R: usize, const N: usize>(
-    out: &mut [f64],
-    h: f64,
-    w: &[f64],
-    k: &[f64],
-) {
-    let s = k.len() / N;
-    let mut o = [[0.0; N]; R];
-    for (j, kj) in k.chunks_exact(N).enumerate() {
-        for (m, om) in o.iter_mut().enumerate() {
-            let c = w[m * s + j];
-            if c != 0.0 {
-                axpy::<N>(om, h * c, kj);
-            }
-        }
-    }
-    out.copy_from_slice(o.as_flattened());
-}
-
-/// `out += s x`, with a compile-time length `N` when `N > 0`.
-#[inline(always)]
-fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
-    if N > 0 {
-        let (o, x): (&mut [f64; N], &[f64; N]) = (out.try_into().unwrap(), x.try_into().unwrap());
-        for (o, x) in o.iter_mut().zip(x) {
-            *o += s * x;
-        }
-    } else {
-        for (o, x) in out.iter_mut().zip(x) {
-            *o += s * x;
-        }
-    }
-}
-
-/// The error weights on stages `0 … s−2` as two rows for [`accumulate_rows`] (DOP853: `e5`,
-/// `e3`; embedded: `ẽ`, zeros).
-fn error_rows(tab: &Tableau) -> Vec<f64> {
+/// The weights on stages `0 … s−2` of a step's end as three rows for [`Kernels::step_end`]:
+/// `b`, then the error weights (DOP853: `e5`, `e3`; embedded: `ẽ`, zeros).
+fn end_rows(tab: &Tableau) -> Vec<f64> {
     let (wa, wb) = match &tab.error {
         ErrorEstimate::Embedded(w) => (&w[..], &[][..]),
         ErrorEstimate::Dop853 { e3, e5 } => (*e5, *e3),
     };
     let t = tab.stages - 1;
-    let mut c = vec![0.0; 2 * t];
-    for (j, w) in wa.iter().take(t).enumerate() {
-        c[j] = *w;
-    }
-    for (j, w) in wb.iter().take(t).enumerate() {
-        c[t + j] = *w;
+    let mut c = vec![0.0; 3 * t];
+    for (m, row) in [tab.a.row(t), wa, wb].into_iter().enumerate() {
+        for (j, w) in row.iter().take(t).enumerate() {
+            c[m * t + j] = *w;
+        }
     }
     c
 }
@@ -346,7 +222,8 @@ impl<'a> Rk<'a> {
             }),
             err: vec![0.0; 2 * n],
             args: vec![0.0; n],
-            ew: error_rows(tab),
+            end_w: end_rows(tab),
+            kern: Kernels::new(n),
             steps: 0,
             rejected: 0,
             ln_err_old: LN_ERR_MIN,
@@ -384,7 +261,7 @@ impl<'a> Rk<'a> {
             0.01 * d0 / d1
         };
         let h0 = h0.min(self.t_end);
-        combine(&mut self.ytmp, &self.y, h0, &[1.0], k0);
+        self.kern.combine(&mut self.ytmp, &self.y, h0, &[1.0], k0);
         let k1 = &mut rest[..n];
         sys.rhs(self.t + h0, &self.ytmp, k1)?;
         let d2 = rms(&mut k1
@@ -442,7 +319,7 @@ impl<'a> Rk<'a> {
         let n = y.len();
         for i in range {
             let (done, rest) = k.split_at_mut(i * n);
-            combine(tmp, y, h, tab.a.row(i), done);
+            self.kern.combine(tmp, y, h, tab.a.row(i), done);
             sys.rhs(t + tab.c[i] * h, tmp, &mut rest[..n])?;
         }
         Ok(())
@@ -476,7 +353,7 @@ impl<'a> Rk<'a> {
             r[2 * n + i] = 2.0 * dy - h * (f0[i] + f1[i]);
         }
         let rd = &mut r[3 * n..];
-        accumulate_rows::<4>(rd, 1.0, d.as_flattened(), &k);
+        self.kern.dense(rd, d.as_flattened(), &k);
         rd.iter_mut().for_each(|v| *v *= h);
         Ok(())
     }
@@ -493,8 +370,8 @@ struct Dense853 {
 impl Rk<'_> {
     /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), `y₁` into
     /// `y1`, the error differences into `e`. Each argument is formed at once from `y` and the
-    /// earlier stages ([`combine`]: the sum in registers, one call per stage), adding the same
-    /// products in the same order as summing stage by stage would.
+    /// earlier stages ([`Kernels::combine`]: the sum in registers, one call per stage), adding
+    /// the same products in the same order as summing stage by stage would.
     fn trial(
         &mut self,
         sys: &dyn VectorField,
@@ -506,12 +383,12 @@ impl Rk<'_> {
         let (s, n) = (tab.stages, self.y.len());
         for i in 1..s - 1 {
             let (done, rest) = k.split_at_mut(i * n);
-            combine(&mut self.args, &self.y, h, tab.a.row(i), done);
+            self.kern
+                .combine(&mut self.args, &self.y, h, tab.a.row(i), done);
             sys.rhs(self.t + tab.c[i] * h, &self.args, &mut rest[..n])?;
         }
-        let k = &k[..(s - 1) * n];
-        combine(y1, &self.y, h, tab.a.row(s - 1), k);
-        accumulate_rows::<2>(e, 1.0, &self.ew, k);
+        self.kern
+            .step_end(y1, e, &self.y, h, &self.end_w, &k[..(s - 1) * n]);
         Ok(())
     }
 
@@ -612,7 +489,8 @@ impl Rk<'_> {
                 for (wi, ri) in w.iter_mut().zip(r) {
                     *wi = ri.iter().rev().fold(0.0, |acc, c| (acc + c) * th);
                 }
-                combine(out, &self.y_prev, h, &w[..r.len()], &self.k.borrow());
+                self.kern
+                    .combine(out, &self.y_prev, h, &w[..r.len()], &self.k.borrow());
             }
             Dense::Hermite => {
                 let n = out.len();
