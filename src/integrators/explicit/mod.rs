@@ -284,21 +284,19 @@ impl<'a> Rk<'a> {
     fn error_norm(&self, h: f64, y1: &[f64], e: &[f64]) -> f64 {
         let n = self.y.len();
         let (ea, eb) = e.split_at(n);
-        let (mut sa, mut sb) = (0.0, 0.0);
-        for i in 0..n {
-            // One division per component for both differences.
-            let inv = 1.0 / self.scale(self.y[i], y1[i]);
-            match self.m.tableau.error {
-                ErrorEstimate::Embedded(_) => sa += (h * ea[i] * inv).powi(2),
-                ErrorEstimate::Dop853 { .. } => {
-                    sa += (ea[i] * inv).powi(2);
-                    sb += (eb[i] * inv).powi(2);
-                }
-            }
-        }
+        // One division per component for both differences.
+        let inv = self.y.iter().zip(y1).map(|(a, b)| 1.0 / self.scale(*a, *b));
         match self.m.tableau.error {
-            ErrorEstimate::Embedded(_) => (sa / n as f64).sqrt(),
+            ErrorEstimate::Embedded(_) => {
+                let sa = inv.zip(ea).fold(0.0, |sa, (v, a)| sa + (h * a * v).powi(2));
+                (sa / n as f64).sqrt()
+            }
             ErrorEstimate::Dop853 { .. } => {
+                let (sa, sb) = inv
+                    .zip(ea.iter().zip(eb))
+                    .fold((0.0, 0.0), |(sa, sb), (v, (a, b))| {
+                        (sa + (a * v).powi(2), sb + (b * v).powi(2))
+                    });
                 let den = sa + 0.01 * sb;
                 let den = if den > 0.0 { den } else { 1.0 };
                 h.abs() * sa / (den * n as f64).sqrt()
