@@ -13,10 +13,13 @@
 //! output without extra stages, so neither pair fits it.)
 
 pub mod dop853;
+mod kernels;
 mod solve;
 pub mod verner98;
 
 mod hermite;
+pub(crate) use kernels::by_len;
+use kernels::Kernels;
 pub use solve::{ExplicitSolution, ExplicitStep};
 
 use super::{drive, Integrator, RunConfig, RunOutput, Stepper};
@@ -166,199 +169,33 @@ struct Rk<'a> {
     /// The last step's dense-output coefficients ([`Rk::dense_coefficients`]), computed once
     /// per interpolated step and shared by every sample inside it.
     cont: RefCell<Dense853>,
-    /// The error estimate's difference vectors (two), accumulated stage by stage.
+    /// The error estimate's difference vectors (two).
     err: Vec<f64>,
-    /// The arguments of stages `1 … s−1` of the trial step (the last is `y₁`), accumulated stage
-    /// by stage: stage `j`'s `k_j` is added to every later argument as soon as it is known.
+    /// The argument of the stage being evaluated.
     args: Vec<f64>,
-    /// `a_ij` by stage `j` (column-major): `cols[j (s−1) + i − 1] = a_ij`, `i = 1 … s−1`.
-    cols: Vec<f64>,
-    /// The error weights by stage `j`: `ecols[2j]`, `ecols[2j + 1]` (zero when absent).
-    ecols: Vec<f64>,
+    /// The weights of `y₁` and the error differences ([`end_rows`]).
+    end_w: Vec<f64>,
+    /// The stage sums for this state length and CPU.
+    kern: Kernels,
     steps: usize,
     rejected: usize,
     /// `ln ‖e‖` of the last accepted step (`‖e‖ ≥ 1e-4`), for the step-size rule.
     ln_err_old: f64,
 }
 
-/// `out = y + h Σ_j w_j k_j` (stage `j` of `k` at `k[j n ..]`, `n = out.len()`).
-fn combine(out: &mut [f64], y: &[f64], h: f64, w: &[f64], k: &[f64]) {
-    out.copy_from_slice(y);
-    accumulate(out, h, w, k);
-}
-
-/// `$any(args…)` compiled for AVX2 when the CPU has it (checked at run time), else as is: the
-/// same operations (no fused multiply–add), so the same results.
-macro_rules! avx2_twin {
-    ($any:ident($($a:ident),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn avx2(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-            $any(out, h, w, k)
-        }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { avx2($($a),*) };
-        }
-        $any($($a),*)
-    }};
-}
-
-/// `out += h Σ_j w_j k_j`, zero weights skipped (stage `j` of `k` at `k[j n ..]`). The state
-/// lengths of rings on the fast path (even, ≤ 20) get a fixed-size loop that keeps `out` in
-/// registers across the stages; the arithmetic (and so the result) is the same for every length,
-/// and the same in the AVX2 build chosen at run time on CPUs that have it (wider vectors, no fused
-/// multiply–add).
-fn accumulate(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    avx2_twin!(accumulate_any(out, h, w, k))
-}
-
-/// `$body` with the const `$N` equal to `$len` for the state lengths of rings on the fast path
-/// (even, ≤ 20: fixed-size loops that keep the vectors in registers), else `$other`.
-macro_rules! by_len {
-    ($len:expr, $N:ident => $body:expr, $other:expr) => {
-        by_len!(@ $len, $N, $body, $other, 2 4 6 8 10 12 14 16 18 20)
-    };
-    (@ $len:expr, $N:ident, $body:expr, $other:expr, $($n:literal)*) => {
-        match $len {
-            $($n => { const $N: usize = $n; $body })*
-            _ => $other,
-        }
-    };
-}
-pub(crate) use by_len;
-
-/// [`accumulate`] for the instruction set of the caller.
-#[inline(always)]
-fn accumulate_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    by_len!(out.len(), N => accumulate_n::<N>(out, h, w, k), accumulate_n::<0>(out, h, w, k))
-}
-
-/// [`accumulate`] for a state of `N` components (`N = 0`: of any length).
-#[inline(always)]
-fn accumulate_n<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    if N > 0 {
-        // A local copy of `out` stays in registers across the stages.
-        let mut o = [0.0; N];
-        o.copy_from_slice(out);
-        sum_into::<N>(&mut o, h, w, k);
-        out.copy_from_slice(&o);
-    } else {
-        sum_into::<N>(out, h, w, k);
-    }
-}
-
-/// `out += h Σ_j w_j k_j` term by term ([`axpy`]), zero weights skipped.
-#[inline(always)]
-fn sum_into<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    for (wj, kj) in w.iter().zip(k.chunks_exact(out.len())) {
-        if *wj != 0.0 {
-            axpy::<N>(out, h * wj, kj);
-        }
-    }
-}
-
-/// `out_m = h Σ_j w_mj k_j` for four rows `m` at once (`out`: 4 vectors, `w`: 4 rows of one
-/// weight per stage): each stage is loaded once for the four sums, which stay in registers;
-/// each sum adds the same products in the same order as [`accumulate`] into zeros.
-fn accumulate4(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    avx2_twin!(accumulate4_any(out, h, w, k))
-}
-
-/// [`accumulate4`] for the instruction set of the caller.
-#[inline(always)]
-fn accumulate4_any(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    let n = out.len() / 4;
-    let fallback = |out: &mut [f64]| {
-        for (o, wm) in out.chunks_exact_mut(n).zip(w.chunks_exact(k.len() / n)) {
-            o.fill(0.0);
-            sum_into::<0>(o, h, wm, k);
-        }
-    };
-    by_len!(n, N => accumulate4_n::<N>(out, h, w, k), fallback(out))
-}
-
-/// [`accumulate4`] for a state of `N > 0` components.
-#[inline(always)]
-fn accumulate4_n<const N: usize>(out: &mut [f64], h: f64, w: &[f64], k: &[f64]) {
-    let s = k.len() / N;
-    let mut o = [[0.0; N]; 4];
-    for (j, kj) in k.chunks_exact(N).enumerate() {
-        for (m, om) in o.iter_mut().enumerate() {
-            let c = w[m * s + j];
-            if c != 0.0 {
-                axpy::<N>(om, h * c, kj);
-            }
-        }
-    }
-    out.copy_from_slice(o.as_flattened());
-}
-
-/// `out += s x`, with a compile-time length `N` when `N > 0`.
-#[inline(always)]
-fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
-    if N > 0 {
-        let (o, x): (&mut [f64; N], &[f64; N]) = (out.try_into().unwrap(), x.try_into().unwrap());
-        for (o, x) in o.iter_mut().zip(x) {
-            *o += s * x;
-        }
-    } else {
-        for (o, x) in out.iter_mut().zip(x) {
-            *o += s * x;
-        }
-    }
-}
-
-/// `acc_t += h c_t k` for every target `t` with `c_t ≠ 0` (target `t` at `acc[t n ..]`,
-/// `n = k.len()`): the transpose of [`accumulate`], with the same products in the same order,
-/// so a sum built by scattering each stage as it arrives equals the one [`accumulate`] builds
-/// at the end, bit for bit. The additions into later stages' arguments do not wait for the next
-/// right-hand side, so they run while it does.
-fn scatter(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    avx2_twin!(scatter_any(acc, h, c, k))
-}
-
-/// [`scatter`] for the instruction set of the caller.
-#[inline(always)]
-fn scatter_any(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    by_len!(k.len(), N => scatter_n::<N>(acc, h, c, k), scatter_n::<0>(acc, h, c, k))
-}
-
-/// [`scatter`] for a state of `N` components (`N = 0`: of any length).
-#[inline(always)]
-fn scatter_n<const N: usize>(acc: &mut [f64], h: f64, c: &[f64], k: &[f64]) {
-    for (ct, at) in c.iter().zip(acc.chunks_exact_mut(k.len())) {
-        if *ct != 0.0 {
-            axpy::<N>(at, h * ct, k);
-        }
-    }
-}
-
-/// The tableau's `a_ij` by stage `j`, for [`scatter`]: `s × (s − 1)`, entry `j (s−1) + i − 1`.
-fn columns(tab: &Tableau) -> Vec<f64> {
-    let t = tab.stages - 1;
-    let mut c = vec![0.0; tab.stages * t];
-    for i in 1..tab.stages {
-        for (j, a) in tab.a.row(i).iter().enumerate() {
-            c[j * t + i - 1] = *a;
-        }
-    }
-    c
-}
-
-/// The error weights by stage, two per stage (DOP853: `e5`, `e3`; embedded: `ẽ`, 0).
-fn error_columns(tab: &Tableau) -> Vec<f64> {
+/// The weights on stages `0 … s−2` of a step's end as three rows for [`Kernels::step_end`]:
+/// `b`, then the error weights (DOP853: `e5`, `e3`; embedded: `ẽ`, zeros).
+fn end_rows(tab: &Tableau) -> Vec<f64> {
     let (wa, wb) = match &tab.error {
         ErrorEstimate::Embedded(w) => (&w[..], &[][..]),
         ErrorEstimate::Dop853 { e3, e5 } => (*e5, *e3),
     };
-    let mut c = vec![0.0; 2 * tab.stages];
-    for (j, w) in wa.iter().enumerate() {
-        c[2 * j] = *w;
-    }
-    for (j, w) in wb.iter().enumerate() {
-        c[2 * j + 1] = *w;
+    let t = tab.stages - 1;
+    let mut c = vec![0.0; 3 * t];
+    for (m, row) in [tab.a.row(t), wa, wb].into_iter().enumerate() {
+        for (j, w) in row.iter().take(t).enumerate() {
+            c[m * t + j] = *w;
+        }
     }
     c
 }
@@ -384,9 +221,9 @@ impl<'a> Rk<'a> {
                 tmp: vec![0.0; n],
             }),
             err: vec![0.0; 2 * n],
-            args: vec![0.0; (tab.stages - 1) * n],
-            cols: columns(tab),
-            ecols: error_columns(tab),
+            args: vec![0.0; n],
+            end_w: end_rows(tab),
+            kern: Kernels::new(n),
             steps: 0,
             rejected: 0,
             ln_err_old: LN_ERR_MIN,
@@ -424,7 +261,7 @@ impl<'a> Rk<'a> {
             0.01 * d0 / d1
         };
         let h0 = h0.min(self.t_end);
-        combine(&mut self.ytmp, &self.y, h0, &[1.0], k0);
+        self.kern.combine(&mut self.ytmp, &self.y, h0, &[1.0], k0);
         let k1 = &mut rest[..n];
         sys.rhs(self.t + h0, &self.ytmp, k1)?;
         let d2 = rms(&mut k1
@@ -447,21 +284,19 @@ impl<'a> Rk<'a> {
     fn error_norm(&self, h: f64, y1: &[f64], e: &[f64]) -> f64 {
         let n = self.y.len();
         let (ea, eb) = e.split_at(n);
-        let (mut sa, mut sb) = (0.0, 0.0);
-        for i in 0..n {
-            // One division per component for both differences.
-            let inv = 1.0 / self.scale(self.y[i], y1[i]);
-            match self.m.tableau.error {
-                ErrorEstimate::Embedded(_) => sa += (h * ea[i] * inv).powi(2),
-                ErrorEstimate::Dop853 { .. } => {
-                    sa += (ea[i] * inv).powi(2);
-                    sb += (eb[i] * inv).powi(2);
-                }
-            }
-        }
+        // One division per component for both differences.
+        let inv = self.y.iter().zip(y1).map(|(a, b)| 1.0 / self.scale(*a, *b));
         match self.m.tableau.error {
-            ErrorEstimate::Embedded(_) => (sa / n as f64).sqrt(),
+            ErrorEstimate::Embedded(_) => {
+                let sa = inv.zip(ea).fold(0.0, |sa, (v, a)| sa + (h * a * v).powi(2));
+                (sa / n as f64).sqrt()
+            }
             ErrorEstimate::Dop853 { .. } => {
+                let (sa, sb) = inv
+                    .zip(ea.iter().zip(eb))
+                    .fold((0.0, 0.0), |(sa, sb), (v, (a, b))| {
+                        (sa + (a * v).powi(2), sb + (b * v).powi(2))
+                    });
                 let den = sa + 0.01 * sb;
                 let den = if den > 0.0 { den } else { 1.0 };
                 h.abs() * sa / (den * n as f64).sqrt()
@@ -482,7 +317,7 @@ impl<'a> Rk<'a> {
         let n = y.len();
         for i in range {
             let (done, rest) = k.split_at_mut(i * n);
-            combine(tmp, y, h, tab.a.row(i), done);
+            self.kern.combine(tmp, y, h, tab.a.row(i), done);
             sys.rhs(t + tab.c[i] * h, tmp, &mut rest[..n])?;
         }
         Ok(())
@@ -516,7 +351,7 @@ impl<'a> Rk<'a> {
             r[2 * n + i] = 2.0 * dy - h * (f0[i] + f1[i]);
         }
         let rd = &mut r[3 * n..];
-        accumulate4(rd, 1.0, d.as_flattened(), &k);
+        self.kern.dense(rd, d.as_flattened(), &k);
         rd.iter_mut().for_each(|v| *v *= h);
         Ok(())
     }
@@ -531,32 +366,27 @@ struct Dense853 {
 }
 
 impl Rk<'_> {
-    /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), their
-    /// arguments and `y₁` into `args`, the error differences into `e`, each stage scattered into
-    /// every later sum as soon as it is known ([`scatter`]).
-    fn trial(&mut self, sys: &dyn VectorField, k: &mut [f64], h: f64, e: &mut [f64]) -> Result<()> {
-        let (s, n) = (self.m.tableau.stages, self.y.len());
-        let t = s - 1;
-        for a in self.args.chunks_exact_mut(n) {
-            a.copy_from_slice(&self.y);
+    /// The stages `1 … s−2` of a trial step of size `h` into `k` (stage 0 given), `y₁` into
+    /// `y1`, the error differences into `e`. Each argument is formed at once from `y` and the
+    /// earlier stages ([`Kernels::combine`]: the sum in registers, one call per stage), adding
+    /// the same products in the same order as summing stage by stage would.
+    fn trial(
+        &mut self,
+        sys: &dyn VectorField,
+        k: &mut [f64],
+        (h, y1): (f64, &mut [f64]),
+        e: &mut [f64],
+    ) -> Result<()> {
+        let tab = &*self.m.tableau;
+        let (s, n) = (tab.stages, self.y.len());
+        for i in 1..s - 1 {
+            let (done, rest) = k.split_at_mut(i * n);
+            self.kern
+                .combine(&mut self.args, &self.y, h, tab.a.row(i), done);
+            sys.rhs(self.t + tab.c[i] * h, &self.args, &mut rest[..n])?;
         }
-        e.fill(0.0);
-        for j in 0..s - 1 {
-            let kj = &k[j * n..(j + 1) * n];
-            // Stage j feeds the arguments of stages j + 1 … s − 1 only.
-            scatter(
-                &mut self.args[j * n..],
-                h,
-                &self.cols[j * t + j..(j + 1) * t],
-                kj,
-            );
-            scatter(e, 1.0, &self.ecols[2 * j..2 * j + 2], kj);
-            if j + 1 < s - 1 {
-                let next = &mut k[(j + 1) * n..(j + 2) * n];
-                let tj = self.t + self.m.tableau.c[j + 1] * h;
-                sys.rhs(tj, &self.args[j * n..(j + 1) * n], next)?;
-            }
-        }
+        self.kern
+            .step_end(y1, e, &self.y, h, &self.end_w, &k[..(s - 1) * n]);
         Ok(())
     }
 
@@ -569,8 +399,6 @@ impl Rk<'_> {
     ) -> Result<()> {
         let m = self.m;
         let tab = &*m.tableau;
-        let s = tab.stages;
-        let n = self.y.len();
         let mut e = std::mem::take(&mut self.err);
         let mut no_growth = false;
         let r = loop {
@@ -586,10 +414,9 @@ impl Rk<'_> {
                     reason: format!("step size underflow (h = {h:e})"),
                 });
             }
-            if let Err(err) = self.trial(sys, k, h, &mut e) {
+            if let Err(err) = self.trial(sys, k, (h, tmp), &mut e) {
                 break Err(err);
             }
-            tmp.copy_from_slice(&self.args[(s - 2) * n..]);
             let err = if fixed {
                 0.0
             } else {
@@ -660,7 +487,8 @@ impl Rk<'_> {
                 for (wi, ri) in w.iter_mut().zip(r) {
                     *wi = ri.iter().rev().fold(0.0, |acc, c| (acc + c) * th);
                 }
-                combine(out, &self.y_prev, h, &w[..r.len()], &self.k.borrow());
+                self.kern
+                    .combine(out, &self.y_prev, h, &w[..r.len()], &self.k.borrow());
             }
             Dense::Hermite => {
                 let n = out.len();
