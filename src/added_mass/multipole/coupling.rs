@@ -24,9 +24,6 @@ pub(super) struct Coupling {
     /// `D_rm = (m+r) C(m+r−1, r)` for `r, m = 1..=nmax`, stored like `h` (derivatives).
     pub(super) d: Vec<f64>,
     pub(super) table_order: usize,
-    /// `H` with rows of [`SMALL_BLOCK`] or `SMALL_BLOCK / 2` lanes, zero beyond `nmax` (for
-    /// `nmax ≤ SMALL_BLOCK`; the one-column kernel of [`Coupling::add_coupled`]).
-    pub(super) h_lanes: Vec<f64>,
     /// For the ordered pair `(k, j)` at `2 (k n + j) (nmax + 1)`: `(−a_k u)^p`, then `(a_j u)^m`,
     /// `p, m = 0..=nmax`, `u = 1/d_kj`; `conj(K_kj)_pm = C(m+p−1, p) (−a_k u)^p (a_j u)^m`.
     pub(super) powers: Vec<c64>,
@@ -69,18 +66,6 @@ impl Coupling {
                 let b = self.binom[(m + p - 1) * w + p];
                 self.h[(p - 1) * nn + m - 1] = b * (p as f64 / m as f64).sqrt();
                 self.d[(p - 1) * nn + m - 1] = b * (m + p) as f64;
-            }
-        }
-        let lanes = if nn <= SMALL_BLOCK / 2 {
-            SMALL_BLOCK / 2
-        } else {
-            SMALL_BLOCK
-        };
-        self.h_lanes.clear();
-        if nn <= SMALL_BLOCK {
-            self.h_lanes.resize(nn * lanes, 0.0);
-            for (m, row) in self.h_lanes.chunks_exact_mut(lanes).enumerate() {
-                row[..nn].copy_from_slice(&self.h[m * nn..(m + 1) * nn]);
             }
         }
         self.table_order = nn;
@@ -143,15 +128,6 @@ impl Coupling {
         s: &mut Vec<f64>,
     ) {
         let (nc, hs) = (x.ncols(), self.nmax);
-        if nc == 1 && hs <= SMALL_BLOCK {
-            let (x, out) = (x.col_as_slice(0), out.col_as_slice_mut(0));
-            if hs <= SMALL_BLOCK / 2 {
-                self.add_coupled_lanes::<{ SMALL_BLOCK / 2 }>(x, out);
-            } else {
-                self.add_coupled_lanes::<SMALL_BLOCK>(x, out);
-            }
-            return;
-        }
         let w = 2 * nc;
         // `t`, `s`: column-major `nmax × 2nc`, columns (re, im) per right-hand side.
         t.resize(hs * w, 0.0);
@@ -180,34 +156,6 @@ impl Coupling {
                         z[0] += v.re;
                         z[1] -= v.im;
                     }
-                }
-            }
-        }
-    }
-
-    /// [`Self::add_coupled`] for one column with every order at most `W` ([`SMALL_BLOCK`]): the
-    /// same products as plain loops over `W` lanes (the rows `p`, `H` padded with zeros), which
-    /// vectorise without reordering a sum, so the result is faer's bit for bit; faer's per-call
-    /// overhead is several times the arithmetic of a `7 × 7` block (docs/added_mass.md §4f).
-    fn add_coupled_lanes<const W: usize>(&self, x: &[f64], out: &mut [f64]) {
-        for k in 0..self.n {
-            for j in (0..self.n).filter(|&j| j != k) {
-                let (pk, pj) = self.pair(k, j);
-                let (ok, nk, oj, nj) = self.extents(k, j);
-                let (mut sr, mut si) = ([0.0; W], [0.0; W]);
-                let xj = x[2 * oj..2 * (oj + nj)].chunks_exact(2);
-                for ((z, q), row) in xj.zip(&pj[1..]).zip(self.h_lanes.chunks_exact(W)) {
-                    let t = q * c64::new(z[0], z[1]);
-                    for p in 0..W {
-                        sr[p] += row[p] * t.re;
-                        si[p] += row[p] * t.im;
-                    }
-                }
-                let outk = out[2 * ok..2 * (ok + nk)].chunks_exact_mut(2);
-                for (p, (z, q)) in outk.zip(&pk[1..]).enumerate() {
-                    let v = q * c64::new(sr[p], si[p]);
-                    z[0] += v.re;
-                    z[1] -= v.im;
                 }
             }
         }
@@ -242,10 +190,6 @@ impl Coupling {
         }
     }
 }
-
-/// Largest order at which [`Coupling::add_coupled`] applies one column by plain loops instead
-/// of faer's small products (docs/added_mass.md §4f).
-const SMALL_BLOCK: usize = 16;
 
 /// `1/(z_k − z_j)`.
 #[inline]
