@@ -33,9 +33,9 @@ pub(super) fn rotation_between(centres: &[[f64; 2]], reference: &[[f64; 2]]) -> 
     let mut change: f64 = 0.0;
     for (d, e) in pairs() {
         let g = d - u * e;
-        change = change.max((g.re * g.re + g.im * g.im) / (e.re * e.re + e.im * e.im));
+        change = change.max(g.re.hypot(g.im) / e.re.hypot(e.im));
     }
-    (u, change.sqrt())
+    (u, change)
 }
 
 /// `e^(i p φ)`, `p = 1..=count`, for the rotation `u = e^(iφ)` into `rot`.
@@ -66,18 +66,15 @@ pub(super) fn rotate_modes(cp: &Coupling, rot: &[c64], x: &mut Mat<f64>, inverse
 
 /// `max_kj |d_kj − d'_kj| / |d'_kj|` between two configurations (no rotation).
 pub(super) fn pair_change(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    // Squared ratios, one square root at the end (`hypot` per pair cost more than the rest of
-    // a warm-start test); the pair vectors are far from over- or underflow.
     let mut change: f64 = 0.0;
     for k in 0..a.len() {
         for j in k + 1..a.len() {
             let (dx, dy) = (a[k][0] - a[j][0], a[k][1] - a[j][1]);
             let (ex, ey) = (b[k][0] - b[j][0], b[k][1] - b[j][1]);
-            let (gx, gy) = (dx - ex, dy - ey);
-            change = change.max((gx * gx + gy * gy) / (ex * ex + ey * ey));
+            change = change.max((dx - ex).hypot(dy - ey) / ex.hypot(ey));
         }
     }
-    change.sqrt()
+    change
 }
 
 /// Rotate every 2-vector of `v` by `u = e^(iφ)` (`inverse`: by `−φ`).
