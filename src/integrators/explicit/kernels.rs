@@ -187,6 +187,19 @@ fn axpy<const N: usize>(out: &mut [f64], s: f64, x: &[f64]) {
     }
 }
 
+/// Reproducible numbers in [-1, 1) for the bit-for-bit tests of the stage-sum kernels
+/// (xorshift64).
+#[cfg(test)]
+pub(crate) fn uniform() -> impl FnMut() -> f64 {
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -195,13 +208,7 @@ mod tests {
     /// term, bit for bit, with zero weights among the others.
     #[test]
     fn kernels_match_term_by_term_sums_bit_for_bit() {
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform();
         let bits = |v: &[f64]| v.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
         for n in [1, 2, 3, 10, 20, 22] {
             let s = 7;

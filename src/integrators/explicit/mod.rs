@@ -19,6 +19,8 @@ pub mod verner98;
 
 mod hermite;
 pub(crate) use kernels::by_len;
+#[cfg(test)]
+pub(crate) use kernels::uniform;
 use kernels::Kernels;
 pub use solve::{ExplicitSolution, ExplicitStep};
 

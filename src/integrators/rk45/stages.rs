@@ -340,13 +340,7 @@ mod tests {
     #[test]
     fn gemv_cols_matches_diffsol_bit_for_bit() {
         let ctx = NalgebraContext::default();
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = crate::integrators::explicit::uniform();
         for n in [1, 2, 3, 5, 7, 10, 13, 20, 22, 31] {
             let nc = 8;
             let data: Vec<f64> = (0..n * nc).map(|_| next()).collect();
