@@ -206,16 +206,21 @@ center_dot = ["-(sin(19*pi/24) - sin(29*pi/24))/3", 0]"#;
     assert!(worst < 1e-9, "largest mirror defect {worst:e}");
 }
 
-#[test]
-fn gauss_methods_keep_the_totals() {
-    let sc = scenario(
+/// Two free fig. 7 rings in tandem (the second with fig. 5's initial data), far field, to `t_end`.
+fn tandem_fig07_pair(t_end: f64) -> Scenario {
+    scenario(
         &[
             entry(FIG07, [0.0, -4.5], FIG07_INITIAL),
             entry(FIG07, [1.0, 4.5], FIG05_INITIAL),
         ],
         "far-field",
-        10.0,
-    );
+        t_end,
+    )
+}
+
+#[test]
+fn gauss_methods_keep_the_totals() {
+    let sc = tandem_fig07_pair(10.0);
     // p_x, p_y (linear) and h (quadratic in (q, p)) are kept exactly by the Gauss methods, up
     // to the Newton tolerance and round-off; the energy error falls at the method's order.
     for (kind, order) in [(Kind::Gauss2, 2), (Kind::Gauss4, 4)] {
@@ -245,14 +250,7 @@ fn gauss_methods_keep_the_totals() {
 /// `invariants`, with `h` left out when a fixed ring is pinned away from the origin.
 #[test]
 fn energy_momentum_keeps_the_totals_of_two_rings() {
-    let sc = scenario(
-        &[
-            entry(FIG07, [0.0, -4.5], FIG07_INITIAL),
-            entry(FIG07, [1.0, 4.5], FIG05_INITIAL),
-        ],
-        "far-field",
-        2.0,
-    );
+    let sc = tandem_fig07_pair(2.0);
     for model in ["far-field", "multipole"] {
         let drift = |kind| {
             let d = run_with(&sc, fixed_step(kind, 0.02), model).output.drift;
