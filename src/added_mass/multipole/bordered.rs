@@ -4,6 +4,7 @@
 
 use super::coupling::Coupling;
 use super::frames::rotate_modes;
+use super::lanes;
 use super::orders::{order_at, pair_ratio, PRECONDITIONER_TOLERANCE};
 use super::solve::max_abs;
 use super::velocity::{mode1_dot, set_mode1};
@@ -11,8 +12,7 @@ use super::workspace::Workspace;
 use crate::added_mass::VelocityProblem;
 use faer::dyn_stack::MemStack;
 use faer::linalg::cholesky::llt;
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Mat, Par};
 use nalgebra::{DMatrix, DVector};
 
 /// Scratch of the velocity solve ([`Workspace::bordered`]), in the frame rotated onto the
@@ -167,8 +167,7 @@ impl Workspace {
         for (a, &i) in r32.iter_mut().zip(&bd.index) {
             *a = if i == usize::MAX { 0.0 } else { r[i] as f32 };
         }
-        let (zv, p, r) = (bd.z32.as_mut(), self.pre32.as_ref(), bd.r32.as_ref());
-        matmul(zv, Accum::Replace, p, r, 1.0, Par::Seq);
+        lanes::matvec32(&mut bd.z32, &self.pre32, &bd.r32);
         for (b, &i) in bd.z32.col_as_slice(0).iter().zip(&bd.index) {
             if i != usize::MAX {
                 z[i] = f64::from(*b);
@@ -321,14 +320,10 @@ impl Workspace {
         bd.dv -= &bd.jt;
         chol.solve_mut(&mut bd.dv);
         bd.small.gemv(1.0, &bd.jacobian, &bd.dv, 0.0);
-        let sv = MatRef::from_column_major_slice(bd.small.as_slice(), bd.small.len(), 1);
-        matmul(
-            self.one.r.as_mut(),
-            Accum::Replace,
+        lanes::matvec(
+            self.one.r.col_as_slice_mut(0),
             self.w_ref.as_ref(),
-            sv,
-            1.0,
-            Par::Seq,
+            bd.small.as_slice(),
         );
         let (y, z, w) = (
             self.one.x.col_as_slice_mut(0),

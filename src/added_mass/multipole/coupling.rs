@@ -2,6 +2,7 @@
 //! matrices `H` and `D`, the pair powers), `K̃ x` without forming `B`, and `B` assembled for a
 //! factorisation (module doc of `multipole`, "Structure").
 
+use super::lanes::{self, LANE_MAX_ORDER, LANE_ROW};
 use faer::linalg::matmul::matmul;
 use faer::{c64, Accum, Mat, MatMut, MatRef, Par};
 
@@ -24,6 +25,9 @@ pub(super) struct Coupling {
     /// `D_rm = (m+r) C(m+r−1, r)` for `r, m = 1..=nmax`, stored like `h` (derivatives).
     pub(super) d: Vec<f64>,
     pub(super) table_order: usize,
+    /// `H` with rows of [`LANE_ROW`] lanes, zero beyond `nmax` (for `nmax ≤` [`LANE_MAX_ORDER`];
+    /// the one-column kernel of [`Coupling::add_coupled`]).
+    pub(super) h_lanes: Vec<f64>,
     /// For the ordered pair `(k, j)` at `2 (k n + j) (nmax + 1)`: `(−a_k u)^p`, then `(a_j u)^m`,
     /// `p, m = 0..=nmax`, `u = 1/d_kj`; `conj(K_kj)_pm = C(m+p−1, p) (−a_k u)^p (a_j u)^m`.
     pub(super) powers: Vec<c64>,
@@ -66,6 +70,13 @@ impl Coupling {
                 let b = self.binom[(m + p - 1) * w + p];
                 self.h[(p - 1) * nn + m - 1] = b * (p as f64 / m as f64).sqrt();
                 self.d[(p - 1) * nn + m - 1] = b * (m + p) as f64;
+            }
+        }
+        self.h_lanes.clear();
+        if nn <= LANE_MAX_ORDER {
+            self.h_lanes.resize(nn * LANE_ROW, 0.0);
+            for (m, row) in self.h_lanes.chunks_exact_mut(LANE_ROW).enumerate() {
+                row[..nn].copy_from_slice(&self.h[m * nn..(m + 1) * nn]);
             }
         }
         self.table_order = nn;
@@ -121,6 +132,24 @@ impl Coupling {
     /// `(K̃ x)_k += conj(P ∘ H (Q ∘ x_j))` with `P = (−a_k u)^p`, `Q = (a_j u)^m` (module doc): one
     /// real `N_k × N_j` by `N_j × 4n` product per pair. `t`, `s`: scratch.
     pub(super) fn add_coupled(
+        &self,
+        x: &Mat<f64>,
+        out: &mut Mat<f64>,
+        t: &mut Vec<f64>,
+        s: &mut Vec<f64>,
+    ) {
+        let (nc, hs) = (x.ncols(), self.nmax);
+        if nc == 1 && hs <= LANE_MAX_ORDER {
+            let (x, out) = (x.col_as_slice(0), out.col_as_slice_mut(0));
+            if lanes::add_coupled(self, x, out) {
+                return;
+            }
+        }
+        self.add_coupled_faer(x, out, t, s);
+    }
+
+    /// [`Self::add_coupled`] by faer's products (any number of columns, any order).
+    fn add_coupled_faer(
         &self,
         x: &Mat<f64>,
         out: &mut Mat<f64>,
@@ -202,5 +231,58 @@ fn inv_distance(centres: &[[f64; 2]], k: usize, j: usize) -> c64 {
 pub(super) fn ensure<T: faer::traits::ComplexField>(m: &mut Mat<T>, rows: usize, cols: usize) {
     if m.nrows() != rows || m.ncols() != cols {
         *m = Mat::zeros(rows, cols);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every pair of orders the lanes take (2…45 each, on three cylinders with both of them and
+    /// a third), at random centres and columns: the lanes' sums equal faer's bit for bit.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn lane_products_equal_faer_at_every_order() {
+        if !lanes::available() {
+            return;
+        }
+        let lanes =
+            |c: &Coupling, x: &Mat<f64>, out: &mut Mat<f64>, t: &mut Vec<f64>, s: &mut Vec<f64>| {
+                c.add_coupled(x, out, t, s)
+            };
+        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut t, mut s) = (Vec::new(), Vec::new());
+        for a in 2..=LANE_MAX_ORDER {
+            for b in 2..=LANE_MAX_ORDER {
+                let orders = [a, b, 2 + (a * b) % (LANE_MAX_ORDER - 1)];
+                let centres: Vec<[f64; 2]> = (0..3)
+                    .map(|i| [3.0 * i as f64 + uniform(), 2.0 * uniform()])
+                    .collect();
+                let radii = [1.0, 0.5 + uniform(), 0.8];
+                let mut c = Coupling::default();
+                c.set(&orders, &centres, &radii);
+                let dim = 2 * c.modes();
+                let x = Mat::from_fn(dim, 1, |_, _| uniform() - 0.5);
+                let start = Mat::from_fn(dim, 1, |_, _| uniform() - 0.5);
+                let (mut lanes_out, mut faer) = (start.clone(), start.clone());
+                lanes(&c, &x, &mut lanes_out, &mut t, &mut s);
+                c.add_coupled_faer(&x, &mut faer, &mut t, &mut s);
+                for i in 0..dim {
+                    assert_eq!(
+                        lanes_out[(i, 0)].to_bits(),
+                        faer[(i, 0)].to_bits(),
+                        "orders {orders:?}, row {i}: lanes {:e}, faer {:e}",
+                        lanes_out[(i, 0)],
+                        faer[(i, 0)]
+                    );
+                }
+            }
+        }
     }
 }

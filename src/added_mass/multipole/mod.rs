@@ -99,7 +99,8 @@
 //! `reuse` (the policy, the reference test, initial guesses, re-indexing after an order change),
 //! `solve` (refinement, factorisation, the stationary `M_add`), `derivatives` (`∂M/∂X` and the
 //! kinetic gradient), `certificate` (positive definiteness), `velocity` (the velocity solve and
-//! products, warm starts) and `bordered` (its bordered iteration and preconditioner). This file
+//! products, warm starts), `bordered` (its bordered iteration and preconditioner) and `lanes`
+//! (the one-column products of both, bit for bit faer's without its per-call work). This file
 //! holds the model and its [`AddedMass`] implementation, which delegates to the workspace.
 
 mod bordered;
@@ -107,6 +108,7 @@ mod certificate;
 mod coupling;
 mod derivatives;
 mod frames;
+mod lanes;
 mod orders;
 mod reuse;
 mod solve;

@@ -44,10 +44,13 @@ impl Columns {
 
     /// `r = rhs − B x = rhs − x + K̃ x` (structured product, no dense `B`). `t`, `s`: scratch.
     pub(super) fn residual(&mut self, cp: &Coupling, t: &mut Vec<f64>, s: &mut Vec<f64>) {
-        self.r.copy_from(&self.rhs);
         for c in 0..self.r.ncols() {
             let (r, x) = (self.r.col_as_slice_mut(c), self.x.col_as_slice(c));
-            r.iter_mut().zip(x).for_each(|(r, x)| *r -= x);
+            let b = self.rhs.col_as_slice(c);
+            r.iter_mut()
+                .zip(b)
+                .zip(x)
+                .for_each(|((r, b), x)| *r = b - x);
         }
         cp.add_coupled(&self.x, &mut self.r, t, s);
     }

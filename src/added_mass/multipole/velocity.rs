@@ -5,13 +5,13 @@
 use super::bordered::Bordered;
 use super::coupling::Coupling;
 use super::frames::{pair_change, rotate_modes, rotate_pairs, rotation_powers};
+use super::lanes;
 use super::reuse::Reuse;
 use super::solve::unscale;
 use super::workspace::{LastProducts, Workspace, RECENT, RECENT_PRODUCTS};
 use crate::added_mass::{VelocityOutput, VelocityProblem};
 use crate::error::{Error, Result};
-use faer::linalg::matmul::matmul;
-use faer::{c64, Accum, Mat, MatRef, Par};
+use faer::{c64, Mat};
 use nalgebra::{DMatrix, DVector};
 
 /// A recent velocity solve: configuration, momenta, `v` and `y` in the true frame.
@@ -269,15 +269,7 @@ impl Workspace {
             rotate_pairs(u, &mut old, true);
             dv.iter_mut().zip(&old).for_each(|(d, o)| *d -= o);
         }
-        let dvm = MatRef::from_column_major_slice(&dv, dv.len(), 1);
-        matmul(
-            one.x.as_mut(),
-            Accum::Replace,
-            w_ref.as_ref(),
-            dvm,
-            1.0,
-            Par::Seq,
-        );
+        lanes::matvec(one.x.col_as_slice_mut(0), w_ref.as_ref(), &dv);
         if let Some(l) = warm {
             let mut y = l.y.clone();
             let mut rot = Vec::with_capacity(nmax);
