@@ -44,6 +44,18 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
+/// `to = from`, reusing `to`'s allocation when the shapes match (faer's `clone_from` allocates
+/// a new matrix on every call: 0.9k instructions and a malloc/free a velocity solve at fig. 4a).
+fn copy_into(to: &mut Mat<f64>, from: &Mat<f64>) {
+    if to.nrows() == from.nrows() && to.ncols() == from.ncols() {
+        for c in 0..from.ncols() {
+            to.col_as_slice_mut(c).copy_from_slice(from.col_as_slice(c));
+        }
+    } else {
+        *to = from.clone();
+    }
+}
+
 /// `out_(lβ) = (Rᵀ y)_(lβ) = −a_l y_(l,1,β)`: the mode-1 entries of one column, scaled.
 pub(super) fn mode1_dot(cp: &Coupling, radii: &[f64], y: &[f64], out: &mut [f64]) {
     for (l, a) in radii.iter().enumerate() {
@@ -232,7 +244,7 @@ impl Workspace {
             to.extend_from_slice(from);
         }
         last.orders.clone_from(&self.coupling.orders);
-        last.y.clone_from(&self.one.x);
+        copy_into(&mut last.y, &self.one.x);
         let mut rot = Vec::with_capacity(self.coupling.nmax);
         rotation_powers(u, self.coupling.nmax, &mut rot);
         rotate_modes(&self.coupling, &rot, &mut last.y, false);
@@ -349,7 +361,7 @@ impl Workspace {
         w.p.clear();
         w.p.extend_from_slice(p);
         w.v.clone_from(&self.bordered.v);
-        w.y.clone_from(&self.one.x);
+        copy_into(&mut w.y, &self.one.x);
         rotation_powers(u, self.coupling.nmax, &mut w.rot);
         rotate_modes(&self.coupling, &w.rot, &mut w.y, false);
         self.warm.push_back(w);
