@@ -246,10 +246,6 @@ mod tests {
         if !lanes::available() {
             return;
         }
-        let lanes =
-            |c: &Coupling, x: &Mat<f64>, out: &mut Mat<f64>, t: &mut Vec<f64>, s: &mut Vec<f64>| {
-                c.add_coupled(x, out, t, s)
-            };
         let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
         let mut uniform = move || {
             seed ^= seed << 13;
@@ -270,15 +266,15 @@ mod tests {
                 let dim = 2 * c.modes();
                 let x = Mat::from_fn(dim, 1, |_, _| uniform() - 0.5);
                 let start = Mat::from_fn(dim, 1, |_, _| uniform() - 0.5);
-                let (mut lanes_out, mut faer) = (start.clone(), start.clone());
-                lanes(&c, &x, &mut lanes_out, &mut t, &mut s);
+                let (mut ours, mut faer) = (start.clone(), start.clone());
+                c.add_coupled(&x, &mut ours, &mut t, &mut s);
                 c.add_coupled_faer(&x, &mut faer, &mut t, &mut s);
                 for i in 0..dim {
                     assert_eq!(
-                        lanes_out[(i, 0)].to_bits(),
+                        ours[(i, 0)].to_bits(),
                         faer[(i, 0)].to_bits(),
                         "orders {orders:?}, row {i}: lanes {:e}, faer {:e}",
-                        lanes_out[(i, 0)],
+                        ours[(i, 0)],
                         faer[(i, 0)]
                     );
                 }

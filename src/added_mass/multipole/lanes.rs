@@ -8,8 +8,8 @@
 //! column-major `matvec` for a matrix times one column. The loops here do the same per entry with
 //! `mul_add`, compiled to FMA instructions, so the results are faer's bit for bit whatever the
 //! order (tests `lane_products_equal_faer_at_every_order` in `coupling.rs` and
-//! `matvec_equals_faer` here). They run only on CPUs with AVX2 and FMA, the kernels faer picks
-//! there; elsewhere each function returns false and the caller runs faer.
+//! `matvec_equals_faer` here). They run only on CPUs with AVX2 and FMA, where faer's kernels
+//! fuse too; elsewhere faer runs.
 
 use super::coupling::Coupling;
 use faer::linalg::matmul::matmul;
@@ -49,7 +49,7 @@ pub(super) fn matvec(dst: &mut [f64], a: MatRef<'_, f64>, x: &[f64]) {
     #[cfg(target_arch = "x86_64")]
     if available() {
         // SAFETY: `available()` checked AVX2 and FMA.
-        unsafe { x86::matvec_f64(a, x, dst) };
+        unsafe { x86::matvec(a, x, dst) };
         return;
     }
     let n = dst.len();
@@ -65,7 +65,7 @@ pub(super) fn matvec32(dst: &mut Mat<f32>, a: &Mat<f32>, x: &Mat<f32>) {
     #[cfg(target_arch = "x86_64")]
     if available() {
         // SAFETY: `available()` checked AVX2 and FMA.
-        unsafe { x86::matvec_f32(a.as_ref(), x.col_as_slice(0), dst.col_as_slice_mut(0)) };
+        unsafe { x86::matvec(a.as_ref(), x.col_as_slice(0), dst.col_as_slice_mut(0)) };
         return;
     }
     matmul(
@@ -128,34 +128,41 @@ mod x86 {
         }
     }
 
-    /// # Safety
-    /// The CPU must have AVX2 and FMA.
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn matvec_f64(a: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
-        y.fill(0.0);
-        for (j, &xj) in x.iter().enumerate() {
-            let col = a
-                .col(j)
-                .try_as_col_major()
-                .expect("faer columns are contiguous");
-            for (yi, &aij) in y.iter_mut().zip(col.as_slice()) {
-                *yi = aij.mul_add(xj, *yi);
-            }
+    /// A float with a fused multiply–add (`mul_add`, one FMA instruction under the target
+    /// features of the callers).
+    pub(super) trait Fma: Copy {
+        const ZERO: Self;
+        fn fma(self, b: Self, c: Self) -> Self;
+    }
+    impl Fma for f64 {
+        const ZERO: f64 = 0.0;
+        #[inline(always)]
+        fn fma(self, b: f64, c: f64) -> f64 {
+            self.mul_add(b, c)
+        }
+    }
+    impl Fma for f32 {
+        const ZERO: f32 = 0.0;
+        #[inline(always)]
+        fn fma(self, b: f32, c: f32) -> f32 {
+            self.mul_add(b, c)
         }
     }
 
+    /// `y = a x` as faer's column-major `matvec`: `y = 0`, then `y += a_j x_j` column by column.
+    ///
     /// # Safety
     /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn matvec_f32(a: MatRef<'_, f32>, x: &[f32], y: &mut [f32]) {
-        y.fill(0.0);
+    pub(super) unsafe fn matvec<T: Fma>(a: MatRef<'_, T>, x: &[T], y: &mut [T]) {
+        y.fill(T::ZERO);
         for (j, &xj) in x.iter().enumerate() {
             let col = a
                 .col(j)
                 .try_as_col_major()
                 .expect("faer columns are contiguous");
             for (yi, &aij) in y.iter_mut().zip(col.as_slice()) {
-                *yi = aij.mul_add(xj, *yi);
+                *yi = aij.fma(xj, *yi);
             }
         }
     }
