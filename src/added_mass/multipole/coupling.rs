@@ -246,13 +246,7 @@ mod tests {
         if !lanes::available() {
             return;
         }
-        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
-        let mut uniform = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = lanes::uniform();
         let (mut t, mut s) = (Vec::new(), Vec::new());
         for a in 2..=LANE_MAX_ORDER {
             for b in 2..=LANE_MAX_ORDER {

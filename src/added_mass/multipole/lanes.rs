@@ -168,6 +168,18 @@ mod x86 {
     }
 }
 
+/// Reproducible numbers in [0, 1) for the bit-for-bit tests of the lanes (xorshift64).
+#[cfg(test)]
+pub(super) fn uniform() -> impl FnMut() -> f64 {
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,13 +191,8 @@ mod tests {
         if !available() {
             return;
         }
-        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut uniform = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = uniform();
+        let mut uniform = move || next() - 0.5;
         let shapes = (1..=130).flat_map(|m| (1..=12).map(move |n| (m, n)));
         for (m, n) in shapes.chain((1..=70).map(|m| (m, m))) {
             let a = Mat::from_fn(m, n, |_, _| uniform());
