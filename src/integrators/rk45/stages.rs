@@ -230,45 +230,12 @@ fn gemv(y: &mut [f64], cols: &[f64], x: &[f64], alpha: f64, beta: f64) {
 #[inline(always)]
 fn gemv_any(y: &mut [f64], cols: &[f64], x: &[f64], alpha: f64, beta: f64) {
     if alpha == 1.0 {
-        by_len!(y.len(), N => gemv_n::<N, true>(y, cols, x, alpha, beta),
+        by_len!(y.len(), N => gemv_block::<N, true>(y, 0, cols, x, alpha, beta),
             gemv_rows::<true>(y, cols, x, alpha, beta))
     } else {
-        by_len!(y.len(), N => gemv_n::<N, false>(y, cols, x, alpha, beta),
+        by_len!(y.len(), N => gemv_block::<N, false>(y, 0, cols, x, alpha, beta),
             gemv_rows::<false>(y, cols, x, alpha, beta))
     }
-}
-
-/// [`gemv`] for `N = y.len()` rows: the sums stay in registers across the columns.
-#[inline(always)]
-fn gemv_n<const N: usize, const UNIT_ALPHA: bool>(
-    y: &mut [f64],
-    cols: &[f64],
-    x: &[f64],
-    alpha: f64,
-    beta: f64,
-) {
-    let term = |c: f64, xj: f64| if UNIT_ALPHA { c * xj } else { alpha * c * xj };
-    let y: &mut [f64; N] = y.try_into().unwrap();
-    let mut cs = cols
-        .chunks_exact(N)
-        .map(|c| <&[f64; N]>::try_from(c).unwrap());
-    let c0 = cs.next().unwrap();
-    let mut acc = [0.0; N];
-    if beta == 0.0 {
-        for k in 0..N {
-            acc[k] = term(c0[k], x[0]);
-        }
-    } else {
-        for k in 0..N {
-            acc[k] = term(c0[k], x[0]) + beta * y[k];
-        }
-    }
-    for (c, &xj) in cs.zip(&x[1..]) {
-        for k in 0..N {
-            acc[k] += term(c[k], xj);
-        }
-    }
-    *y = acc;
 }
 
 /// [`gemv`] for any number of rows: blocks of 4, then 2, then 1 rows, each summed over the
