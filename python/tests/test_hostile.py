@@ -172,11 +172,19 @@ paths = st.sampled_from([
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(paths, values)
 def test_property_any_value_anywhere_raises_a_documented_exception_or_runs(path, value):
+    sc = with_value(path, value)
     try:
-        r = hydroring.run(with_value(path, value), max_seconds=5)
+        r = hydroring.run(sc, max_seconds=5)
     except DOCUMENTED:
         return
-    assert r.data.shape[0] == 3
+    # A run that goes has the rows its scenario asks for: base()'s 3, or the integer the case
+    # put into run.samples itself (e.g. 2); a case that replaced [run] without samples gets
+    # the default grid, at least the start and the end.
+    run = sc.get("run")
+    if isinstance(run, dict) and "samples" in run:
+        assert r.data.shape[0] == run["samples"]
+    else:
+        assert r.data.shape[0] >= 2
 
 
 @settings(max_examples=30, deadline=None)
